@@ -1,0 +1,147 @@
+# Every knob of every stage. Profiles (profiles/*.yaml), ablations (ablations/*.yaml) and
+# `--set a.b.c=VALUE` may only change keys defined here, to a value of the same type.
+# A stage's artifact key covers exactly the sections its module lists in CONFIG; `run` is
+# never hashed (it changes how, not what).
+
+seed: 0                       # master seed; the same config and seed give the same artifacts (cpu backend)
+profile: demo                 # set by --profile; recorded, not hashed
+
+run:                          # untracked knobs: never part of an artifact key
+  progress: true              # show rich progress bars
+  threads: 0                  # mujoco.batch worker threads (0 = one per core); results are bit-identical at any count
+  device: cpu                 # torch device for learners: cpu | cuda
+
+sim:
+  backend: cpu                # cpu = mujoco.batch threads; warp = MuJoCo Warp (GPU, or slowly on CPU)
+  timestep: 0.008333333333333333  # s; 1/120 with implicitfast (humanoid.md: Euler at 1/120 diverged)
+  substeps: 4                 # physics steps per 30 Hz control step (paper: 60 Hz sim, 30 Hz LLC)
+  integrator: implicitfast    # MuJoCo integrator
+  max_boxes: 5                # M_max movable-box slots per env; a task with more is refused
+  max_furniture: 10           # F_max furniture slots per env; a task with more is refused
+  box_density: 100.0          # kg/m^3 for movable boxes unless the task says otherwise (TokenHSI)
+  waypoint_radius: 0.5        # m; the guidance waypoint advances within this distance (HumanVLA)
+  guidance_offset_max: 0.5    # m; bound of the HLC's 2-D guidance offset p^g
+  episode_steps: 600          # control steps per LLC training episode (20 s; TokenHSI carry)
+  fall_height: 0.15           # m; a non-foot body below this while in contact is a fall (humanoid.md)
+  fall_height_head: 0.3       # m; the head's fall threshold
+  amp_history: 10             # control steps per discriminator window (AMP/ASE)
+  rsi_fraction: 0.5           # share of resets to a reference-motion frame (ASE RSI)
+
+tasks:
+  n_id: 62                    # ID split size (paper)
+  n_ood: 20                   # OOD split size (paper)
+  n_ext: 20                   # extension tasks of 5-object chains (SR_1..SR_5 from prefixes)
+  objects_per_task: 2         # standard benchmark chains (paper)
+  ext_objects: 5              # objects per extension chain (paper Fig. 4)
+  rooms: [warehouse, kitchen, bedroom, living_room]
+  room_size: 12.0             # m; square room side (HumanVLA's 12 m x 12 m grid)
+  grid_cell: 0.2              # m; A* occupancy grid resolution (HumanVLA)
+  body_radius: 0.35           # m; obstacle dilation for planning
+  box_size_id: [0.2, 0.5]     # m; side range of ID boxes (TokenHSI range 0.2-0.6, top slice held out)
+  box_size_ood: [0.5, 0.6]    # m; OOD boxes use sizes never used for training
+  id_layout_seed: 1000        # first layout seed of the ID split
+  ood_layout_seed: 900000     # first layout seed of the OOD split (disjoint from ID)
+  goal_on_furniture: 0.3      # probability a goal lies on a low furniture top instead of the floor
+  max_furniture_top: 0.8      # m; highest furniture top a goal may sit on
+
+motion:
+  fps: 30                     # clip frame rate (the LLC's control rate)
+  sources: [procedural]       # procedural | deepmimic (needs the `mocap` extra) | paths to .npz/.bvh
+  skip_bad: true              # skip clips that fail to load (listed in the manifest) instead of failing
+  clips_per_skill: 4          # procedural variants per skill (box sizes, surface heights, speeds)
+  walk_speeds: [0.6, 1.0, 1.4]  # m/s for procedural locomotion clips
+  box_sizes: [0.25, 0.4, 0.55]  # m; box sides the fetch/transport/release clips are made for
+  surface_heights: [0.0, 0.4] # m; placement heights for release clips
+
+llc:
+  latent:
+    kind: structured          # structured (paper Eq. 3) | unstructured (ASE hypersphere, ablation)
+    dim: 64                   # D_z (paper)
+    n_skills: 5               # N anchors: locomotion, fetch, transport, release, transit
+    sigma_z: 0.1              # within-skill variation scale of Eq. 3
+    resample_min: 1           # eps resampled every U[min, max) control steps (ASE: U[1, 150))
+    resample_max: 150
+  policy:
+    actor_hidden: [1024, 1024, 512]   # ASE LLC
+    critic_hidden: [1024, 1024, 512]
+    disc_hidden: [1024, 512]          # AMP
+    action_std: 0.055                 # fixed Gaussian std, exp(-2.9) (ASE)
+  ppo:
+    learning_rate: 2.0e-5     # Adam, constant (ASE)
+    num_steps_per_env: 32     # horizon per iteration (ASE)
+    num_envs: 4096
+    num_mini_batches: 4       # minibatch = envs * steps / this
+    num_learning_epochs: 6
+    gamma: 0.99
+    lam: 0.95
+    clip_param: 0.2
+    value_loss_coef: 5.0
+    entropy_coef: 0.0
+    bound_loss_coef: 10.0
+    max_grad_norm: 1.0e+6     # effectively no clipping (ASE); rsl-rl needs a float
+  amp:
+    style_weight: 0.5         # reward mix: 0.5 task + 0.5 style (TokenHSI)
+    task_weight: 0.5
+    reward_scale: 2.0         # r_D scale (paper Eq. 2 / AMP)
+    grad_penalty: 5.0
+    logit_reg: 0.01
+    weight_decay: 1.0e-4
+    replay_size: 200000
+    demo_batch: 4096
+  carry:
+    iterations: 2000
+    reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}
+  rearrange:
+    iterations: 2000
+    reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}
+  chain:
+    iterations: 2000
+    reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}
+
+macro:
+  k_steps: 20                 # K: LLC steps per HLC action (paper)
+  reward: dense               # sparse (subtask + task completion) | dense (plus shaped progress)
+
+prefill:
+  transitions: 100000         # real macro transitions from pi_rand
+  oracle_mix: 0.3             # probability a macro action takes the oracle's skill (coverage)
+  num_envs: 256
+
+wm:
+  hidden: [512, 512, 512]     # residual MLP (paper: plain MLP over compact state)
+  learning_rate: 1.0e-4       # DreamerV3
+  grad_clip: 1000.0
+  lambda_flags: 1.0           # lambda_f of Eq. 5
+  lambda_cont: 1.0            # lambda_zeta of Eq. 5
+  pretrain_updates: 5000      # N_WM
+  batch_size: 1024
+  holdout: 0.1                # share of the buffer held out for one-step and open-loop errors
+
+hlc:
+  algo: wm                    # wm (LUCID, Algorithm 1) | mf (model-free PPO baseline)
+  iterations: 1000
+  num_envs: 8192              # paper
+  imagine_horizon: 12         # Q (paper)
+  batch_size: 64              # start states per imagination batch (paper)
+  seq_len: 32                 # paper
+  gamma: 0.997                # DreamerV3 1 - 1/333
+  lambda_ret: 0.95
+  entropy_coef: 3.0e-4        # eta_H (DreamerV3)
+  actor_lr: 3.0e-5
+  critic_lr: 3.0e-5
+  critic_bins: 255            # two-hot bins on [-20, 20] in symlog space (DreamerV3)
+  slow_critic_rate: 0.02
+  bc_start: 1.0               # beta_BC at iteration 0 (oracle warm start)
+  bc_decay_iters: 200         # beta_BC anneals linearly to 0 over these iterations
+  hidden: [512, 512]
+
+evaluate:
+  seeds: [0, 1, 2]            # three evaluation seeds (paper)
+  threshold: 0.2              # m; placement success radius (paper)
+  seconds_per_object: 15.0    # horizon budget per object (tasks.md)
+  methods: [lucid, fsm, oracle]
+  fsm_dwell: 20               # control steps under 0.3 m before the FSM advances (TokenHSI adapter)
+  recordings_per_split: 2
+
+report:
+  filmstrip_frames: 6

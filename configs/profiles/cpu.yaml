@@ -1,0 +1,11 @@
+# A workstation run: hours on 2 cores, small nets ([256, 256]-class), batches sized for the CPU.
+llc:
+  policy: {actor_hidden: [256, 256], critic_hidden: [256, 256], disc_hidden: [256, 128]}
+  ppo: {num_envs: 64, num_steps_per_env: 32, num_mini_batches: 4, num_learning_epochs: 5, learning_rate: 1.0e-4}
+  amp: {replay_size: 100000, demo_batch: 1024}
+  carry: {iterations: 3000}
+  rearrange: {iterations: 2000}
+  chain: {iterations: 2000}
+prefill: {transitions: 20000, num_envs: 64}
+wm: {hidden: [256, 256, 256], pretrain_updates: 3000, batch_size: 512}
+hlc: {iterations: 400, num_envs: 64, hidden: [256, 256]}

@@ -1,0 +1,20 @@
+# The README's main job: visible learning and a full report in about 20 minutes on 2 cores.
+sim:
+  episode_steps: 300
+tasks:
+  n_id: 62
+  n_ood: 20
+  n_ext: 10
+motion:
+  clips_per_skill: 2
+llc:
+  policy: {actor_hidden: [128, 128], critic_hidden: [128, 128], disc_hidden: [128]}
+  ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 4, learning_rate: 3.0e-4}
+  amp: {replay_size: 20000, demo_batch: 512}
+  carry: {iterations: 60}
+  rearrange: {iterations: 40}
+  chain: {iterations: 40}
+prefill: {transitions: 4000, num_envs: 32}
+wm: {hidden: [128, 128], pretrain_updates: 1000, batch_size: 256}
+hlc: {iterations: 60, num_envs: 32, batch_size: 64, hidden: [128, 128], bc_decay_iters: 30}
+evaluate: {seeds: [0, 1, 2], recordings_per_split: 2}

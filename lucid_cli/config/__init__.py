@@ -1,0 +1,12 @@
+"""Configuration: base.yaml is the schema; profiles, ablations and --set overlay it."""
+
+from lucid_cli.config.loader import (
+    CONFIG_DIR,
+    flatten,
+    get_path,
+    list_profiles,
+    load_config,
+    parse_override,
+)
+
+__all__ = ["CONFIG_DIR", "flatten", "get_path", "list_profiles", "load_config", "parse_override"]

@@ -1,0 +1,164 @@
+"""Load and validate configuration.
+
+`configs/base.yaml` defines every knob and its type; every overlay (a profile, an ablation, a
+`--set a.b=v`) may only change keys that base.yaml has, to a value of the same type. Errors name
+the file or override, the full key path and the fix.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import os
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from lucid_cli.errors import ConfigError
+
+CONFIG_DIR = Path(os.environ.get("LUCID_CONFIGS", Path(__file__).resolve().parents[2] / "configs"))
+
+
+def read_yaml(path: Path) -> dict:
+    """Parse one YAML file; a syntax error names the file and the line."""
+    if not path.is_file():
+        raise ConfigError(f"config file {path} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark
+        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
+        raise ConfigError(f"malformed YAML at {where}: {e.problem}; fix the syntax there") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"malformed YAML in {path}: {e}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} must hold a mapping of config sections, not {type(data).__name__}")
+    return data
+
+
+def _type_name(v: Any) -> str:
+    return {bool: "bool", int: "int", float: "float", str: "str", list: "list", dict: "mapping"}.get(
+        type(v), type(v).__name__
+    )
+
+
+def _check_type(path: str, base: Any, new: Any, origin: str) -> Any:
+    """Return `new` if it may replace `base`; ints widen to floats, null in base accepts anything."""
+    if base is None or new is None:
+        return new
+    if isinstance(base, bool) or isinstance(new, bool):
+        if isinstance(base, bool) and isinstance(new, bool):
+            return new
+    elif isinstance(base, float) and isinstance(new, (int, float)):
+        return float(new)
+    elif type(base) is type(new):
+        return new
+    raise ConfigError(
+        f"{origin}: {path} expects {_type_name(base)}, got {_type_name(new)} {new!r}"
+    )
+
+
+def merge(base: dict, overlay: dict, origin: str, prefix: str = "") -> dict:
+    """Overlay `overlay` onto a copy of `base`, refusing keys base does not define."""
+    out = copy.deepcopy(base)
+    for key, value in overlay.items():
+        path = f"{prefix}{key}"
+        if key not in base:
+            close = difflib.get_close_matches(str(key), [str(k) for k in base], n=1)
+            hint = f"; did you mean {prefix}{close[0]}?" if close else ""
+            valid = ", ".join(sorted(map(str, base)))[:200]
+            raise ConfigError(f"{origin}: unknown config key {path}{hint} (valid here: {valid})")
+        if isinstance(base[key], dict) and isinstance(value, dict) and base[key]:
+            out[key] = merge(base[key], value, origin, f"{path}.")
+        else:
+            out[key] = _check_type(path, base[key], value, origin)
+    return out
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """`a.b.c=VALUE` -> ("a.b.c", typed VALUE); the value is parsed as YAML (3e-5, true, [1, 2])."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected KEY=VALUE, e.g. --set llc.ppo.learning_rate=3e-5")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    # YAML 1.1 reads "3e-5" as a string; accept plain float syntax as a number.
+    if isinstance(value, str):
+        try:
+            value = float(value) if any(c in value for c in ".eE") else int(value)
+        except ValueError:
+            pass
+    return key, value
+
+
+def _nest(path: str, value: Any) -> dict:
+    out: dict = {}
+    node = out
+    parts = path.split(".")
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+    node[parts[-1]] = value
+    return out
+
+
+def list_profiles(config_dir: Path | None = None) -> list[str]:
+    d = (config_dir or CONFIG_DIR) / "profiles"
+    return sorted(p.stem for p in d.glob("*.yaml"))
+
+
+def load_config(
+    profile: str = "demo",
+    overrides: list[str] | None = None,
+    ablations: list[str] | None = None,
+    seed: int | None = None,
+    config_dir: Path | None = None,
+) -> dict:
+    """Resolve base <- profile <- ablations <- --set overrides <- --seed, validating each layer."""
+    config_dir = Path(config_dir or CONFIG_DIR)
+    cfg = read_yaml(config_dir / "base.yaml")
+    ppath = config_dir / "profiles" / f"{profile}.yaml"
+    if not ppath.is_file():
+        raise ConfigError(
+            f"unknown profile {profile!r}; choose one of: {', '.join(list_profiles(config_dir))}"
+        )
+    cfg = merge(cfg, read_yaml(ppath), str(ppath))
+    for name in ablations or []:
+        apath = config_dir / "ablations" / f"{name}.yaml"
+        if not apath.is_file():
+            known = ", ".join(sorted(p.stem for p in (config_dir / "ablations").glob("*.yaml")))
+            raise ConfigError(f"unknown ablation overlay {name!r}; choose one of: {known}")
+        cfg = merge(cfg, read_yaml(apath), str(apath))
+    for text in overrides or []:
+        key, value = parse_override(text)
+        cfg = merge(cfg, _nest(key, value), f"--set {text}")
+    if seed is not None:
+        cfg = merge(cfg, {"seed": seed}, "--seed")
+    cfg.setdefault("profile", profile)
+    cfg["profile"] = profile
+    return cfg
+
+
+def get_path(cfg: dict, path: str) -> Any:
+    """The value at dotted `path`; a missing path is a programming error in a stage's CONFIG."""
+    node: Any = cfg
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(f"config has no section {path!r} (declared by a stage's CONFIG)")
+        node = node[part]
+    return node
+
+
+def flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    """{"a": {"b": 1}} -> {"a.b": 1}; lists are leaves."""
+    if not isinstance(d, dict) or not d:
+        return {prefix.rstrip("."): d} if prefix else {}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(flatten(v, f"{prefix}{k}."))
+    return out

@@ -1,0 +1,66 @@
+"""What a stage body receives: its config view, its inputs, and where to write."""
+
+from __future__ import annotations
+
+import copy
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Iterator
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from lucid_cli.config import get_path
+from lucid_cli.pipeline.store import Artifact
+
+
+def config_view(cfg: dict, paths: Iterable[str]) -> dict:
+    """Only the declared sections (plus seed, profile and the untracked `run` knobs): a stage
+    cannot read a knob its key does not cover."""
+    view: dict = {k: copy.deepcopy(cfg[k]) for k in ("seed", "profile", "run") if k in cfg}
+    for path in paths:
+        node = view
+        parts = path.split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = copy.deepcopy(get_path(cfg, path))
+    return view
+
+
+@dataclass
+class Context:
+    stage: str
+    key: str
+    cfg: dict
+    out: Path
+    work: Path
+    inputs: dict[str, Artifact]
+    profile: str
+    seed: int
+    console: Console = field(default_factory=Console)
+
+    def section(self, path: str):
+        return get_path(self.cfg, path)
+
+    @contextmanager
+    def progress(self, total: int, description: str) -> Iterator[callable]:
+        """A rich progress bar with rate and ETA; yields `advance(n=1, **fields)`."""
+        bar = Progress(
+            TextColumn(f"  [cyan]{self.stage}[/] {description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=self.console,
+            transient=False,
+            disable=not self.cfg.get("run", {}).get("progress", True),
+        )
+        with bar:
+            task = bar.add_task(description, total=total, info="")
+
+            def advance(n: int = 1, info: str = "") -> None:
+                bar.update(task, advance=n, info=info)
+
+            yield advance

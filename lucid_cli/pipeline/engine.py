@@ -1,0 +1,183 @@
+"""Resolve the DAG for one config, decide what is cached, stale or missing, and build the rest."""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import math
+import platform
+import shutil
+import subprocess
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rich.console import Console
+
+from lucid_cli import __version__
+from lucid_cli.errors import ArtifactError, LucidError, NotBuiltError, StageError
+from lucid_cli.pipeline.context import Context, config_view
+from lucid_cli.pipeline.executor import Executor, LocalExecutor
+from lucid_cli.pipeline.keys import explain_change, key_of, stage_inputs
+from lucid_cli.pipeline.registry import Registry
+from lucid_cli.pipeline.store import Artifact, Store
+
+
+@dataclass
+class StageStatus:
+    name: str
+    key: str
+    state: str  # cached | stale | missing | not built
+    why: list[str] = field(default_factory=list)
+    created: str = ""
+    wall_time_s: float | None = None
+    metrics: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return self.__dict__.copy()
+
+
+def _git_commit() -> str:
+    root = Path(__file__).resolve().parents[2]
+    try:
+        sha = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "-uno"], capture_output=True, text=True, timeout=5)
+        if sha.returncode != 0:
+            return "unknown"
+        return sha.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _finite(obj):
+    """JSON-safe metrics: NaN/inf become None so a manifest always parses."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if hasattr(obj, "item"):  # numpy / torch scalars
+        return _finite(obj.item())
+    return obj
+
+
+class Engine:
+    def __init__(self, registry: Registry, store: Store, cfg: dict, executor: Executor | None = None, console: Console | None = None):
+        self.registry = registry
+        self.store = store
+        self.cfg = cfg
+        self.profile = cfg.get("profile", "default")
+        self.executor = executor or LocalExecutor()
+        self.console = console or Console()
+        self.inputs: dict[str, dict] = {}
+        self.keys: dict[str, str] = {}
+        for name in registry.order:  # keys of all stages, hashed before anything runs
+            stage = registry.stages[name]
+            self.inputs[name] = stage_inputs(stage, cfg, self.keys)
+            self.keys[name] = key_of(self.inputs[name])
+
+    # -- status --------------------------------------------------------------------------
+    def status_of(self, name: str) -> StageStatus:
+        stage = self.registry.get(name)
+        key = self.keys[name]
+        if self.store.has(name, key):
+            m = json.loads((self.store.dir(name, key) / "manifest.json").read_text())
+            return StageStatus(name, key, "cached", created=m.get("created", ""), wall_time_s=m.get("wall_time_s"), metrics=m.get("metrics", {}))
+        if not stage.built:
+            return StageStatus(name, key, "not built", why=["stage body arrives with a later issue"])
+        ref = self.store.get_ref(self.profile, name)
+        if ref and ref != key and self.store.has(name, ref):
+            old = json.loads((self.store.dir(name, ref) / "manifest.json").read_text())
+            why = explain_change(old.get("inputs", {}), self.inputs[name]) or ["inputs changed"]
+            return StageStatus(name, key, "stale", why=why, created=old.get("created", ""), metrics=old.get("metrics", {}))
+        return StageStatus(name, key, "missing")
+
+    def status(self) -> list[StageStatus]:
+        return [self.status_of(n) for n in self.registry.order]
+
+    # -- running -------------------------------------------------------------------------
+    def run(self, target: str | None = None, force: bool = False) -> dict[str, Artifact]:
+        """Build `target` (default: every stage) and whatever upstream is missing.
+
+        `force` rebuilds the target itself (every stage when no target is named)."""
+        names = self.registry.upstream(target) if target else list(self.registry.order)
+        forced = set(names) if (force and not target) else ({target} if force else set())
+        done: dict[str, Artifact] = {}
+        for name in names:
+            done[name] = self._ensure(name, name in forced, done)
+        return done
+
+    def _ensure(self, name: str, force: bool, done: dict[str, Artifact]) -> Artifact:
+        stage = self.registry.get(name)
+        key = self.keys[name]
+        if self.store.has(name, key) and not force:
+            art = self.store.load(name, key)
+            self.store.set_ref(self.profile, name, key)
+            self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  cached, no work")
+            return art
+        if not stage.built:
+            stage.run(None)  # raises NotBuiltError with the stage's message
+        waited = []
+        with self.store.lock(name, key, on_wait=lambda: (waited.append(1), self.console.print(f"[yellow]…[/] {name:<14} {key[:12]}  another run is building it; waiting"))):
+            if self.store.has(name, key) and (not force or waited):
+                art = self.store.load(name, key)
+                self.store.set_ref(self.profile, name, key)
+                self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built by the other run")
+                return art
+            return self._build(stage, key, done)
+
+    def _build(self, stage, key: str, done: dict[str, Artifact]) -> Artifact:
+        name = stage.name
+        inputs = {d: done[d] for d in stage.depends}
+        tmp = self.store.new_tmp(name)
+        work = self.store.work_dir(name, key)
+        work.mkdir(parents=True, exist_ok=True)
+        ctx = Context(
+            stage=name, key=key, cfg=config_view(self.cfg, stage.config), out=tmp, work=work,
+            inputs=inputs, profile=self.profile, seed=int(self.cfg.get("seed", 0)), console=self.console,
+        )
+        self.console.print(f"[cyan]▶[/] {name:<14} {key[:12]}  building")
+        t0 = time.time()
+        try:
+            metrics = self.executor.execute(stage, ctx)
+        except BaseException as e:
+            shutil.rmtree(tmp, ignore_errors=True)
+            if isinstance(e, (KeyboardInterrupt, SystemExit)):
+                raise
+            (work / "last_error.txt").write_text(traceback.format_exc())
+            if isinstance(e, NotBuiltError):
+                raise
+            detail = str(e) if isinstance(e, LucidError) else f"{type(e).__name__}: {e}"
+            raise StageError(
+                f"stage {name} failed: {detail} (traceback in {work / 'last_error.txt'}; "
+                f"finished stages are kept, rerun to retry)"
+            ) from e
+        wall = time.time() - t0
+        manifest = {
+            "key": key,
+            "stage": name,
+            "version": stage.version,
+            "inputs": self.inputs[name],
+            "profile": self.profile,
+            "metrics": _finite(metrics),
+            "wall_time_s": round(wall, 3),
+            "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+            "git_commit": _git_commit(),
+            "package_version": __version__,
+            "host": platform.node(),
+            "python": platform.python_version(),
+        }
+        art = self.store.commit(tmp, name, key, manifest)
+        shutil.rmtree(work, ignore_errors=True)  # checkpoints are no longer needed
+        self.store.set_ref(self.profile, name, key)
+        self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built in {wall:.1f}s")
+        return art
+
+    def artifact(self, name: str) -> Artifact:
+        """The cached artifact of `name` under this config; refuses missing or corrupt ones."""
+        key = self.keys[self.registry.get(name).name]
+        if not self.store.has(name, key):
+            raise ArtifactError(f"stage {name} has no artifact for this config; run `lucid run --stage {name} --profile {self.profile}`")
+        return self.store.load(name, key)
