@@ -2,6 +2,7 @@
 
 from lucid_cli.config.loader import (
     CONFIG_DIR,
+    default_config_dir,
     flatten,
     get_path,
     list_profiles,
@@ -9,4 +10,4 @@ from lucid_cli.config.loader import (
     parse_override,
 )
 
-__all__ = ["CONFIG_DIR", "flatten", "get_path", "list_profiles", "load_config", "parse_override"]
+__all__ = ["CONFIG_DIR", "default_config_dir", "flatten", "get_path", "list_profiles", "load_config", "parse_override"]

@@ -17,7 +17,12 @@ import yaml
 
 from lucid_cli.errors import ConfigError
 
-CONFIG_DIR = Path(os.environ.get("LUCID_CONFIGS", Path(__file__).resolve().parents[2] / "configs"))
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+
+def default_config_dir() -> Path:
+    """configs/ of this checkout, unless LUCID_CONFIGS points elsewhere (tests do)."""
+    return Path(os.environ.get("LUCID_CONFIGS", CONFIG_DIR))
 
 
 def read_yaml(path: Path) -> dict:
@@ -108,7 +113,7 @@ def _nest(path: str, value: Any) -> dict:
 
 
 def list_profiles(config_dir: Path | None = None) -> list[str]:
-    d = (config_dir or CONFIG_DIR) / "profiles"
+    d = Path(config_dir or default_config_dir()) / "profiles"
     return sorted(p.stem for p in d.glob("*.yaml"))
 
 
@@ -120,7 +125,7 @@ def load_config(
     config_dir: Path | None = None,
 ) -> dict:
     """Resolve base <- profile <- ablations <- --set overrides <- --seed, validating each layer."""
-    config_dir = Path(config_dir or CONFIG_DIR)
+    config_dir = Path(config_dir or default_config_dir())
     cfg = read_yaml(config_dir / "base.yaml")
     ppath = config_dir / "profiles" / f"{profile}.yaml"
     if not ppath.is_file():

@@ -86,7 +86,7 @@ class Engine:
             m = json.loads((self.store.dir(name, key) / "manifest.json").read_text())
             return StageStatus(name, key, "cached", created=m.get("created", ""), wall_time_s=m.get("wall_time_s"), metrics=m.get("metrics", {}))
         if not stage.built:
-            return StageStatus(name, key, "not built", why=["stage body arrives with a later issue"])
+            return StageStatus(name, key, "not built", why=[f"arrives with {getattr(stage.run, 'issue', 'a later issue')}"])
         ref = self.store.get_ref(self.profile, name)
         if ref and ref != key and self.store.has(name, ref):
             old = json.loads((self.store.dir(name, ref) / "manifest.json").read_text())

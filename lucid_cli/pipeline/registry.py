@@ -35,9 +35,10 @@ def not_built(name: str, issue: str) -> Callable:
     """A `run` for a declared stage whose body has not been written: it refuses, clearly."""
 
     def run(ctx):
-        raise NotBuiltError(f"stage {name} is not built yet ({issue}); run an earlier --stage")
+        raise NotBuiltError(f"stage {name} is not built yet (arrives with {issue}); the stages before it are built and cached")
 
     run.not_built = True  # type: ignore[attr-defined]
+    run.issue = issue  # type: ignore[attr-defined]
     return run
 
 

@@ -1,0 +1,1 @@
+"""`lucid bench ...`: throughput figures measured in one run, printed as ratios."""

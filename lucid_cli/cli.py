@@ -1,0 +1,268 @@
+"""The `lucid` command line: run the DAG, inspect and verify the store, benchmark."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from lucid_cli.errors import LucidError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
+bench_app = typer.Typer(no_args_is_help=True, help="Throughput benchmarks, printed as ratios measured in one run.")
+app.add_typer(bench_app, name="bench")
+console = Console()
+err_console = Console(stderr=True)
+
+STATE_STYLE = {"cached": "green", "stale": "yellow", "missing": "red", "not built": "dim"}
+
+
+def _store_root() -> Path:
+    return Path(os.environ.get("LUCID_STORE", "artifacts"))
+
+
+def _engine(profile: str, overrides: list[str] | None = None, seed: int | None = None, ablations: list[str] | None = None, quiet: bool = False):
+    from lucid_cli.config import load_config
+    from lucid_cli.pipeline import Engine, Registry, Store
+
+    cfg = load_config(profile, overrides=overrides, seed=seed, ablations=ablations)
+    registry = Registry.discover(os.environ.get("LUCID_STAGES", "stages"))
+    return Engine(registry, Store(_store_root()), cfg, console=Console(quiet=True) if quiet else console)
+
+
+def _fail(e: LucidError) -> None:
+    err_console.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def _headline(metrics: dict, n: int = 3) -> str:
+    flat = [(k, v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    return ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in flat[:n])
+
+
+ProfileOpt = typer.Option("demo", "--profile", "-p", help="configs/profiles/<name>.yaml")
+SetOpt = typer.Option(None, "--set", help="override a knob: KEY=VALUE (repeatable)")
+SeedOpt = typer.Option(None, "--seed", help="master seed")
+AblOpt = typer.Option(None, "--ablation", help="configs/ablations/<name>.yaml overlay (repeatable)")
+
+
+@app.command()
+def run(
+    stage: Optional[str] = typer.Option(None, "--stage", "-s", help="build this stage and whatever upstream is missing or stale"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    ablation: Optional[List[str]] = AblOpt,
+    force: bool = typer.Option(False, "--force", help="rebuild the named stage (every stage without --stage)"),
+):
+    """Run the DAG (default: every stage) for a profile."""
+    try:
+        eng = _engine(profile, set_, seed, ablation)
+        t0 = time.time()
+        done = eng.run(stage, force=force)
+        console.print(f"[bold]done[/]: {len(done)} stage(s) in {time.time() - t0:.1f}s, profile {profile}, store {_store_root()}")
+    except LucidError as e:
+        _fail(e)
+
+
+@app.command()
+def status(
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    ablation: Optional[List[str]] = AblOpt,
+    as_json: bool = typer.Option(False, "--json", help="machine-readable output"),
+):
+    """The DAG: each stage's key, state (cached / stale / missing / not built), why, metrics."""
+    try:
+        eng = _engine(profile, set_, seed, ablation, quiet=True)
+        rows = eng.status()
+    except LucidError as e:
+        _fail(e)
+    if as_json:
+        print(json.dumps({"profile": profile, "stages": [r.as_dict() for r in rows]}, indent=2))
+        return
+    t = Table(title=f"lucid status · profile {profile} · store {_store_root()}")
+    for col in ("stage", "key", "state", "why / metrics", "created", "time"):
+        t.add_column(col, overflow="fold")
+    for r in rows:
+        detail = "; ".join(r.why) if r.state in ("stale", "not built") else _headline(r.metrics)
+        wall = f"{r.wall_time_s:.1f}s" if r.wall_time_s is not None else ""
+        t.add_row(r.name, r.key[:12], f"[{STATE_STYLE[r.state]}]{r.state}[/]", detail, r.created, wall)
+    console.print(t)
+
+
+@app.command()
+def show(
+    target: str = typer.Argument(..., help="a stage name (its artifact under this config) or an artifact key prefix"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    as_json: bool = typer.Option(False, "--json", help="print the manifest as JSON"),
+):
+    """Print one artifact's manifest and metrics."""
+    try:
+        eng = _engine(profile, set_, seed, quiet=True)
+        art = eng.artifact(target) if target in eng.registry.stages else eng.store.find(target)
+    except LucidError as e:
+        _fail(e)
+    m = art.manifest
+    if as_json:
+        print(json.dumps(m, indent=2, sort_keys=True))
+        return
+    console.print(f"[bold]{m['stage']}[/] {m['key']}\n  path {art.path}\n  created {m.get('created')} in {m.get('wall_time_s')}s, git {m.get('git_commit')}, host {m.get('host')}")
+    t = Table(title="metrics")
+    t.add_column("metric")
+    t.add_column("value")
+    for k, v in m.get("metrics", {}).items():
+        t.add_row(k, json.dumps(v) if not isinstance(v, str) else v)
+    console.print(t)
+    t = Table(title="files")
+    t.add_column("file")
+    t.add_column("bytes", justify="right")
+    t.add_column("sha256")
+    for name, meta in m["files"].items():
+        t.add_row(name, str(meta["size"]), meta["sha256"][:16])
+    console.print(t)
+
+
+@app.command()
+def verify():
+    """Re-hash every artifact in the store and name any corrupt one."""
+    from lucid_cli.pipeline import Store
+    from lucid_cli.pipeline.store import Artifact
+
+    store = Store(_store_root())
+    bad = 0
+    count = 0
+    for s in store.stages():
+        for k in store.keys(s):
+            count += 1
+            try:
+                m = json.loads((store.dir(s, k) / "manifest.json").read_text())
+                problems = Artifact(s, k, store.dir(s, k), m).problems(full=True)
+            except (json.JSONDecodeError, KeyError):
+                problems = ["manifest.json is corrupt"]
+            if problems:
+                bad += 1
+                err_console.print(f"[red]corrupt[/] {s}/{k[:12]}: {'; '.join(problems)}; rebuild with `lucid run --stage {s} --force`")
+    console.print(f"verified {count} artifact(s): {count - bad} ok, {bad} corrupt")
+    if bad:
+        raise typer.Exit(1)
+
+
+@app.command()
+def clean(dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed")):
+    """Remove artifacts no ref points to, and leftovers of crashed writes."""
+    from lucid_cli.pipeline import Store
+
+    paths = Store(_store_root()).garbage()
+    for p in paths:
+        console.print(f"{'would remove' if dry_run else 'removed'} {p}")
+        if not dry_run:
+            shutil.rmtree(p, ignore_errors=True)
+    console.print(f"{len(paths)} path(s) {'to remove' if dry_run else 'removed'}")
+
+
+def _not_built(what: str, issue: str):
+    _fail(LucidError(f"{what} is not built yet ({issue})"))
+
+
+@app.command()
+def report(profile: str = ProfileOpt):
+    """Regenerate every paper table and figure from the artifacts (never trains)."""
+    _not_built("lucid report", "issue 7: evaluation and report")
+
+
+@app.command()
+def ablate(which: str = typer.Argument(..., help="wm | latent"), profile: str = ProfileOpt):
+    """Paper ablations: `wm` (MF vs WM HLC, sparse and dense) or `latent` (structured vs unstructured)."""
+    if which not in ("wm", "latent"):
+        _fail(LucidError(f"unknown ablation {which!r}; choose wm or latent"))
+    _not_built(f"lucid ablate {which}", "issue 7: evaluation and report")
+
+
+@app.command()
+def view(path: Path = typer.Argument(..., help="a .rrd recording")):
+    """Open a rollout recording in the rerun viewer."""
+    try:
+        from lucid_cli.recording import open_recording
+    except ImportError:
+        _not_built("lucid view", "issue 3: recording")
+    try:
+        open_recording(path)
+    except LucidError as e:
+        _fail(e)
+
+
+def _print_bench(title: str, rows: list[dict], as_json: bool, payload: dict | None = None) -> None:
+    if as_json:
+        print(json.dumps(payload if payload is not None else {"results": rows}, indent=2))
+        return
+    t = Table(title=title)
+    for col in rows[0]:
+        t.add_column(col, justify="right")
+    for r in rows:
+        t.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()])
+    console.print(t)
+
+
+@bench_app.command("pipeline")
+def bench_pipeline(
+    profile: str = ProfileOpt,
+    repeats: int = typer.Option(5, help="timed repetitions"),
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """Engine overhead on the real eleven-stage DAG: `status` and a fully cached `run`."""
+    from lucid_cli.bench.pipeline import bench_pipeline as bench
+
+    try:
+        res = bench(profile, repeats)
+    except LucidError as e:
+        _fail(e)
+    _print_bench("lucid bench pipeline (engine work only, ms)", res["results"], as_json, res)
+
+
+@bench_app.command("sim")
+def bench_sim(
+    envs: List[int] = typer.Option([16, 64, 256], "--envs", help="env counts (repeatable)"),
+    steps: int = typer.Option(200, help="control steps per measurement"),
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """Full env control steps/s vs raw mujoco.batch physics on the same model, as a ratio."""
+    try:
+        from lucid_cli.bench.sim import bench_sim as bench
+    except ImportError:
+        _not_built("lucid bench sim", "issue 3: simulation")
+    try:
+        res = bench(envs_list=tuple(envs), steps=steps)
+    except LucidError as e:
+        _fail(e)
+    _print_bench("lucid bench sim (control steps/s)", res["results"], as_json, res)
+
+
+for _name, _issue in (("train", "issue 5: low-level controller"), ("wm", "issue 6: macro level"), ("hlc", "issue 6: macro level")):
+    def _cmd(as_json: bool = typer.Option(False, "--json"), _n=_name, _i=_issue):
+        _not_built(f"lucid bench {_n}", _i)
+    _cmd.__doc__ = f"{_name} throughput ({_issue})."
+    bench_app.command(_name)(_cmd)
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    try:
+        app()
+    except LucidError as e:
+        err_console.print(f"[bold red]error:[/] {e}")
+        sys.exit(2)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

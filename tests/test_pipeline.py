@@ -1,0 +1,221 @@
+"""The engine on the fixture DAG a -> b -> c: caching, invalidation, integrity, faults."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from lucid_cli.cli import app
+from lucid_cli.config import load_config
+from lucid_cli.pipeline import Engine, Registry, Store
+from lucid_cli.pipeline.store import sha256_file
+
+runner = CliRunner()
+
+
+def lucid(*args: str, code: int = 0):
+    res = runner.invoke(app, ["--help"] if not args else list(args))
+    assert res.exit_code == code, res.output
+    return res
+
+
+def cli_json(*args):
+    return json.loads(lucid(*args, "--json").stdout)
+
+
+def states(**kw) -> dict:
+    extra = [a for k, v in kw.items() for a in ("--set", f"{k.replace('__', '.')}={v}")]
+    rows = cli_json("status", "--profile", "test", *extra)["stages"]
+    return {r["name"]: r for r in rows}
+
+
+def test_second_run_of_cached_dag_does_no_work(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+    assert fixture_dag.runs() == ["a", "b", "c"]
+    res = lucid("run", "--stage", "c", "--profile", "test")
+    assert fixture_dag.runs() == ["a", "b", "c"]
+    assert res.output.count("cached, no work") == 3
+
+
+def test_changing_one_knob_reruns_exactly_downstream_and_status_says_why(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+    s = states(b__scale=3.0)
+    assert s["a"]["state"] == "cached"
+    assert s["b"]["state"] == "stale" and any("b.scale: 2.0 -> 3.0" in w for w in s["b"]["why"])
+    assert s["c"]["state"] == "stale" and any(w.startswith("upstream b") for w in s["c"]["why"])
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "b.scale=3.0")
+    assert fixture_dag.runs() == ["a", "b", "c", "b", "c"]
+
+
+def test_undeclared_section_changes_nothing(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "nobody.x=99")
+    assert fixture_dag.runs() == ["a", "b", "c"]
+
+
+def test_force_rebuilds_the_named_stage_only(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+    lucid("run", "--stage", "b", "--profile", "test", "--force")
+    assert fixture_dag.runs() == ["a", "b", "c", "b"]
+
+
+def test_seed_reruns_only_seeded_stages(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+    lucid("run", "--stage", "c", "--profile", "test", "--seed", "1")
+    assert fixture_dag.runs() == ["a", "b", "c", "b", "c"]  # a is SEEDED = False
+
+
+def test_profile_and_ablation_overlays_shape_keys(fixture_dag):
+    base = load_config("test")
+    assert base["c"]["steps"] == 4 and base["a"]["value"] == 1
+    assert load_config("test", ablations=["bigger"])["b"]["scale"] == 10.0
+    reg = Registry.discover("fixture_stages")
+    k1 = Engine(reg, Store(fixture_dag.root), base).keys
+    k2 = Engine(reg, Store(fixture_dag.root), load_config("test", ablations=["bigger"])).keys
+    assert k1["a"] == k2["a"] and k1["b"] != k2["b"] and k1["c"] != k2["c"]
+
+
+def test_key_is_stable_across_processes(fixture_dag):
+    code = (
+        "from lucid_cli.config import load_config; from lucid_cli.pipeline import Engine, Registry, Store;"
+        "print(Engine(Registry.discover('fixture_stages'), Store('x'), load_config('test')).keys['c'])"
+    )
+    keys = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() for _ in range(2)}
+    here = Engine(Registry.discover("fixture_stages"), Store("x"), load_config("test")).keys["c"]
+    assert keys == {here}
+
+
+def test_manifest_lists_correct_hashes_and_provenance(fixture_dag):
+    lucid("run", "--stage", "b", "--profile", "test")
+    m = cli_json("show", "b", "--profile", "test")
+    folder = fixture_dag.root / "b" / m["key"]
+    assert set(m["files"]) == {"scaled.json"}
+    for name, meta in m["files"].items():
+        assert meta["sha256"] == sha256_file(folder / name)
+        assert meta["size"] == (folder / name).stat().st_size
+    assert m["inputs"]["config"] == {"b": {"scale": 2.0}}
+    assert m["inputs"]["depends"]["a"] == (fixture_dag.root / "refs" / "test" / "a").read_text().strip()
+    for field in ("git_commit", "package_version", "host", "wall_time_s", "created", "metrics"):
+        assert field in m
+    assert (fixture_dag.root / "refs" / "test" / "b").read_text().strip() == m["key"]
+
+
+def test_unknown_stage_and_bad_config_are_one_clear_line(fixture_dag, tmp_path, monkeypatch):
+    res = lucid("run", "--stage", "bb", "--profile", "test", code=2)
+    assert "unknown stage 'bb'" in res.output and "did you mean b?" in res.output
+    res = lucid("run", "--profile", "test", "--set", "b.scael=3", code=2)
+    assert "unknown config key b.scael" in res.output and "did you mean b.scale" in res.output
+    res = lucid("run", "--profile", "test", "--set", "a.value=abc", code=2)
+    assert "a.value expects int, got str 'abc'" in res.output
+    res = lucid("run", "--profile", "nope", code=2)
+    assert "unknown profile 'nope'" in res.output
+    cfgs = tmp_path / "cfgs"
+    (cfgs / "profiles").mkdir(parents=True)
+    (cfgs / "base.yaml").write_text("a:\n  value: 1\n  fail: [oops\n")
+    (cfgs / "profiles" / "test.yaml").write_text("")
+    monkeypatch.setenv("LUCID_CONFIGS", str(cfgs))
+    res = lucid("status", "--profile", "test", code=2)
+    assert "malformed YAML at" in res.output and "base.yaml:" in res.output
+
+
+def test_int_override_widens_to_float(fixture_dag):
+    assert load_config("test", overrides=["b.scale=3"])["b"]["scale"] == 3.0
+    assert load_config("test", overrides=["b.scale=3e-5"])["b"]["scale"] == 3e-5
+
+
+def test_stage_failing_half_way_leaves_no_artifact_and_retries(fixture_dag):
+    res = lucid("run", "--stage", "c", "--profile", "test", "--set", "a.fail=true", code=2)
+    assert "stage a failed" in res.output and "a.fail is set" in res.output
+    assert Store(fixture_dag.root).keys("a") == []
+    assert not list((fixture_dag.root / "a").glob(".tmp-*"))
+    lucid("run", "--stage", "c", "--profile", "test")
+    assert fixture_dag.runs() == ["a", "a", "b", "c"]
+
+
+def _spawn(*args):
+    return subprocess.Popen([sys.executable, "-m", "lucid_cli.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _wait_for(pred, timeout=60.0):
+    t0 = time.time()
+    while not pred():
+        assert time.time() - t0 < timeout, "timed out"
+        time.sleep(0.05)
+
+
+def test_killed_write_leaves_no_half_artifact(fixture_dag):
+    p = _spawn("run", "--stage", "a", "--profile", "test", "--set", "a.sleep=60")
+    _wait_for(lambda: list((fixture_dag.root / "a").glob(".tmp-*/part1.txt")))
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    store = Store(fixture_dag.root)
+    assert store.keys("a") == []
+    leftovers = store.garbage()
+    assert len(leftovers) == 1 and leftovers[0].name.startswith(".tmp-")
+    lucid("run", "--stage", "a", "--profile", "test")  # another key (a.sleep is hashed) builds fine
+    lucid("clean")
+    assert not list((fixture_dag.root / "a").glob(".tmp-*"))
+    assert len(store.keys("a")) == 1
+
+
+def test_corrupt_artifact_is_named_and_refused(fixture_dag):
+    lucid("run", "--stage", "b", "--profile", "test")
+    m = cli_json("show", "a", "--profile", "test")
+    target = fixture_dag.root / "a" / m["key"] / "value.json"
+    target.write_text(target.read_text().replace("1", "2"))  # same size, different content
+    res = lucid("verify", code=1)
+    assert f"a/{m['key'][:12]}" in res.output and "value.json content differs" in res.output
+    target.write_text("{}")  # truncated: even the cheap size check refuses it
+    res = lucid("run", "--stage", "b", "--profile", "test", code=2)
+    assert "is corrupt" in res.output and "value.json" in res.output and "--force" in res.output
+    lucid("run", "--stage", "a", "--profile", "test", "--force")
+    lucid("verify")
+
+
+def test_two_racing_runs_build_once(fixture_dag):
+    procs = [_spawn("run", "--stage", "a", "--profile", "test", "--set", "a.sleep=3.0") for _ in range(2)]
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    assert fixture_dag.runs() == ["a"]
+    assert sum("another run is building it" in o for o in outs) == 1
+
+
+def test_work_dir_checkpoint_is_resumed(fixture_dag):
+    lucid("run", "--stage", "b", "--profile", "test")
+    key_c = states()["c"]["key"]
+    work = fixture_dag.root / "c" / f".work-{key_c}"
+    work.mkdir(parents=True)
+    (work / "step.json").write_text(json.dumps({"step": 2}))
+    lucid("run", "--stage", "c", "--profile", "test")
+    assert cli_json("show", "c", "--profile", "test")["metrics"]["resumed_from"] == 2
+    assert not work.exists()  # checkpoints go once the artifact is committed
+
+
+def test_not_built_stage_fails_clearly_and_shows_in_status(fixture_dag):
+    res = lucid("run", "--profile", "test", code=2)
+    assert "stage d is not built yet" in res.output
+    assert fixture_dag.runs() == ["a", "b", "c"]  # everything before it was built
+    s = states()
+    assert s["d"]["state"] == "not built" and s["c"]["state"] == "cached"
+
+
+def test_clean_keeps_referenced_artifacts(fixture_dag):
+    lucid("run", "--stage", "b", "--profile", "test")
+    lucid("run", "--stage", "b", "--profile", "test", "--set", "b.scale=5.0")
+    store = Store(fixture_dag.root)
+    assert len(store.keys("b")) == 2
+    assert "would remove" in lucid("clean", "--dry-run").output and len(store.keys("b")) == 2
+    lucid("clean")
+    assert store.keys("b") == [store.get_ref("test", "b")]
+
+
+def test_bench_pipeline_json(fixture_dag):
+    out = cli_json("bench", "pipeline", "--profile", "test", "--repeats", "1")
+    ops = {r["operation"]: r for r in out["results"]}
+    assert set(ops) == {"status", "cached run"} and out["stages"] == 4
+    assert all(r["best_ms"] > 0 for r in ops.values())
