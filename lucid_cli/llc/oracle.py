@@ -1,0 +1,70 @@
+"""The oracle psi(s^L, g): which of the five skills the current interaction phase calls for.
+
+One geometric rule over the active object, shared by LLC training (the skill c of Eq. 3), the
+prefill labels and the HLC's behaviour-cloning warm start. Thresholds follow TokenHSI/HumanVLA
+(algorithms.md: "near" 0.5-0.7 m, "lifted" > 0.1-0.2 m above rest, "at target" 0.3 m in xy).
+
+Phases, checked from the last to the first so a later phase wins:
+
+    placed and root within `transit_clear` of the placed object -> transit   (4)
+    placed and farther                                          -> locomotion (0) (heading on)
+    object within `target_xy` of its goal (xy)                  -> release   (3)
+    object lifted > `lift` above rest and hands within `hold`   -> transport (2)
+    root within `near` of the object (xy)                       -> fetch     (1)
+    otherwise                                                   -> locomotion (0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+
+from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
+
+
+@dataclass(frozen=True)
+class OracleThresholds:
+    near: float = 0.6  # m, root-object xy distance for "near" (TokenHSI/HumanVLA 0.5-0.7)
+    lift: float = 0.1  # m, object centre height above its rest height for "lifted" (0.1-0.2)
+    hold: float = 0.5  # m, mean-hand to object-centre distance for "held" (box half-size + reach)
+    target_xy: float = 0.3  # m, object-goal xy distance for "at target" (HumanVLA)
+    transit_clear: float = 1.0  # m, after placing: transit until the root is this far from the object
+
+    @classmethod
+    def from_config(cls, cfg: dict | None) -> "OracleThresholds":
+        return cls(**(cfg or {}))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def oracle_skill(
+    root_pos: torch.Tensor,
+    hands_pos: torch.Tensor,
+    object_pos: torch.Tensor,
+    object_rest_z: torch.Tensor,
+    goal_pos: torch.Tensor,
+    placed: torch.Tensor,
+    thresholds: OracleThresholds = OracleThresholds(),
+) -> torch.Tensor:
+    """Skill index (B,) long in 0..4 for a batch of states, world frame, metres.
+
+    root_pos (B, 3); hands_pos (B, 2, 3) (left, right) or (B, 3) already averaged;
+    object_pos (B, 3) centre of the active object; object_rest_z (B,) its centre height when
+    resting where it started; goal_pos (B, 3); placed (B,) bool, the active object is placed.
+    """
+    hands = hands_pos.mean(dim=-2) if hands_pos.dim() == 3 else hands_pos
+    root_obj_xy = (root_pos[:, :2] - object_pos[:, :2]).norm(dim=-1)
+    lifted = (object_pos[:, 2] - object_rest_z) > thresholds.lift
+    held = (hands - object_pos).norm(dim=-1) < thresholds.hold
+    at_target = (object_pos[:, :2] - goal_pos[:, :2]).norm(dim=-1) < thresholds.target_xy
+    placed = placed.bool()
+
+    skill = torch.full(root_pos.shape[:1], LOCOMOTION, dtype=torch.long, device=root_pos.device)
+    skill[root_obj_xy < thresholds.near] = FETCH
+    skill[lifted & held] = TRANSPORT
+    skill[at_target] = RELEASE
+    skill[placed] = LOCOMOTION
+    skill[placed & (root_obj_xy < thresholds.transit_clear)] = TRANSIT
+    return skill
