@@ -94,7 +94,7 @@ def build_scene(n_boxes: int, n_furniture: int, *, timestep: float = 1.0 / 120.0
         body.add_geom(name=f"box{i}", type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                       mass=1.0, contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY, condim=3,
                       friction=[1.0, 0.005, 0.0001], solref=[0.015, 1],
-                      solimp=[0.9, 0.99, 0.003], rgba=[0.8, 0.5, 0.2, 1])
+                      solimp=[0.9, 0.99, 0.003, 0.5, 2], rgba=[0.8, 0.5, 0.2, 1])
     for j in range(n_furniture):
         body = world.add_body(name=f"furniture{j}", mocap=True,
                               pos=[PARK_XY + 10 * j, -PARK_XY, PARK_Z])

@@ -1,0 +1,149 @@
+"""Batched rotation utilities (numpy). Quaternions are (w, x, y, z), MuJoCo's convention.
+
+Every function broadcasts over leading dimensions. The heading frame is the world frame
+rotated about z by the root's yaw (heading = atan2 of the root x-axis projected on the floor,
+as in ASE/AMP); "removing the heading" left-multiplies by the inverse yaw rotation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lucid_cli.sim import humanoid as H
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b of wxyz quaternions."""
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw], axis=-1)
+
+
+def quat_conj(q: np.ndarray) -> np.ndarray:
+    """Conjugate (= inverse for unit quaternions), wxyz."""
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) by unit wxyz quaternions q (..., 4)."""
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v by the inverse of unit wxyz quaternions q."""
+    return quat_rotate(quat_conj(q), v)
+
+
+def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """wxyz quaternion of a rotation by angle (...) about unit axis (..., 3) or (3,)."""
+    half = 0.5 * np.asarray(angle)[..., None]
+    return np.concatenate([np.cos(half), np.sin(half) * np.asarray(axis)], axis=-1)
+
+
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of unit wxyz quaternions."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], axis=-2)
+
+
+def heading(q: np.ndarray) -> np.ndarray:
+    """Yaw (radians) of wxyz quaternions: atan2 of the rotated x-axis projected on the floor."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    # rotated x axis = first column of the rotation matrix
+    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+
+
+def yaw_quat(yaw: np.ndarray) -> np.ndarray:
+    """wxyz quaternion of a rotation by yaw about +z."""
+    half = 0.5 * np.asarray(yaw)
+    zero = np.zeros_like(half)
+    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+
+
+def remove_heading(q: np.ndarray, yaw: np.ndarray | None = None) -> np.ndarray:
+    """The rotation q expressed in its heading frame: yaw_quat(-heading) * q (wxyz)."""
+    yaw = heading(q) if yaw is None else yaw
+    return quat_mul(yaw_quat(-yaw), q)
+
+
+def rotate_z(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) about z by the angle with cos/sin (broadcast to v[..., 0])."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    rx, ry = cos * x - sin * y, sin * x + cos * y
+    return np.stack([rx, ry, np.broadcast_to(z, rx.shape)], axis=-1)
+
+
+def to_heading_frame(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """World vectors v (..., 3) in the heading frame of yaw (broadcast to v[..., 0]): rotate
+    by -yaw. For v (n, k, 3) pass yaw[:, None]."""
+    return rotate_z(v, np.cos(yaw), -np.sin(yaw))
+
+
+def tan_norm(q: np.ndarray) -> np.ndarray:
+    """6-D 'tan-norm' of wxyz quaternions: the rotated x and z axes, concatenated (ASE)."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    tan = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], -1)
+    nrm = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
+    return np.concatenate([tan, nrm], axis=-1)
+
+
+_AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
+_HINGE_AXES = np.stack([_AXES[h[-1]] if h[-2] == "_" and h[-1] in "xyz" else _AXES["y"]
+                        for h in H.HINGE_NAMES])  # elbows and knees turn about y
+
+
+def joint_rotations(hinges: np.ndarray) -> np.ndarray:
+    """(..., 12, 4) wxyz local rotations of the 12 joints from the 28 hinge angles.
+
+    Exact for our model: a 3-hinge joint is three sequential hinges, so its rotation is the
+    product of the axis rotations in declaration order, Rx(a) Ry(b) Rz(c), as mj_kinematics
+    composes them; a 1-hinge joint is its single axis rotation.
+    """
+    per_hinge = quat_from_axis_angle(_HINGE_AXES, hinges)  # (..., 28, 4)
+    out = []
+    for start, count in H.JOINT_SLICES:
+        q = per_hinge[..., start, :]
+        for k in range(1, count):
+            q = quat_mul(q, per_hinge[..., start + k, :])
+        out.append(q)
+    return np.stack(out, axis=-2)
+
+
+class _FK:
+    """A humanoid-only MjModel/MjData for forward kinematics of kinematic states."""
+
+    model = None
+    data = None
+
+
+def forward_kinematics(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body positions (N, 15, 3) and wxyz orientations (N, 15, 4) of humanoid qpos (N, 35).
+
+    Runs mj_kinematics on the humanoid MJCF (no floor or objects), so clips and simulated
+    states share one definition of the skeleton.
+    """
+    import mujoco
+
+    if _FK.model is None:
+        _FK.model = H.humanoid_spec().compile()
+        _FK.data = mujoco.MjData(_FK.model)
+    m, d = _FK.model, _FK.data
+    qpos = np.atleast_2d(np.asarray(qpos, dtype=np.float64))
+    xpos = np.empty((len(qpos), H.NUM_BODIES, 3))
+    xquat = np.empty((len(qpos), H.NUM_BODIES, 4))
+    for i, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        xpos[i] = d.xpos[1:]
+        xquat[i] = d.xquat[1:]
+    return xpos, xquat
