@@ -85,6 +85,7 @@ llc:
     entropy_coef: 0.0
     bound_loss_coef: 10.0
     max_grad_norm: 1.0e+6     # effectively no clipping (ASE); rsl-rl needs a float
+    save_interval: 10         # iterations between checkpoints in the stage's work dir (resume points)
   amp:
     style_weight: 0.5         # reward mix: 0.5 task + 0.5 style (TokenHSI)
     task_weight: 0.5

@@ -1,0 +1,285 @@
+"""AMP-PPO: rsl-rl's PPO with an adversarial style reward, selected by
+`algorithm.class_name: "lucid_cli.llc.amp_ppo:AMPPPO"`.
+
+Kept from rsl-rl: the runner, rollout storage, GAE, time-out bootstrapping and logging.
+Added here:
+- process_env_step: r = task_weight * r_task + style_weight * r_D(amp_obs) (+ the ASE encoder
+  reward for the unstructured latent), using `extras["amp_obs"]` of the step (computed by the
+  env before auto-reset), with a finiteness guard on observations, rewards and AMP features;
+- update: the PPO loss plus the action bound loss (ASE: weight 10 on means outside [-1, 1]) and,
+  for the unstructured latent, ASE's diversity loss; the discriminator (and ASE encoder) trained
+  on the same minibatch schedule against demo windows and a replay of older policy windows;
+- save/load of the discriminator and its optimiser with every checkpoint.
+Learning-rate schedule is constant (ASE); the multi-GPU, RND and symmetry paths are not used.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+from rsl_rl.algorithms import PPO
+from tensordict import TensorDict
+
+from lucid_cli.errors import LucidError
+from lucid_cli.llc.discriminator import Discriminator, ReplayBuffer
+from lucid_cli.llc.latent import hypersphere_latent
+from lucid_cli.llc.models import LATENT_GROUP
+
+DemoSampler = Callable[[int], torch.Tensor]
+
+
+class NonFiniteError(LucidError):
+    """A NaN or inf in a loss term or an observation; carries the term and the iteration."""
+
+    def __init__(self, term: str, iteration: int) -> None:
+        self.term, self.iteration = term, iteration
+        super().__init__(f"NaN/inf in {term} at iteration {iteration}")
+
+
+def bound_loss(mu: torch.Tensor, bound: float = 1.0) -> torch.Tensor:
+    """ASE's action bound loss: squared excess of the action means beyond [-bound, bound]."""
+    excess = F.relu(mu - bound).pow(2) + F.relu(-bound - mu).pow(2)
+    return excess.sum(dim=-1).mean()
+
+
+def diversity_loss(mu: torch.Tensor, mu_other: torch.Tensor, z: torch.Tensor, z_other: torch.Tensor) -> torch.Tensor:
+    """ASE: (1 - a_diff / (z_diff + 1e-5))^2 with clipped action means under z and z'."""
+    a_diff = (mu.clamp(-1, 1) - mu_other.clamp(-1, 1)).pow(2).mean(dim=-1)
+    z_diff = 0.5 - 0.5 * (z * z_other).sum(dim=-1)
+    return (1.0 - a_diff / (z_diff + 1e-5)).pow(2).mean()
+
+
+class AMPPPO(PPO):
+    def __init__(
+        self,
+        actor,
+        critic,
+        storage,
+        amp_obs_dim: int,
+        disc_hidden: list[int] | tuple[int, ...] = (1024, 512),
+        style_weight: float = 0.5,
+        task_weight: float = 0.5,
+        reward_scale: float = 2.0,
+        grad_penalty: float = 5.0,
+        logit_reg: float = 0.01,
+        weight_decay: float = 1.0e-4,
+        replay_size: int = 200_000,
+        replay_keep_prob: float = 0.01,
+        demo_batch: int = 4096,
+        disc_learning_rate: float | None = None,
+        bound_loss_coef: float = 10.0,
+        latent_kind: str = "structured",
+        encoder_weight: float = 5.0,
+        encoder_reward_weight: float = 0.5,
+        diversity_weight: float = 0.01,
+        seed: int = 0,
+        **ppo_kwargs,
+    ) -> None:
+        ppo_kwargs.setdefault("schedule", "fixed")
+        if ppo_kwargs["schedule"] != "fixed":
+            raise ValueError("AMPPPO uses a constant learning rate (ASE); set algorithm.schedule to 'fixed'")
+        super().__init__(actor, critic, storage, **ppo_kwargs)
+        self.unstructured = latent_kind == "unstructured"
+        self.style_weight, self.task_weight, self.reward_scale = style_weight, task_weight, reward_scale
+        self.grad_penalty, self.logit_reg, self.weight_decay = grad_penalty, logit_reg, weight_decay
+        self.demo_batch, self.bound_loss_coef = int(demo_batch), bound_loss_coef
+        self.encoder_weight, self.encoder_reward_weight = encoder_weight, encoder_reward_weight
+        self.diversity_weight = diversity_weight
+        latent_dim = getattr(actor, "latent_dim", 0)
+        self.discriminator = Discriminator(
+            amp_obs_dim, list(disc_hidden), encoder_dim=latent_dim if self.unstructured else 0
+        ).to(self.device)
+        self.disc_optimizer = torch.optim.Adam(
+            self.discriminator.parameters(), lr=disc_learning_rate or self.learning_rate
+        )
+        self.replay = ReplayBuffer(replay_size, amp_obs_dim, replay_keep_prob, seed=seed, device=self.device)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed + 1)
+        # One AMP window per stored transition, allocated outside inference mode so it can train.
+        self.amp_rollout = torch.zeros(
+            storage.num_transitions_per_env, storage.num_envs, amp_obs_dim, device=self.device
+        )
+        self.demo_sampler: DemoSampler | None = None
+        self.iteration = 0
+        self._step_stats: dict[str, float] = {}
+        self._reset_step_stats()
+
+    # --- wiring -------------------------------------------------------------------------
+    def attach_demo(self, sampler: DemoSampler) -> None:
+        """Where demo windows come from: `sampler(n) -> (n, amp_obs_dim)` reference windows."""
+        self.demo_sampler = sampler
+
+    def _demo(self, n: int) -> torch.Tensor:
+        if self.demo_sampler is None:
+            raise RuntimeError("AMPPPO has no demo source; call attach_demo(sampler) before training")
+        return self.demo_sampler(n).to(self.device, torch.float32)
+
+    def _check(self, term: str, value: torch.Tensor) -> None:
+        if not torch.isfinite(value).all():
+            raise NonFiniteError(term, self.iteration)
+
+    def _reset_step_stats(self) -> None:
+        self._step_stats = {"task": 0.0, "style": 0.0, "encoder": 0.0, "steps": 0}
+
+    # --- rollout ------------------------------------------------------------------------
+    def process_env_step(self, obs: TensorDict, rewards: torch.Tensor, dones: torch.Tensor, extras: dict) -> None:
+        for key, value in obs.items():
+            self._check(f"observation group '{key}'", value)
+        self._check("task reward", rewards)
+        if "amp_obs" not in extras:
+            raise KeyError("the env's extras carry no 'amp_obs' (AMP-PPO needs the per-step AMP window)")
+        amp = extras["amp_obs"].to(self.device, torch.float32)
+        self._check("extras['amp_obs']", amp)
+        self.amp_rollout[self.storage.step].copy_(amp)
+
+        task = rewards.to(self.device).float()
+        style = self.discriminator.style_reward(amp, self.reward_scale)
+        total = self.task_weight * task + self.style_weight * style
+        if self.unstructured:
+            q = self.discriminator.encode(amp)
+            encoder_reward = torch.clamp((q * self.transition.observations[LATENT_GROUP]).sum(-1), min=0.0)
+            total = total + self.encoder_reward_weight * encoder_reward
+            self._step_stats["encoder"] += encoder_reward.mean().item()
+        self._step_stats["task"] += task.mean().item()
+        self._step_stats["style"] += style.mean().item()
+        self._step_stats["steps"] += 1
+
+        self.transition.rewards = total.clone()
+        self.transition.dones = dones
+        if "time_outs" in extras:
+            # Bootstrap time-outs (not falls) with the value estimate, as rsl-rl's PPO does.
+            self.transition.rewards += self.gamma * torch.squeeze(
+                self.transition.values * extras["time_outs"].unsqueeze(1).to(self.device), 1
+            )
+        self.storage.add_transition(self.transition)
+        self.transition.clear()
+        self.actor.reset(dones)
+        self.critic.reset(dones)
+
+    # --- learning -----------------------------------------------------------------------
+    def update(self) -> dict[str, float]:
+        n_updates = self.num_learning_epochs * self.num_mini_batches
+        amp_policy = self.amp_rollout.flatten(0, 1)
+        n_samples = amp_policy.shape[0]
+        disc_batch = max(1, min(self.demo_batch, n_samples // self.num_mini_batches))
+        latents = self.storage.observations[LATENT_GROUP].flatten(0, 1) if self.unstructured else None
+
+        # Normalisation statistics from this rollout and a demo sample of the same size.
+        self.discriminator.update_normalization(torch.cat([amp_policy, self._demo(min(n_samples, 4 * disc_batch))]))
+
+        sums: dict[str, float] = {}
+
+        def add(name: str, value: torch.Tensor) -> None:
+            sums[name] = sums.get(name, 0.0) + float(value.detach())
+
+        generator = self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
+        for batch in generator:
+            # PPO terms, recomputed under the current parameters.
+            self.actor(batch.observations, stochastic_output=True)
+            log_prob = self.actor.get_output_log_prob(batch.actions)
+            mu = self.actor.output_mean
+            entropy = self.actor.output_entropy
+            values = self.critic(batch.observations)
+            advantages = torch.squeeze(batch.advantages)
+            if self.normalize_advantage_per_mini_batch:
+                advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+            ratio = torch.exp(log_prob - torch.squeeze(batch.old_actions_log_prob))
+            surrogate = torch.max(
+                -advantages * ratio, -advantages * torch.clamp(ratio, 1.0 - self.clip_param, 1.0 + self.clip_param)
+            ).mean()
+            if self.use_clipped_value_loss:
+                clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+                value_loss = torch.max((values - batch.returns).pow(2), (clipped - batch.returns).pow(2)).mean()
+            else:
+                value_loss = (batch.returns - values).pow(2).mean()
+            b_loss = bound_loss(mu)
+            loss = (
+                surrogate
+                + self.value_loss_coef * value_loss
+                - self.entropy_coef * entropy.mean()
+                + self.bound_loss_coef * b_loss
+            )
+            terms = {"surrogate": surrogate, "value": value_loss, "bound": b_loss, "entropy": entropy.mean()}
+            if self.unstructured and self.diversity_weight > 0:
+                z = batch.observations[LATENT_GROUP]
+                z_other = hypersphere_latent(z.shape[0], z.shape[1], self.generator, self.device)
+                other = batch.observations.clone()
+                other[LATENT_GROUP] = z_other
+                mu_other = self.actor(other)
+                div = diversity_loss(mu, mu_other, z, z_other)
+                loss = loss + self.diversity_weight * div
+                terms["diversity"] = div
+
+            # Discriminator terms: a slice of this rollout plus replayed older windows vs demo.
+            idx = torch.randint(0, n_samples, (disc_batch,), generator=self.generator, device=self.device)
+            policy_windows = amp_policy[idx]
+            if self.replay.size > 0:
+                policy_windows = torch.cat([policy_windows, self.replay.sample(disc_batch)])
+            disc_loss, disc_terms = self.discriminator.loss(
+                self._demo(disc_batch), policy_windows, self.grad_penalty, self.logit_reg, self.weight_decay
+            )
+            if self.unstructured:
+                q = self.discriminator.encode(amp_policy[idx])
+                enc = -(q * latents[idx]).sum(-1).mean()
+                disc_loss = disc_loss + self.encoder_weight * enc
+                terms["encoder"] = enc
+            terms["disc_total"] = disc_loss
+            for name, value in {**terms, **disc_terms}.items():
+                self._check(f"loss term '{name}'", value)
+
+            self.optimizer.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+            nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            self.disc_optimizer.zero_grad()
+            disc_loss.backward()
+            self.disc_optimizer.step()
+            for name, value in {**terms, **disc_terms}.items():
+                add(name, value)
+
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        self.replay.insert(amp_policy)
+        self.storage.clear()
+
+        out = {name: value / n_updates for name, value in sums.items()}
+        steps = max(1, self._step_stats["steps"])
+        # Names with a "/" are written to TensorBoard under that name (see train.StageLogger).
+        out["Reward/task"] = self._step_stats["task"] / steps
+        out["Reward/style"] = self._step_stats["style"] / steps
+        if self.unstructured:
+            out["Reward/encoder"] = self._step_stats["encoder"] / steps
+        out["Disc/acc_demo"] = out.pop("disc_acc_demo")
+        out["Disc/acc_policy"] = out.pop("disc_acc_policy")
+        self._reset_step_stats()
+        self.iteration += 1
+        return out
+
+    # --- modes and checkpoints ----------------------------------------------------------
+    def train_mode(self) -> None:
+        super().train_mode()
+        self.discriminator.train()
+
+    def eval_mode(self) -> None:
+        super().eval_mode()
+        self.discriminator.eval()
+
+    def save(self) -> dict:
+        saved = super().save()
+        saved["discriminator_state_dict"] = self.discriminator.state_dict()
+        saved["disc_optimizer_state_dict"] = self.disc_optimizer.state_dict()
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        if load_cfg is None:
+            load_cfg = {"actor": True, "critic": True, "optimizer": True, "iteration": True, "discriminator": True}
+        result = super().load(loaded_dict, load_cfg, strict)
+        if load_cfg.get("discriminator") and "discriminator_state_dict" in loaded_dict:
+            self.discriminator.load_state_dict(loaded_dict["discriminator_state_dict"], strict=strict)
+            if load_cfg.get("optimizer"):
+                self.disc_optimizer.load_state_dict(loaded_dict["disc_optimizer_state_dict"])
+        return result

@@ -1,0 +1,94 @@
+"""Per-skill success and fall rate from the oracle's view of training rollouts.
+
+A *segment* is a maximal run of steps in one env with the same oracle skill. When it ends
+(skill change, fall, time-out) it counts as a success if the skill's goal was met during it
+(issue 5's definitions):
+
+    locomotion  the root came within 0.5 m (xy) of the object
+    fetch       the object rose more than 0.1 m above its rest height
+    transport   the object came within 0.3 m (xy) of its goal
+    release     the object rested within 0.2 m (xy) of its goal (and within 5 cm of its height)
+    transit     the root gained 1 m of xy distance from the object since the segment began
+"""
+
+from __future__ import annotations
+
+import torch
+
+from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, SKILLS, TRANSIT, TRANSPORT
+from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
+
+REACH_M, LIFT_M, TRANSPORT_M, RELEASE_M, RELEASE_DZ_M, TRANSIT_GAIN_M = 0.5, 0.1, 0.3, 0.2, 0.05, 1.0
+
+
+def _goal_met(state: dict[str, torch.Tensor], start_dist: torch.Tensor) -> torch.Tensor:
+    """(B, 5) bool: would a segment of each skill count as done in this state."""
+    root, obj, goal = state["root_pos"], state["object_pos"], state["goal_pos"]
+    root_obj = (root[:, :2] - obj[:, :2]).norm(dim=-1)
+    obj_goal = (obj[:, :2] - goal[:, :2]).norm(dim=-1)
+    met = torch.zeros(root.shape[0], len(SKILLS), dtype=torch.bool, device=root.device)
+    met[:, LOCOMOTION] = root_obj < REACH_M
+    met[:, FETCH] = (obj[:, 2] - state["object_rest_z"]) > LIFT_M
+    met[:, TRANSPORT] = obj_goal < TRANSPORT_M
+    met[:, RELEASE] = (obj_goal < RELEASE_M) & ((obj[:, 2] - goal[:, 2]).abs() < RELEASE_DZ_M)
+    met[:, TRANSIT] = (root_obj - start_dist) > TRANSIT_GAIN_M
+    return met
+
+
+class SkillTracker:
+    def __init__(self, num_envs: int, thresholds: OracleThresholds = OracleThresholds(), device="cpu") -> None:
+        self.thresholds = thresholds
+        self.skill = torch.full((num_envs,), -1, dtype=torch.long, device=device)
+        self.met = torch.zeros(num_envs, dtype=torch.bool, device=device)
+        self.start_dist = torch.zeros(num_envs, device=device)
+        self.clear_counts()
+
+    def clear_counts(self) -> None:
+        self.segments = torch.zeros(len(SKILLS), dtype=torch.long)
+        self.successes = torch.zeros(len(SKILLS), dtype=torch.long)
+        self.episodes = 0
+        self.falls = 0
+
+    def _close(self, ids: torch.Tensor) -> None:
+        ids = ids[self.skill[ids] >= 0]
+        if ids.numel() == 0:
+            return
+        self.segments += torch.bincount(self.skill[ids].cpu(), minlength=len(SKILLS))
+        self.successes += torch.bincount(self.skill[ids][self.met[ids]].cpu(), minlength=len(SKILLS))
+        self.skill[ids] = -1
+
+    def observe(self, state: dict[str, torch.Tensor]) -> None:
+        """Feed the state of every env before its step's action (after resets)."""
+        skill = oracle_skill(**state, thresholds=self.thresholds)
+        root_obj = (state["root_pos"][:, :2] - state["object_pos"][:, :2]).norm(dim=-1)
+        changed = (skill != self.skill).nonzero(as_tuple=False).squeeze(-1)
+        self._close(changed)
+        self.skill[changed] = skill[changed]
+        self.met[changed] = False
+        self.start_dist[changed] = root_obj[changed]
+        met = _goal_met(state, self.start_dist)
+        self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1)
+
+    def episode_end(self, dones: torch.Tensor, time_outs: torch.Tensor, terminal_state: dict | None = None) -> None:
+        """Close the segments of envs that ended this step; a non-time-out end is a fall."""
+        ids = dones.bool().nonzero(as_tuple=False).squeeze(-1)
+        if ids.numel() == 0:
+            return
+        if terminal_state is not None:
+            met = _goal_met(terminal_state, self.start_dist)
+            self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1) & dones.bool()
+        self.episodes += int(ids.numel())
+        self.falls += int((dones.bool() & ~time_outs.bool()).sum())
+        self._close(ids)
+
+    def summary(self) -> dict:
+        success = {
+            name: (float(self.successes[i]) / float(self.segments[i]) if self.segments[i] > 0 else None)
+            for i, name in enumerate(SKILLS)
+        }
+        return {
+            "skill_success": success,
+            "skill_segments": {name: int(self.segments[i]) for i, name in enumerate(SKILLS)},
+            "fall_rate": (self.falls / self.episodes) if self.episodes else None,
+            "episodes": self.episodes,
+        }

@@ -1,0 +1,52 @@
+"""Actor/critic model for rsl-rl that keeps the skill latent z out of input normalisation.
+
+rsl-rl's MLPModel normalises the whole concatenated input; ASE never normalises z (it lies on
+the unit sphere and its anchors must stay exact). This subclass normalises the other groups and
+appends the latent groups raw. Input layout: [normalised non-latent groups..., raw latent groups...].
+"""
+
+from __future__ import annotations
+
+import torch
+from rsl_rl.models import MLPModel
+from rsl_rl.modules import EmpiricalNormalization
+from tensordict import TensorDict
+
+LATENT_GROUP = "latent"
+
+
+class LatentMLPModel(MLPModel):
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        latent_groups: tuple[str, ...] | list[str] = (LATENT_GROUP,),
+        **kwargs,
+    ) -> None:
+        super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
+        self.latent_groups = [g for g in self.obs_groups if g in latent_groups]
+        self.state_groups = [g for g in self.obs_groups if g not in latent_groups]
+        if not self.state_groups:
+            raise ValueError(f"obs set {obs_set!r} has only latent groups; it needs at least one state group")
+        self.state_dim = sum(obs[g].shape[-1] for g in self.state_groups)
+        self.latent_dim = sum(obs[g].shape[-1] for g in self.latent_groups)
+        if self.obs_normalization:
+            self.obs_normalizer = EmpiricalNormalization(self.state_dim)
+
+    def _state(self, obs: TensorDict) -> torch.Tensor:
+        return torch.cat([obs[g] for g in self.state_groups], dim=-1)
+
+    def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
+        parts = [self.obs_normalizer(self._state(obs))] + [obs[g] for g in self.latent_groups]
+        return torch.cat(parts, dim=-1)
+
+    def update_normalization(self, obs: TensorDict) -> None:
+        if self.obs_normalization:
+            self.obs_normalizer.update(self._state(obs))
+
+    def forward_split(self, state: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        """Deterministic output for pre-concatenated state (raw) and latent tensors (export path)."""
+        out = self.mlp(torch.cat([self.obs_normalizer(state), latent], dim=-1))
+        return self.distribution.deterministic_output(out) if self.distribution is not None else out

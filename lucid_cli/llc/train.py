@@ -1,0 +1,425 @@
+"""One curriculum stage of LLC training on rsl-rl's OnPolicyRunner with AMP-PPO.
+
+`train_stage` builds the runner from the `llc` config, resumes from the newest good checkpoint
+in `work_dir` (same iteration count continues) or warm-starts from the previous stage's policy,
+trains, and writes into `out_dir`:
+
+    policy.pt           the final checkpoint (actor, critic, discriminator, optimisers) + `meta`
+    history.json        per-iteration task/style reward, discriminator accuracy, skill success
+    learning_curve.png  task and style reward per iteration
+    tb/                 the TensorBoard event files
+
+A NaN/inf in a loss or observation stops training with a LucidError naming the term and the
+iteration; the last good checkpoint stays in `work_dir` and a rerun resumes from it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import re
+import shutil
+import time
+from pathlib import Path
+from typing import Callable, Iterator
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+import torch
+from rsl_rl.env import VecEnv
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
+
+from lucid_cli.errors import LucidError
+from lucid_cli.llc.amp_ppo import NonFiniteError
+from lucid_cli.llc.latent import SKILLS
+from lucid_cli.llc.metrics import SkillTracker
+from lucid_cli.llc.oracle import OracleThresholds
+
+STAGE_KEYS = {"llc_carry": "carry", "llc_rearrange": "rearrange", "llc_chain": "chain"}
+DemoSource = Callable[[int], torch.Tensor] | torch.Tensor
+Progress = Callable[[int, str], contextlib.AbstractContextManager]
+CHECKPOINT_RE = re.compile(r"model_(\d+)\.pt$")
+KEEP_CHECKPOINTS = 3
+
+
+# --- config -> rsl-rl train_cfg -------------------------------------------------------------
+def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "critic") -> dict:
+    """The rsl-rl runner config for the `llc` config section."""
+    ppo, amp, pol, lat = llc["ppo"], llc["amp"], llc["policy"], llc["latent"]
+    model = {"class_name": "lucid_cli.llc.models:LatentMLPModel", "activation": "relu", "obs_normalization": True}
+    return {
+        "num_steps_per_env": int(ppo["num_steps_per_env"]),
+        "save_interval": int(ppo.get("save_interval", 10)),
+        "check_for_nan": False,  # AMPPPO checks NaN *and* inf and names the term
+        "obs_groups": {"actor": ["policy", "latent"], "critic": [critic_group, "latent"]},
+        "logger": "tensorboard",
+        "multi_gpu": None,
+        "algorithm": {
+            "class_name": "lucid_cli.llc.amp_ppo:AMPPPO",
+            "num_learning_epochs": int(ppo["num_learning_epochs"]),
+            "num_mini_batches": int(ppo["num_mini_batches"]),
+            "clip_param": float(ppo["clip_param"]),
+            "gamma": float(ppo["gamma"]),
+            "lam": float(ppo["lam"]),
+            "value_loss_coef": float(ppo["value_loss_coef"]),
+            "entropy_coef": float(ppo["entropy_coef"]),
+            "learning_rate": float(ppo["learning_rate"]),
+            "max_grad_norm": float(ppo["max_grad_norm"]),
+            "use_clipped_value_loss": False,  # ASE: no value clipping
+            "schedule": "fixed",
+            "bound_loss_coef": float(ppo["bound_loss_coef"]),
+            "amp_obs_dim": int(amp_obs_dim),
+            "disc_hidden": list(pol["disc_hidden"]),
+            "style_weight": float(amp["style_weight"]),
+            "task_weight": float(amp["task_weight"]),
+            "reward_scale": float(amp["reward_scale"]),
+            "grad_penalty": float(amp["grad_penalty"]),
+            "logit_reg": float(amp["logit_reg"]),
+            "weight_decay": float(amp["weight_decay"]),
+            "replay_size": int(amp["replay_size"]),
+            "demo_batch": int(amp["demo_batch"]),
+            "latent_kind": lat["kind"],
+            "seed": int(seed),
+        },
+        "actor": {
+            **model,
+            "hidden_dims": list(pol["actor_hidden"]),
+            "distribution_cfg": {
+                "class_name": "rsl_rl.modules:GaussianDistribution",
+                "init_std": float(pol["action_std"]),
+                "learn_std": False,  # ASE: fixed std exp(-2.9)
+            },
+        },
+        "critic": {**model, "hidden_dims": list(pol["critic_hidden"])},
+    }
+
+
+# --- env wrapper that feeds the skill tracker ------------------------------------------------
+class TrackedEnv(VecEnv):
+    """Forwards to the env and, if it exposes `skill_state()`, tracks per-skill success."""
+
+    def __init__(self, env: VecEnv, thresholds: OracleThresholds) -> None:
+        self.env = env
+        self.has_state = callable(getattr(env, "skill_state", None))
+        self.tracker = SkillTracker(env.num_envs, thresholds, device=env.device)
+        if self.has_state:
+            self.tracker.observe(env.skill_state())
+
+    num_envs = property(lambda self: self.env.num_envs)
+    num_actions = property(lambda self: self.env.num_actions)
+    device = property(lambda self: self.env.device)
+    cfg = property(lambda self: getattr(self.env, "cfg", {}))
+    max_episode_length = property(lambda self: self.env.max_episode_length)
+
+    @property
+    def episode_length_buf(self):
+        return self.env.episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value):
+        self.env.episode_length_buf = value
+
+    def get_observations(self):
+        return self.env.get_observations()
+
+    def step(self, actions):
+        obs, rewards, dones, extras = self.env.step(actions)
+        time_outs = extras.get("time_outs", torch.zeros_like(dones))
+        self.tracker.episode_end(dones, time_outs)
+        if self.has_state:
+            self.tracker.observe(self.env.skill_state())
+        return obs, rewards, dones, extras
+
+
+# --- logger and runner --------------------------------------------------------------------
+class StageLogger(Logger):
+    """rsl-rl's logger without the console dump; keys with a '/' go to TensorBoard as named,
+    each iteration is recorded in `history` and advances the progress bar."""
+
+    def __init__(self, *args, tracked: TrackedEnv, on_iteration: Callable[[dict], None], **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.tracked, self.on_iteration = tracked, on_iteration
+        self.history: list[dict] = []
+
+    def log(self, it, start_it, total_it, collect_time, learn_time, loss_dict, *args, **kwargs) -> None:
+        named = {k: v for k, v in loss_dict.items() if "/" in k}
+        plain = {k: v for k, v in loss_dict.items() if "/" not in k}
+        skills = self.tracked.tracker.summary()
+        self.tracked.tracker.clear_counts()
+        record = {
+            "iteration": int(it),
+            "samples": int((it + 1) * self.cfg["num_steps_per_env"] * self.num_envs),
+            "collect_s": float(collect_time),
+            "learn_s": float(learn_time),
+            "task_reward": named.get("Reward/task"),
+            "style_reward": named.get("Reward/style"),
+            "disc_acc_demo": named.get("Disc/acc_demo"),
+            "disc_acc_policy": named.get("Disc/acc_policy"),
+            "episode_return": (sum(self.rewbuffer) / len(self.rewbuffer)) if self.rewbuffer else None,
+            "fall_rate": skills["fall_rate"],
+            "skill_success": skills["skill_success"],
+            "skill_segments": skills["skill_segments"],
+            "losses": plain,
+        }
+        self.history.append(record)
+        if self.writer is not None:
+            for key, value in named.items():
+                self.writer.add_scalar(key, value, it)
+            for name, value in skills["skill_success"].items():
+                if value is not None:
+                    self.writer.add_scalar(f"Skill/success_{name}", value, it)
+            if skills["fall_rate"] is not None:
+                self.writer.add_scalar("Skill/fall_rate", skills["fall_rate"], it)
+        with contextlib.redirect_stdout(io.StringIO()):
+            super().log(it, start_it, total_it, collect_time, learn_time, plain, *args, **kwargs)
+        self.on_iteration(record)
+
+
+class StageRunner(OnPolicyRunner):
+    """OnPolicyRunner with atomic checkpoints that carry the iteration history."""
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        saved["infos"] = {"history": list(self.logger.history), **(infos or {})}
+        tmp = f"{path}.tmp"
+        torch.save(saved, tmp)
+        os.replace(tmp, path)  # a kill mid-write never leaves a half checkpoint under the real name
+        self._prune(Path(path).parent)
+
+    @staticmethod
+    def _prune(folder: Path) -> None:
+        ckpts = sorted(checkpoints(folder), key=lambda p: -p[0])
+        for _, path in ckpts[KEEP_CHECKPOINTS:]:
+            path.unlink(missing_ok=True)
+
+
+def checkpoints(folder: Path) -> list[tuple[int, Path]]:
+    out = []
+    for path in Path(folder).glob("model_*.pt"):
+        m = CHECKPOINT_RE.search(path.name)
+        if m:
+            out.append((int(m.group(1)), path))
+    return sorted(out)
+
+
+@contextlib.contextmanager
+def _no_progress(total: int, description: str) -> Iterator[Callable]:
+    yield lambda n=1, info="": None
+
+
+def _demo_sampler(demo_source: DemoSource, seed: int) -> Callable[[int], torch.Tensor]:
+    if callable(demo_source):
+        return demo_source
+    windows = torch.as_tensor(demo_source, dtype=torch.float32)
+    g = torch.Generator().manual_seed(seed)
+
+    def sample(n: int) -> torch.Tensor:
+        return windows[torch.randint(0, windows.shape[0], (n,), generator=g)]
+
+    return sample
+
+
+def obs_layout(env: VecEnv) -> dict:
+    """What the policy sees: group sizes and, where the env names them, per-field offsets."""
+    obs = env.get_observations()
+    groups = {k: int(v.shape[-1]) for k, v in obs.items()}
+    fields = []
+    offset = 0
+    for name, size in getattr(env, "obs_layout", None) or [("policy", groups["policy"])]:
+        fields.append({"name": name, "offset": offset, "size": int(size)})
+        offset += int(size)
+    if offset != groups["policy"]:
+        raise LucidError(
+            f"env obs_layout covers {offset} values but the policy group has {groups['policy']}; fix the env's obs_layout"
+        )
+    return {"groups": groups, "policy_fields": fields}
+
+
+# --- the stage -----------------------------------------------------------------------------
+def train_stage(
+    stage_name: str,
+    cfg: dict,
+    env_factory: Callable[[int], VecEnv],
+    demo_source: DemoSource,
+    warm_start: Path | None,
+    work_dir: Path,
+    out_dir: Path,
+    progress: Progress | None = None,
+) -> dict:
+    """Train one curriculum stage; returns the metrics for the manifest."""
+    if stage_name not in STAGE_KEYS:
+        raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
+    llc = cfg["llc"]
+    stage_cfg = llc[STAGE_KEYS[stage_name]]
+    total_iterations = int(stage_cfg["iterations"])
+    seed = int(cfg.get("seed", 0))
+    device = cfg.get("run", {}).get("device", "cpu")
+    work_dir, out_dir = Path(work_dir), Path(out_dir)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    progress = progress or _no_progress
+    started = time.time()
+
+    torch.manual_seed(seed)
+    sampler = _demo_sampler(demo_source, seed)
+    amp_obs_dim = int(sampler(1).shape[-1])
+    env = env_factory(int(llc["ppo"]["num_envs"]))
+    env_amp_dim = getattr(env, "amp_obs_dim", amp_obs_dim)
+    if int(env_amp_dim) != amp_obs_dim:
+        raise LucidError(
+            f"{stage_name}: demo windows have {amp_obs_dim} AMP values but the env produces {env_amp_dim}; "
+            "rebuild the motion library with the env's sim.amp_history and feature function"
+        )
+    layout = obs_layout(env)
+    thresholds = OracleThresholds.from_config(llc["latent"].get("oracle"))
+    tracked = TrackedEnv(env, thresholds)
+    critic_group = "critic" if "critic" in layout["groups"] else "policy"
+    train_cfg = runner_config(llc, amp_obs_dim, seed, critic_group)
+
+    bar_state: dict = {}
+
+    def on_iteration(record: dict) -> None:
+        bar_state["advance"](1, f"task {record['task_reward']:.3f} style {record['style_reward']:.3f}")
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = StageRunner(tracked, train_cfg, log_dir=str(work_dir), device=device)
+    runner.logger = StageLogger(
+        log_dir=str(work_dir), cfg=runner.cfg, env_cfg=tracked.cfg, num_envs=tracked.num_envs,
+        is_distributed=False, gpu_world_size=1, gpu_global_rank=0, device=device,
+        tracked=tracked, on_iteration=on_iteration,
+    )
+    runner.alg.attach_demo(sampler)
+
+    resumed_from = _resume(runner, work_dir)
+    warm_started = None
+    if resumed_from is None and warm_start is not None:
+        loaded = torch.load(warm_start, weights_only=False, map_location=device)
+        runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
+        warm_started = str(warm_start)
+    runner.alg.iteration = runner.current_learning_iteration
+    remaining = total_iterations - runner.current_learning_iteration
+
+    with progress(total_iterations, "AMP-PPO") as advance:
+        bar_state["advance"] = advance
+        advance(runner.current_learning_iteration, "resumed" if resumed_from else "")
+        if remaining > 0:
+            try:
+                with contextlib.redirect_stdout(io.StringIO()):
+                    runner.learn(remaining)
+            except NonFiniteError as err:
+                kept = checkpoints(work_dir)
+                where = f"{kept[-1][1].name} (iteration {kept[-1][0]})" if kept else "no checkpoint yet"
+                raise LucidError(
+                    f"{stage_name}: training stopped: {err}; last good checkpoint {where} kept in {work_dir}; "
+                    "lower llc.ppo.learning_rate or fix the env, then rerun to resume from it"
+                ) from None
+
+    final = checkpoints(work_dir)
+    if not final:
+        raise LucidError(f"{stage_name}: no checkpoint was written to {work_dir}; set {STAGE_KEYS[stage_name]}.iterations >= 1")
+    policy = torch.load(final[-1][1], weights_only=False, map_location="cpu")
+    history = policy["infos"]["history"]
+    policy["meta"] = {
+        "stage": stage_name,
+        "obs_layout": layout,
+        "amp_obs_dim": amp_obs_dim,
+        "latent": llc["latent"],
+        "policy": llc["policy"],
+        "num_actions": int(tracked.num_actions),
+        "control_rate_hz": _control_rate(cfg),
+        "iterations": int(policy["iter"]) + 1,
+    }
+    torch.save(policy, out_dir / "policy.pt")
+    (out_dir / "history.json").write_text(json.dumps(history, indent=1))
+    plot_learning_curve(history, out_dir / "learning_curve.png", title=stage_name)
+    tb = out_dir / "tb"
+    tb.mkdir(exist_ok=True)
+    for event in work_dir.glob("events.out.tfevents.*"):
+        shutil.copy2(event, tb / event.name)
+
+    metrics = summarize(history, tracked.num_envs * train_cfg["num_steps_per_env"])
+    metrics.update(
+        {
+            "resumed_from_iteration": resumed_from,
+            "warm_start": warm_started,
+            "wall_s": round(time.time() - started, 2),
+            "skill_state_available": tracked.has_state,
+        }
+    )
+    return metrics
+
+
+def _control_rate(cfg: dict) -> float | None:
+    sim = cfg.get("sim") or {}
+    if "timestep" in sim and "substeps" in sim:
+        return round(1.0 / (float(sim["timestep"]) * int(sim["substeps"])), 6)
+    return None
+
+
+def _resume(runner: StageRunner, work_dir: Path) -> int | None:
+    """Load the newest checkpoint that reads back; returns its iteration (None = fresh start)."""
+    for it, path in reversed(checkpoints(work_dir)):
+        try:
+            loaded = torch.load(path, weights_only=False, map_location=runner.device)
+        except Exception:  # a corrupt file from a crash: fall back to the one before
+            continue
+        runner.alg.load(loaded, None, strict=True)
+        runner.current_learning_iteration = int(loaded["iter"]) + 1
+        runner.logger.history = [r for r in loaded["infos"]["history"] if r["iteration"] <= it]
+        return it
+    return None
+
+
+def summarize(history: list[dict], samples_per_iteration: int) -> dict:
+    """Stage metrics: means over the last quarter of iterations (at least one)."""
+    if not history:
+        return {"iterations": 0}
+    tail = history[-max(1, len(history) // 4) :]
+
+    def mean(key: str):
+        vals = [r[key] for r in tail if r.get(key) is not None]
+        return round(sum(vals) / len(vals), 5) if vals else None
+
+    skill_success = {}
+    for name in SKILLS:
+        segs = sum(r["skill_segments"][name] for r in tail)
+        wins = sum((r["skill_success"][name] or 0.0) * r["skill_segments"][name] for r in tail)
+        skill_success[name] = round(wins / segs, 4) if segs else None
+    return {
+        "iterations": history[-1]["iteration"] + 1,
+        "samples": history[-1]["samples"],
+        "task_reward": mean("task_reward"),
+        "style_reward": mean("style_reward"),
+        "disc_acc_demo": mean("disc_acc_demo"),
+        "disc_acc_policy": mean("disc_acc_policy"),
+        "fall_rate": mean("fall_rate"),
+        "skill_success": skill_success,
+        "first_task_reward": history[0]["task_reward"],
+        "first_style_reward": history[0]["style_reward"],
+    }
+
+
+def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    its = [r["samples"] for r in history]
+    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
+    for key, label in (("task_reward", "task reward / step"), ("style_reward", "style reward / step")):
+        ys = [r[key] if r[key] is not None else math.nan for r in history]
+        ax.plot(its, ys, label=label)
+    ax.set_xlabel("samples")
+    ax.set_ylabel("mean reward per step")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
