@@ -41,8 +41,14 @@ tasks:
   box_size_ood: [0.5, 0.6]    # m; OOD boxes use sizes never used for training
   id_layout_seed: 1000        # first layout seed of the ID split
   ood_layout_seed: 900000     # first layout seed of the OOD split (disjoint from ID)
+  ext_layout_seed: 500000     # first layout seed of the extension set (disjoint from ID and OOD; ID box sizes)
   goal_on_furniture: 0.3      # probability a goal lies on a low furniture top instead of the floor
   max_furniture_top: 0.8      # m; highest furniture top a goal may sit on
+  clearance: 0.5              # m; least edge-to-edge gap between a box start or goal and any other object
+  min_goal_distance: 1.5      # m; a box's goal lies at least this far from its start
+  waypoint_spacing: 0.8       # m; largest gap between consecutive A* waypoints after string-pulling
+  reach: 1.0                  # m; a goal on a furniture top is served from a free cell within this distance
+  snap: 1.0                   # m; a blocked start (beside a just-placed box) moves to the nearest free cell within this
 
 motion:
   fps: 30                     # clip frame rate (the LLC's control rate)
