@@ -1,0 +1,315 @@
+"""Build the report folder from artifacts only (it never trains or simulates).
+
+Inputs
+------
+`build_report(inputs, out_dir)` takes
+
+    {"profile": "demo",
+     "artifacts": {ROLE: {"stage": "evaluate", "key": "<sha256>", "path": "<dir>" | None,
+                          "ablations": ["mf_sparse"], "command": "lucid ablate wm --profile demo"}},
+     "frames": {ROOM: [["<png>", SKILL_INDEX], ...]}          # optional, filmstrips only}
+
+ROLE is one of ROLES below. A role whose path is None (or whose file is absent) is listed as
+missing with its `command`; everything else is still written.
+
+Files read from the artifacts
+-----------------------------
+evaluate/<key>/results.json (written by lucid_cli/evaluation/runner.py)::
+
+    {"format": 1, "threshold_m": 0.2, "seeds": [0, 1, 2], "seconds_per_object": 15.0,
+     "hlc_algo": "wm" | "mf", "latent_kind": "structured" | "unstructured",
+     "methods": {METHOD: {"handoff_reset": bool,
+                          SPLIT: {"n_tasks": int, "n_objects": int, "episodes": int,
+                                  "SR1".."SR5": {"mean": %, "std": % | null, "per_seed": [%]} | null,
+                                  "APE": {...m}, "Time": {...s}}}}}
+
+  METHOD in lucid (the trained HLC of this config; `hlc_algo` says which), mf, fsm, oracle;
+  SPLIT in id, ood, ext. SR_k beyond a split's n_objects is null. std is the sample std over
+  seeds (null with one seed).
+
+evaluate/<key>/episodes.jsonl: one JSON object a line, {"method", "split", "task", "seed",
+  "n_objects", "final_error": [m], "placement_time": [s | null], "skills": [[t_s, skill]],
+  "duration_s"}. Read only for the episode count in the provenance.
+
+evaluate/<key>/probe.json (Fig. 6; lucid_cli/evaluation/probe.py)::
+
+    {"interface": "structured", "commands": [name], "labels": [int], "tsne": [[x, y]],
+     "balanced_accuracy": float, "fold_scores": [float], "chance": float,
+     "lift_fraction": {name: float}, "n_states": int}
+
+wm_pretrain/<key>/wm_eval.json (Fig. 5)::
+
+    {"one_step": {"dims": [name], "rmse": [float], "se": [float], "persistence": [float]},
+     "open_loop": {"horizons": [1..H], "rmse": [float], "persistence": [float]},
+     "rollout": {"dims": [name], "sim": [[float] * D] * (T + 1), "one_step": ..., "imagined": ...}}
+
+Outputs (in out_dir)
+--------------------
+README.md (every table, figure links, missing inputs, provenance), table1|table3|table4 .md and
+.tex, fig4_extension.png, fig5_wm_rmse.png, fig5_wm_rollout.png, fig5_wm_horizon.png,
+fig6_latent.png, filmstrip_<room>.png (only with frames), provenance.json. No timestamps or
+absolute paths go into any of them: the same inputs give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+
+from lucid_cli.report import figures, paper
+from lucid_cli.report.tables import MEASURED, PAPER, Row, Table, to_latex, to_markdown, to_rich
+
+WM_VARIANTS = ("mf_sparse", "mf_dense", "wm_sparse", "wm_dense")
+LATENT_VARIANTS = ("structured", "unstructured")
+ROLES = ("evaluate", "wm_pretrain") + tuple(f"wm/{v}" for v in WM_VARIANTS) + tuple(f"latent/{v}" for v in LATENT_VARIANTS)
+METHOD_ORDER = ("lucid", "mf", "fsm", "oracle")
+METHOD_LABELS = {"mf": "MF-HLC (ours)", "fsm": "TokenHSI-style FSM (ours)", "oracle": "Oracle ψ + LLC (ours)"}
+# Compact-state dimensions the paper's Fig. 5 calls task-critical, matched by name fragment.
+TASK_CRITICAL = ("goal", "lift", "hand", "progress")
+
+
+def default_command(role: str, profile: str) -> str:
+    """The command that makes a role's artifact (the CLI builds ablation variants by overlay)."""
+    if role.startswith("wm/"):
+        return f"lucid ablate wm --profile {profile}"
+    if role.startswith("latent/"):
+        return f"lucid ablate latent --profile {profile}"
+    return f"lucid run --stage {role} --profile {profile}"
+
+
+class _Collector:
+    """Reads artifact files and remembers what it could not find and where numbers came from."""
+
+    def __init__(self, inputs: dict):
+        self.profile = inputs.get("profile", "")
+        self.refs: dict[str, dict] = inputs.get("artifacts", {})
+        self.missing: dict[str, dict] = {}
+        self.provenance: list[dict] = []
+
+    def json(self, role: str, filename: str, needed_for: str):
+        ref = self.refs.get(role)
+        path = Path(ref["path"]) / filename if ref and ref.get("path") else None
+        if path is None or not path.is_file():
+            entry = self.missing.setdefault(role, {
+                "role": role,
+                "stage": (ref or {}).get("stage") or ("wm_pretrain" if role == "wm_pretrain" else "evaluate"),
+                "command": (ref or {}).get("command") or default_command(role, self.profile),
+                "files": [], "needed_for": [],
+            })
+            if filename not in entry["files"]:
+                entry["files"].append(filename)
+            entry["needed_for"].append(needed_for)
+            return None
+        return json.loads(path.read_text())
+
+    def cite(self, item: str, role: str, field: str) -> None:
+        ref = self.refs[role]
+        self.provenance.append({
+            "item": item, "profile": self.profile, "ablations": list(ref.get("ablations", [])),
+            "stage": ref["stage"], "key": ref["key"], "field": field,
+        })
+
+
+def _cell(block: dict | None, metric: str):
+    if not block or block.get(metric) is None:
+        return None
+    v = block[metric]
+    return (v.get("mean"), v.get("std"))
+
+
+def _measured_cells(method_block: dict | None, splits, metrics) -> dict:
+    return {f"{s}.{m}": _cell((method_block or {}).get(s), m) for s in splits for m in metrics}
+
+
+def _paper_cells(values: dict, splits, metrics) -> dict:
+    return {f"{s}.{m}": values[s].get(m) for s in splits for m in metrics}
+
+
+def _hlc_label(results: dict) -> str:
+    return "LUCID (ours)" if results.get("hlc_algo", "wm") == "wm" else "MF-HLC (ours)"
+
+
+def table1(c: _Collector) -> Table:
+    splits, metrics = ["id", "ood"], ["SR1", "SR2", "APE", "Time"]
+    t = Table("table1", "Table 1", "Comparison on the ID and OOD splits (mean ± sample std over evaluation seeds). "
+              "Paper baselines and our FSM adapter reset the humanoid at each handoff, so their Time is not comparable.",
+              splits, metrics)
+    for name, values in paper.TABLE1.items():
+        t.rows.append(Row(name, PAPER, _paper_cells(values, splits, metrics)))
+    results = c.json("evaluate", "results.json", "Table 1, Fig. 4")
+    if results is None:
+        t.rows.append(Row("LUCID (ours)", MEASURED, _measured_cells(None, splits, metrics), note="missing"))
+        return t
+    methods = results.get("methods", {})
+    order = [m for m in METHOD_ORDER if m in methods] + sorted(m for m in methods if m not in METHOD_ORDER)
+    for m in order:
+        label = _hlc_label(results) if m == "lucid" else METHOD_LABELS.get(m, m)
+        note = "handoff reset" if methods[m].get("handoff_reset") else ""
+        t.rows.append(Row(label, MEASURED, _measured_cells(methods[m], splits, metrics), note=note))
+        c.cite(f"Table 1 · {label}", "evaluate", f"results.json methods.{m}.{{id,ood}}.{{SR1,SR2,APE,Time}}")
+    return t
+
+
+def _ablation_table(c: _Collector, name: str, title: str, caption: str, variants, labels, paper_values, prefix: str) -> Table:
+    splits, metrics = ["id", "ood"], ["SR1", "SR2"]
+    t = Table(name, title, caption, splits, metrics)
+    for v in variants:
+        t.rows.append(Row(labels[v], PAPER, _paper_cells(paper_values[v], splits, metrics)))
+        role = f"{prefix}/{v}"
+        results = c.json(role, "results.json", title)
+        if results is None:
+            t.rows.append(Row(labels[v], MEASURED, _measured_cells(None, splits, metrics), note="missing"))
+            continue
+        t.rows.append(Row(labels[v], MEASURED, _measured_cells(results["methods"].get("lucid"), splits, metrics)))
+        c.cite(f"{title} · {labels[v]}", role, "results.json methods.lucid.{id,ood}.{SR1,SR2}")
+    return t
+
+
+def table3(c: _Collector) -> Table:
+    return _ablation_table(c, "table3", "Table 3", "World-model ablation under sparse and dense rewards.",
+                           WM_VARIANTS, paper.TABLE3_LABELS, paper.TABLE3, "wm")
+
+
+def table4(c: _Collector) -> Table:
+    return _ablation_table(c, "table4", "Table 4", "Latent-interface ablation: each HLC trained and evaluated on its own frozen LLC.",
+                           LATENT_VARIANTS, paper.TABLE4_LABELS, paper.TABLE4, "latent")
+
+
+def fig4(c: _Collector, out: Path) -> Path | None:
+    results = c.json("evaluate", "results.json", "Fig. 4")
+    if results is None:
+        return None
+    curves = {}
+    for m in [m for m in METHOD_ORDER if m in results["methods"]]:
+        ext = results["methods"][m].get("ext")
+        if not ext:
+            continue
+        label = _hlc_label(results) if m == "lucid" else METHOD_LABELS.get(m, m)
+        curves[label] = {k: _cell(ext, f"SR{k}") for k in range(1, 6)}
+        c.cite(f"Fig. 4 · {label}", "evaluate", f"results.json methods.{m}.ext.SR1..SR5")
+    if not curves:
+        return None
+    return figures.fig4_extension(curves, paper.FIG4_TEXT_POINTS, out / "fig4_extension.png")
+
+
+def _task_critical(dims: list[str]) -> list[int]:
+    idx = [i for i, d in enumerate(dims) if any(f in d for f in TASK_CRITICAL)]
+    return idx or list(range(min(len(dims), 8)))
+
+
+def fig5(c: _Collector, out: Path) -> list[Path]:
+    wm = c.json("wm_pretrain", "wm_eval.json", "Fig. 5")
+    if wm is None:
+        return []
+    written = []
+    one = wm.get("one_step")
+    if one:
+        idx = _task_critical(one["dims"])
+        pers = one.get("persistence")
+        written.append(figures.fig5_rmse([one["dims"][i] for i in idx], [one["rmse"][i] for i in idx],
+                                         [one["se"][i] for i in idx], [pers[i] for i in idx] if pers else None,
+                                         out / "fig5_wm_rmse.png"))
+        c.cite("Fig. 5 · one-step RMSE", "wm_pretrain", "wm_eval.json one_step")
+    roll = wm.get("rollout")
+    if roll:
+        idx = _task_critical(roll["dims"])[:4]
+        pick = lambda k: np.asarray(roll[k], dtype=float)[:, idx]  # noqa: E731
+        written.append(figures.fig5_rollout([roll["dims"][i] for i in idx], pick("sim"), pick("one_step"), pick("imagined"),
+                                            out / "fig5_wm_rollout.png"))
+        c.cite("Fig. 5 · open-loop rollout", "wm_pretrain", "wm_eval.json rollout")
+    ol = wm.get("open_loop")
+    if ol:
+        written.append(figures.fig5_horizon(ol["horizons"], ol["rmse"], ol.get("persistence"), out / "fig5_wm_horizon.png"))
+        c.cite("Fig. 5 · open-loop error by horizon", "wm_pretrain", "wm_eval.json open_loop")
+    return written
+
+
+def fig6(c: _Collector, out: Path) -> tuple[Path | None, list[str]]:
+    probes = {}
+    for v in LATENT_VARIANTS:
+        p = c.json(f"latent/{v}", "probe.json", "Fig. 6")
+        if p is not None:
+            probes[v] = p
+            c.cite(f"Fig. 6 · {v} interface", f"latent/{v}", "probe.json")
+    if not probes:
+        return None, []
+    lines = ["| Interface | Source | Balanced accuracy | Commands over 0.4 lift |", "|---|---|---|---|"]
+    for v in LATENT_VARIANTS:
+        ref = paper.FIG6[v]
+        lines.append(f"| {v} | {PAPER} | {ref['balanced_accuracy']:.2f} | {ref['commands_over_lift_threshold']} |")
+        if v in probes:
+            over = sum(1 for x in probes[v]["lift_fraction"].values() if x > paper.LIFT_THRESHOLD)
+            lines.append(f"| {v} | {MEASURED} | {probes[v]['balanced_accuracy']:.2f} | {over} |")
+    return figures.fig6_latent(probes, paper.FIG6, out / "fig6_latent.png"), lines
+
+
+def filmstrips(frames: dict, out: Path) -> list[Path]:
+    import matplotlib.image as mpimg
+
+    written = []
+    for room in sorted(frames):
+        strip = [(mpimg.imread(str(p)), int(skill)) for p, skill in frames[room]]
+        if strip:
+            written.append(figures.filmstrip(room, strip, out / f"filmstrip_{room}.png"))
+    return written
+
+
+def build_report(inputs: dict, out_dir: Path, console: Console | None = None) -> list[Path]:
+    """Write every table and figure the inputs allow into out_dir; return the files written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    console = console or Console()
+    c = _Collector(inputs)
+    tables = [table1(c), table3(c), table4(c)]
+    written: list[Path] = []
+    for t in tables:
+        written.append(out / f"{t.name}.md")
+        written[-1].write_text(to_markdown(t))
+        written.append(out / f"{t.name}.tex")
+        written[-1].write_text(to_latex(t))
+        console.print(to_rich(t))
+    figs: list[tuple[str, Path]] = []
+    f4 = fig4(c, out)
+    if f4:
+        figs.append(("Fig. 4: SR_k against the number of objects", f4))
+    figs += [("Fig. 5: world-model errors", p) for p in fig5(c, out)]
+    f6, probe_lines = fig6(c, out)
+    if f6:
+        figs.append(("Fig. 6: latent controllability", f6))
+    figs += [("Fig. 3: filmstrip", p) for p in filmstrips(inputs.get("frames") or {}, out)]
+    written += [p for _, p in figs]
+
+    prov = out / "provenance.json"
+    prov.write_text(json.dumps({"profile": c.profile, "numbers": c.provenance, "missing": list(c.missing.values())}, indent=2, sort_keys=True) + "\n")
+    written.append(prov)
+
+    md = [f"# LUCID on MuJoCo: report (profile `{c.profile}`)", "",
+          "Every measured number below comes from the artifacts named in the provenance section; "
+          "rows marked \"reported in the paper\" are the LUCID paper's values.", ""]
+    for t in tables:
+        md += [to_markdown(t), ""]
+    if probe_lines:
+        md += ["**Fig. 6 probe.** Five-fold random-forest balanced accuracy of command decoding, and how many commands lift the object more than 0.4 of the time.", ""] + probe_lines + [""]
+    if figs:
+        md += ["## Figures", ""] + [f"- {title}: ![{p.stem}]({p.name})" for title, p in figs] + [""]
+    md += ["## Missing inputs", ""]
+    if c.missing:
+        md += ["| Input | Needed for | Files | Make it with |", "|---|---|---|---|"]
+        for m in c.missing.values():
+            need = ", ".join(dict.fromkeys(m["needed_for"]))
+            md.append(f"| {m['role']} | {need} | {', '.join(m['files'])} | `{m['command']}` |")
+    else:
+        md.append("None: every table and figure was made from artifacts.")
+    md += ["", "## Provenance", "", "| Number | Profile | Overlays | Stage | Artifact key | Field |", "|---|---|---|---|---|---|"]
+    for p in c.provenance:
+        md.append(f"| {p['item']} | {p['profile']} | {', '.join(p['ablations']) or '-'} | {p['stage']} | `{p['key'][:16]}` | {p['field']} |")
+    readme = out / "README.md"
+    readme.write_text("\n".join(md) + "\n")
+    written.append(readme)
+    if c.missing:
+        console.print("[yellow]missing inputs[/]: " + "; ".join(f"{m['role']} (`{m['command']}`)" for m in c.missing.values()))
+    console.print(f"[bold]report[/] written to {out} ({len(written)} files)")
+    return written

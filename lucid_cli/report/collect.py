@@ -1,0 +1,67 @@
+"""Find the artifacts a report needs in the store, without building anything.
+
+Each report role (see build.ROLES) is one stage under one config: the profile, plus the
+ablation overlays of that variant. Its key comes from the engine exactly as `lucid run` would
+compute it, so a report names the very artifacts a run made (or the command that makes them).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from rich.console import Console
+
+from lucid_cli.evaluation.ablation import VARIANTS
+from lucid_cli.report.build import build_report, default_command
+
+
+def role_overlays() -> dict[str, tuple[str, list[str]]]:
+    """role -> (stage, ablation overlays)."""
+    roles = {"evaluate": ("evaluate", []), "wm_pretrain": ("wm_pretrain", [])}
+    for which, variants in VARIANTS.items():
+        for name, overlays in variants.items():
+            roles[f"{which}/{name}"] = ("evaluate", list(overlays))
+    return roles
+
+
+def collect_inputs(
+    profile: str,
+    store_root: Path | str,
+    overrides: list[str] | None = None,
+    seed: int | None = None,
+    stages: str = "stages",
+    config_dir: Path | None = None,
+) -> dict:
+    """The `inputs` dict of build_report for this profile: every role's key, and its path when
+    the store holds it (a corrupt artifact raises ArtifactError naming the fix)."""
+    from lucid_cli.config import load_config
+    from lucid_cli.pipeline import Engine, Registry, Store
+
+    registry = Registry.discover(stages)
+    store = Store(store_root)
+    quiet = Console(quiet=True)
+    artifacts = {}
+    for role, (stage, overlays) in role_overlays().items():
+        cfg = load_config(profile, overrides=overrides, ablations=overlays, seed=seed, config_dir=config_dir)
+        eng = Engine(registry, store, cfg, console=quiet)
+        key = eng.keys[stage]
+        path = str(store.load(stage, key).path) if store.has(stage, key) else None
+        artifacts[role] = {"stage": stage, "key": key, "path": path, "ablations": overlays,
+                           "command": default_command(role, profile)}
+    return {"profile": profile, "artifacts": artifacts}
+
+
+def report_command(
+    profile: str = "demo",
+    out_dir: Path | str = "report",
+    store_root: Path | str | None = None,
+    overrides: list[str] | None = None,
+    seed: int | None = None,
+    console: Console | None = None,
+) -> list[Path]:
+    """`lucid report`: collect this profile's artifacts and write the report; never trains."""
+    root = store_root or os.environ.get("LUCID_STORE", "artifacts")
+    stages = os.environ.get("LUCID_STAGES", "stages")
+    inputs = collect_inputs(profile, root, overrides=overrides, seed=seed, stages=stages)
+    return build_report(inputs, Path(out_dir), console=console)

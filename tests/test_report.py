@@ -1,0 +1,99 @@
+"""lucid report: tables and figures from fixture artifacts, deterministic, with missing inputs named."""
+
+import json
+from pathlib import Path
+
+from rich.console import Console
+
+from lucid_cli.report import build_report
+
+FIX = Path(__file__).parent / "fixtures" / "report"
+TEXT_FILES = ("table1.md", "table1.tex", "table3.md", "table3.tex", "table4.md", "table4.tex", "README.md", "provenance.json")
+
+
+def _ref(folder, stage="evaluate", ablations=(), key=None):
+    return {"stage": stage, "key": key or (folder * 8)[:64], "path": str(FIX / folder) if folder else None,
+            "ablations": list(ablations), "command": None}
+
+
+def fixture_inputs(drop=()):
+    arts = {
+        "evaluate": _ref("evaluate_main", key="e" * 64),
+        "wm_pretrain": _ref("wm_pretrain", stage="wm_pretrain", key="a" * 64),
+        "wm/mf_sparse": _ref("evaluate_mf_sparse", ablations=["mf_sparse"]),
+        "wm/mf_dense": _ref("evaluate_mf_dense", ablations=["mf_dense"]),
+        "wm/wm_sparse": _ref("evaluate_wm_sparse", ablations=["wm_sparse"]),
+        "wm/wm_dense": _ref("evaluate_main", ablations=["wm_dense"], key="e" * 64),
+        "latent/structured": _ref("evaluate_main", key="e" * 64),
+        "latent/unstructured": _ref("evaluate_unstructured", ablations=["unstructured"]),
+    }
+    for role in drop:
+        arts[role]["path"] = None
+    return {"profile": "smoke", "artifacts": arts}
+
+
+def _build(tmp_path, name, **kw):
+    out = tmp_path / name
+    build_report(fixture_inputs(**kw), out, console=Console(quiet=True))
+    return out
+
+
+def test_same_artifacts_give_byte_identical_report(tmp_path):
+    a, b = _build(tmp_path, "a"), _build(tmp_path, "b")
+    for name in TEXT_FILES:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    pngs = sorted(p.name for p in a.glob("*.png"))
+    assert pngs == ["fig4_extension.png", "fig5_wm_horizon.png", "fig5_wm_rmse.png", "fig5_wm_rollout.png", "fig6_latent.png"]
+    for name in pngs:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_table1_holds_paper_rows_beside_measured_rows(tmp_path):
+    out = _build(tmp_path, "r")
+    md = (out / "table1.md").read_text()
+    for system, first in (("HumanVLA", "79.4 ± 0.7"), ("InterMimic", "23.7 ± 4.6"), ("TokenHSI", "69.4 ± 1.1"), ("LUCID", "89.2 ± 0.7")):
+        line = next(l for l in md.splitlines() if l.startswith(f"| {system} |"))
+        assert "reported in the paper" in line and first in line
+    res = json.loads((FIX / "evaluate_main" / "results.json").read_text())
+    sr1 = res["methods"]["lucid"]["id"]["SR1"]
+    ours = next(l for l in md.splitlines() if l.startswith("| LUCID (ours) |"))
+    assert "measured here" in ours and f"{sr1['mean']:.1f} ± {sr1['std']:.1f}" in ours
+    assert any(l.startswith("| TokenHSI-style FSM (ours) (handoff reset) | measured here") for l in md.splitlines())
+    tex = (out / "table1.tex").read_text()
+    assert "$89.2\\pm0.7$" in tex and "\\begin{tabular}" in tex
+
+
+def test_missing_inputs_are_listed_with_the_command_and_the_rest_is_written(tmp_path):
+    inputs = fixture_inputs(drop=("wm/wm_dense", "wm_pretrain"))
+    inputs["artifacts"]["wm/wm_dense"]["command"] = "lucid ablate wm --profile smoke"
+    inputs["artifacts"]["wm_pretrain"]["command"] = "lucid run --stage wm_pretrain --profile smoke"
+    out = tmp_path / "r"
+    build_report(inputs, out, console=Console(quiet=True))
+    readme = (out / "README.md").read_text()
+    missing = readme.split("## Missing inputs")[1].split("## Provenance")[0]
+    assert "`lucid ablate wm --profile smoke`" in missing and "wm/wm_dense" in missing
+    assert "`lucid run --stage wm_pretrain --profile smoke`" in missing
+    assert not (out / "fig5_wm_rmse.png").exists() and (out / "fig4_extension.png").exists()
+    t3 = (out / "table3.md").read_text()
+    dense = [l for l in t3.splitlines() if l.startswith("| LUCID-dense")]
+    assert "reported in the paper" in dense[0] and "90.8 ± 0.7" in dense[0]
+    assert "missing" in dense[1] and "n/a" in dense[1]
+
+
+def test_missing_command_defaults_when_role_has_none(tmp_path):
+    out = tmp_path / "r"
+    build_report({"profile": "demo", "artifacts": {}}, out, console=Console(quiet=True))
+    readme = (out / "README.md").read_text()
+    assert "`lucid run --stage evaluate --profile demo`" in readme
+    assert "`lucid ablate latent --profile demo`" in readme
+    assert (out / "table1.md").is_file() and (out / "table4.tex").is_file()
+
+
+def test_provenance_names_the_artifact_key_of_every_measured_row(tmp_path):
+    out = _build(tmp_path, "r")
+    prov = json.loads((out / "provenance.json").read_text())
+    items = {p["item"]: p for p in prov["numbers"]}
+    assert items["Table 1 · LUCID (ours)"]["key"] == "e" * 64
+    assert items["Table 3 · MF-HLC-sparse"]["ablations"] == ["mf_sparse"]
+    assert items["Fig. 5 · one-step RMSE"]["stage"] == "wm_pretrain"
+    assert prov["missing"] == []
