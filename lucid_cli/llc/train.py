@@ -35,6 +35,7 @@ from rsl_rl.utils.logger import Logger
 
 from lucid_cli.errors import LucidError
 from lucid_cli.llc.amp_ppo import NonFiniteError
+from lucid_cli.llc.export import obs_layout
 from lucid_cli.llc.latent import SKILLS
 from lucid_cli.llc.metrics import SkillTracker
 from lucid_cli.llc.oracle import OracleThresholds
@@ -222,22 +223,6 @@ def _demo_sampler(demo_source: DemoSource, seed: int) -> Callable[[int], torch.T
         return windows[torch.randint(0, windows.shape[0], (n,), generator=g)]
 
     return sample
-
-
-def obs_layout(env: VecEnv) -> dict:
-    """What the policy sees: group sizes and, where the env names them, per-field offsets."""
-    obs = env.get_observations()
-    groups = {k: int(v.shape[-1]) for k, v in obs.items()}
-    fields = []
-    offset = 0
-    for name, size in getattr(env, "obs_layout", None) or [("policy", groups["policy"])]:
-        fields.append({"name": name, "offset": offset, "size": int(size)})
-        offset += int(size)
-    if offset != groups["policy"]:
-        raise LucidError(
-            f"env obs_layout covers {offset} values but the policy group has {groups['policy']}; fix the env's obs_layout"
-        )
-    return {"groups": groups, "policy_fields": fields}
 
 
 # --- the stage -----------------------------------------------------------------------------
