@@ -1,0 +1,109 @@
+"""A TokenHSI-style finite-state adapter over our frozen LLC (the paper's scripted baseline).
+
+Each object gets the same fixed skill plan, locomotion -> fetch -> transport -> release ->
+transit. A stage ends when its distance (`stage_distance`) has stayed below `radius` (0.3 m)
+for `dwell` consecutive control steps (tasks.md: 20 at test time); then the next stage starts.
+After the last stage of an object the adapter hands off to the next object. The paper's
+baselines reset the humanoid to a favourable pose at each handoff: with `reset_at_handoff` the
+handoff happens as soon as release ends (transit is skipped, the humanoid is teleported by the
+runner, which reads `FSMStep.handoff`); without it the humanoid walks through transit itself.
+
+Everything here is batched numpy logic over distances, with no simulator, so it is testable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
+
+PLAN = (LOCOMOTION, FETCH, TRANSPORT, RELEASE, TRANSIT)
+RADIUS = 0.3  # m, TokenHSI adapter's switching distance (tasks.md)
+
+
+@dataclass
+class FSMStep:
+    skill: np.ndarray  # (B,) int, the skill to command this step
+    advanced: np.ndarray  # (B,) bool, a stage ended on this step
+    handoff: np.ndarray  # (B,) bool, the active object changed on this step (teleport now if resetting)
+    done: np.ndarray  # (B,) bool, every object of the task has been handed off
+
+
+class SkillFSM:
+    """Per-env stage, object index and dwell counter for a batch of B episodes."""
+
+    def __init__(self, n_objects: np.ndarray | list[int], dwell: int = 20, radius: float = RADIUS, reset_at_handoff: bool = True):
+        self.n_objects = np.asarray(n_objects, dtype=int)
+        self.dwell = int(dwell)
+        self.radius = float(radius)
+        self.reset_at_handoff = bool(reset_at_handoff)
+        # with a handoff reset, release is the last stage; otherwise transit is
+        self.last_stage = PLAN.index(RELEASE) if reset_at_handoff else PLAN.index(TRANSIT)
+        b = len(self.n_objects)
+        self.stage = np.zeros(b, dtype=int)
+        self.obj = np.zeros(b, dtype=int)
+        self.count = np.zeros(b, dtype=int)
+
+    @property
+    def skill(self) -> np.ndarray:
+        return np.asarray(PLAN)[self.stage]
+
+    @property
+    def done(self) -> np.ndarray:
+        return self.obj >= self.n_objects
+
+    def reset(self, env_ids: np.ndarray | None = None) -> None:
+        ids = slice(None) if env_ids is None else np.asarray(env_ids)
+        self.stage[ids] = 0
+        self.obj[ids] = 0
+        self.count[ids] = 0
+
+    def step(self, distance: np.ndarray) -> FSMStep:
+        """Advance on this step's stage distances (B,) m; finished envs stay finished."""
+        d = np.asarray(distance, dtype=float)
+        live = ~self.done
+        below = (d < self.radius) & live
+        self.count = np.where(below, self.count + 1, 0)
+        advanced = self.count >= self.dwell
+        self.count[advanced] = 0
+        handoff = advanced & (self.stage == self.last_stage)
+        self.stage = np.where(advanced & ~handoff, self.stage + 1, self.stage)
+        self.stage[handoff] = 0
+        self.obj[handoff] += 1
+        return FSMStep(skill=self.skill.copy(), advanced=advanced, handoff=handoff, done=self.done.copy())
+
+
+def stage_distance(
+    skill: np.ndarray,
+    root_xy: np.ndarray,
+    hands: np.ndarray,
+    obj: np.ndarray,
+    obj_rest_z: np.ndarray,
+    goal: np.ndarray,
+    approach_xy: np.ndarray,
+    lift: float = 0.1,
+    hold: float = 0.5,
+    transit_clear: float = 1.0,
+) -> np.ndarray:
+    """The distance (B,) m each env's current stage must bring below the radius; world frame.
+
+    locomotion: root (xy) to the approach point (the end of the task's `pre` waypoints);
+    fetch:      mean hand to object centre, once the object is `lift` above rest (else inf);
+    transport:  object to goal in xy, while held (mean hand within `hold`; else inf);
+    release:    object to goal in 3-D, once the hands have let go (beyond `hold`; else inf);
+    transit:    how far the root still is from `transit_clear` away from the placed object.
+    Shapes: skill (B,), root_xy (B, 2), hands (B, 3), obj (B, 3), obj_rest_z (B,), goal (B, 3),
+    approach_xy (B, 2). Thresholds default to the oracle's (configs/base.yaml llc.latent.oracle).
+    """
+    hand_obj = np.linalg.norm(hands - obj, axis=-1)
+    lifted = obj[:, 2] - obj_rest_z > lift
+    held = hand_obj < hold
+    d_loco = np.linalg.norm(root_xy - approach_xy, axis=-1)
+    d_fetch = np.where(lifted, hand_obj, np.inf)
+    d_transport = np.where(held, np.linalg.norm(obj[:, :2] - goal[:, :2], axis=-1), np.inf)
+    d_release = np.where(held, np.inf, np.linalg.norm(obj - goal, axis=-1))
+    d_transit = np.maximum(0.0, transit_clear - np.linalg.norm(root_xy - obj[:, :2], axis=-1))
+    table = np.stack([d_loco, d_fetch, d_transport, d_release, d_transit], axis=1)  # PLAN order == skill index
+    return table[np.arange(len(skill)), np.asarray(skill, dtype=int)]
