@@ -97,3 +97,23 @@ def test_provenance_names_the_artifact_key_of_every_measured_row(tmp_path):
     assert items["Table 3 · MF-HLC-sparse"]["ablations"] == ["mf_sparse"]
     assert items["Fig. 5 · one-step RMSE"]["stage"] == "wm_pretrain"
     assert prov["missing"] == []
+
+
+def test_fig5_reads_the_world_model_evaluation_as_wm_eval_writes_it(tmp_path):
+    wm_dir = tmp_path / "wm"
+    wm_dir.mkdir()
+    d, h = 19, 4
+    real = [[0.1 * i + j for i in range(d)] for j in range(h + 1)]
+    (wm_dir / "eval.json").write_text(json.dumps({
+        "one_step": {"rmse_per_dim": [0.1] * d, "persistence_rmse_per_dim": [0.3] * d, "rmse": 0.1},
+        "open_loop": {"horizon": [1, 2, 3, 4], "rmse": [0.1, 0.2, 0.3, 0.4], "persistence_rmse": [0.3, 0.4, 0.5, 0.6]},
+        "example": {"real": real, "one_step": real[1:], "open_loop": real[1:]},
+    }))
+    inputs = fixture_inputs()
+    inputs["artifacts"]["wm_pretrain"]["path"] = str(wm_dir)
+    out = tmp_path / "r"
+    build_report(inputs, out, console=Console(quiet=True))
+    for name in ("fig5_wm_rmse.png", "fig5_wm_rollout.png", "fig5_wm_horizon.png"):
+        assert (out / name).is_file(), name
+    prov = json.loads((out / "provenance.json").read_text())
+    assert any("no per-env standard error" in p["item"] for p in prov["numbers"])

@@ -89,10 +89,12 @@ class _Collector:
         self.missing: dict[str, dict] = {}
         self.provenance: list[dict] = []
 
-    def json(self, role: str, filename: str, needed_for: str):
+    def json(self, role: str, filename: str, needed_for: str, record: bool = True):
         ref = self.refs.get(role)
         path = Path(ref["path"]) / filename if ref and ref.get("path") else None
         if path is None or not path.is_file():
+            if not record:
+                return None
             entry = self.missing.setdefault(role, {
                 "role": role,
                 "stage": (ref or {}).get("stage") or ("wm_pretrain" if role == "wm_pretrain" else "evaluate"),
@@ -200,9 +202,55 @@ def _task_critical(dims: list[str]) -> list[int]:
     return idx or list(range(min(len(dims), 8)))
 
 
+WM_FILES = ("wm_eval.json", "eval.json", "metrics.json", "manifest.json")
+
+
+def normalize_wm_eval(wm: dict) -> dict:
+    """Accept wm_pretrain's evaluation either in the format documented above or as
+    lucid_cli/wm/eval.py writes it ({"one_step": {"rmse_per_dim", "persistence_rmse_per_dim",
+    "se_per_dim"?}, "open_loop": {"horizon", "rmse", "persistence_rmse"}, "example": {"real",
+    "one_step", "open_loop"}}, dimension names under "dims" or sim/macro_state.CONT_NAMES)."""
+    if "one_step" not in wm and "metrics" in wm:  # a manifest: the evaluation lives in its metrics
+        wm = wm["metrics"]
+    out: dict = {}
+    one = wm.get("one_step") or {}
+    rmse = one.get("rmse", one.get("rmse_per_dim"))
+    if isinstance(rmse, list):
+        dims = one.get("dims") or wm.get("dims") or _default_dims(len(rmse))
+        se = one.get("se", one.get("se_per_dim"))
+        out["one_step"] = {"dims": dims, "rmse": rmse, "se": se or [0.0] * len(rmse), "has_se": se is not None,
+                           "persistence": one.get("persistence", one.get("persistence_rmse_per_dim"))}
+    ol = wm.get("open_loop") or {}
+    if ol.get("rmse"):
+        out["open_loop"] = {"horizons": ol.get("horizons", ol.get("horizon")), "rmse": ol["rmse"],
+                            "persistence": ol.get("persistence", ol.get("persistence_rmse"))}
+    roll = wm.get("rollout")
+    ex = wm.get("example") or wm.get("open_loop_example")
+    if roll:
+        out["rollout"] = roll
+    elif ex and ex.get("real"):
+        real = ex["real"]
+        out["rollout"] = {"dims": wm.get("dims") or _default_dims(len(real[0])), "sim": real,
+                          "one_step": [real[0]] + list(ex["one_step"]), "imagined": [real[0]] + list(ex["open_loop"])}
+    return out
+
+
+def _default_dims(n: int) -> list[str]:
+    from lucid_cli.sim.macro_state import CONT_NAMES
+
+    return list(CONT_NAMES) if n == len(CONT_NAMES) else [f"s_c[{i}]" for i in range(n)]
+
+
 def fig5(c: _Collector, out: Path) -> list[Path]:
-    wm = c.json("wm_pretrain", "wm_eval.json", "Fig. 5")
-    if wm is None:
+    wm = None
+    for name in WM_FILES:
+        raw = c.json("wm_pretrain", name, "Fig. 5", record=False)
+        if raw is not None:
+            wm = normalize_wm_eval(raw)
+            if wm:
+                break
+    if not wm:
+        c.json("wm_pretrain", WM_FILES[0], "Fig. 5")  # records it as missing
         return []
     written = []
     one = wm.get("one_step")
@@ -212,18 +260,19 @@ def fig5(c: _Collector, out: Path) -> list[Path]:
         written.append(figures.fig5_rmse([one["dims"][i] for i in idx], [one["rmse"][i] for i in idx],
                                          [one["se"][i] for i in idx], [pers[i] for i in idx] if pers else None,
                                          out / "fig5_wm_rmse.png"))
-        c.cite("Fig. 5 · one-step RMSE", "wm_pretrain", "wm_eval.json one_step")
+        c.cite("Fig. 5 · one-step RMSE" + ("" if one["has_se"] else " (no per-env standard error in the artifact)"),
+               "wm_pretrain", f"{name} one_step")
     roll = wm.get("rollout")
     if roll:
         idx = _task_critical(roll["dims"])[:4]
         pick = lambda k: np.asarray(roll[k], dtype=float)[:, idx]  # noqa: E731
         written.append(figures.fig5_rollout([roll["dims"][i] for i in idx], pick("sim"), pick("one_step"), pick("imagined"),
                                             out / "fig5_wm_rollout.png"))
-        c.cite("Fig. 5 · open-loop rollout", "wm_pretrain", "wm_eval.json rollout")
+        c.cite("Fig. 5 · open-loop rollout", "wm_pretrain", f"{name} rollout")
     ol = wm.get("open_loop")
     if ol:
         written.append(figures.fig5_horizon(ol["horizons"], ol["rmse"], ol.get("persistence"), out / "fig5_wm_horizon.png"))
-        c.cite("Fig. 5 · open-loop error by horizon", "wm_pretrain", "wm_eval.json open_loop")
+        c.cite("Fig. 5 · open-loop error by horizon", "wm_pretrain", f"{name} open_loop")
     return written
 
 
