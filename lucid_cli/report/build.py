@@ -214,7 +214,7 @@ def normalize_wm_eval(wm: dict) -> dict:
         wm = wm["metrics"]
     out: dict = {}
     one = wm.get("one_step") or {}
-    rmse = one.get("rmse", one.get("rmse_per_dim"))
+    rmse = one.get("rmse_per_dim", one.get("rmse"))  # eval.py's "rmse" is the scalar over all dims
     if isinstance(rmse, list):
         dims = one.get("dims") or wm.get("dims") or _default_dims(len(rmse))
         se = one.get("se", one.get("se_per_dim"))
