@@ -9,6 +9,7 @@ The exported actor takes two inputs, `obs` (B, obs_size): the env's `policy` gro
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,8 +151,10 @@ def export_llc(policy_path: Path, out_dir: Path, latent_cfg: dict, seed: int, en
         check_layout(interface, env_layout)
 
     frozen = FrozenActor(model).eval()
-    scripted = torch.jit.script(frozen)
-    scripted.save(str(out_dir / TS_FILE))
+    with warnings.catch_warnings():  # TorchScript is deprecated in torch 2.13 but is the format asked for
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(frozen)
+        scripted.save(str(out_dir / TS_FILE))
     obs0 = torch.zeros(2, model.state_dim)
     z0 = torch.zeros(2, model.latent_dim)
     torch.onnx.export(
@@ -227,6 +230,8 @@ def load_llc(export_dir: Path, env_layout: dict | None = None, device: str = "cp
         raise LucidError(f"{path} is interface version {interface.get('version')}, expected {INTERFACE_VERSION}; re-export")
     if env_layout is not None:
         check_layout(interface, env_layout)
-    actor = torch.jit.load(str(export_dir / interface["files"]["torchscript"]), map_location=device)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        actor = torch.jit.load(str(export_dir / interface["files"]["torchscript"]), map_location=device)
     actor.eval()
     return FrozenLLC(interface, actor)

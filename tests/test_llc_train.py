@@ -1,0 +1,110 @@
+"""AMP-PPO stage training on the toy VecEnv: completes, resumes, warm-starts, stops on NaN."""
+
+import contextlib
+import json
+
+import pytest
+import torch
+
+from lucid_cli.config import load_config
+from lucid_cli.errors import LucidError
+from lucid_cli.llc.train import checkpoints, train_stage
+from test_llc_toy_env import PointMassEnv, demo_windows
+
+LATENT = 8
+
+
+def _cfg(iterations=3, **ppo):
+    cfg = load_config("smoke")
+    cfg["llc"]["latent"]["dim"] = LATENT
+    for stage in ("carry", "rearrange", "chain"):
+        cfg["llc"][stage]["iterations"] = iterations
+    cfg["llc"]["ppo"].update({"save_interval": 1, **ppo})
+    cfg["run"]["progress"] = False
+    return cfg
+
+
+def _env(n, **kw):
+    return PointMassEnv(n, latent_dim=LATENT, **kw)
+
+
+class Interrupt(Exception):
+    pass
+
+
+def _interrupting_progress(at_iteration):
+    @contextlib.contextmanager
+    def progress(total, desc):
+        seen = {"n": 0}
+
+        def advance(n=1, info=""):
+            seen["n"] += n
+            if seen["n"] > at_iteration:
+                raise Interrupt()
+
+        yield advance
+
+    return progress
+
+
+def test_stage_completes_and_writes_its_files(tmp_path):
+    metrics = train_stage("llc_carry", _cfg(3), _env, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    assert metrics["iterations"] == 3 and metrics["samples"] == 3 * 8 * 8
+    for name in ("policy.pt", "history.json", "learning_curve.png"):
+        assert (tmp_path / "o" / name).is_file()
+    assert list((tmp_path / "o" / "tb").glob("events.out.tfevents.*"))
+    assert set(metrics["skill_success"]) == {"locomotion", "fetch", "transport", "release", "transit"}
+    for key in ("task_reward", "style_reward", "disc_acc_demo", "disc_acc_policy"):
+        assert metrics[key] is not None
+    policy = torch.load(tmp_path / "o" / "policy.pt", weights_only=False)
+    assert "discriminator_state_dict" in policy and policy["meta"]["obs_layout"]["groups"]["latent"] == LATENT
+
+
+def test_interrupted_run_resumes_from_its_checkpoint_iteration(tmp_path):
+    cfg = _cfg(5)
+    with pytest.raises(Interrupt):
+        # the bar advances after iteration 2 is logged, i.e. before its checkpoint is written
+        train_stage("llc_carry", cfg, _env, demo_windows(500), None, tmp_path / "w", tmp_path / "o",
+                    progress=_interrupting_progress(2))
+    saved = [it for it, _ in checkpoints(tmp_path / "w")]
+    assert max(saved) == 1
+    metrics = train_stage("llc_carry", cfg, _env, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    assert metrics["resumed_from_iteration"] == 1
+    history = json.loads((tmp_path / "o" / "history.json").read_text())
+    assert [r["iteration"] for r in history] == [0, 1, 2, 3, 4]
+    assert metrics["iterations"] == 5
+
+
+def test_warm_start_carries_the_previous_stage_weights(tmp_path):
+    train_stage("llc_carry", _cfg(2), _env, demo_windows(500), None, tmp_path / "w1", tmp_path / "o1")
+    first = torch.load(tmp_path / "o1" / "policy.pt", weights_only=False)
+    # with a zero learning rate the warm-started actor and discriminator must come out unchanged
+    metrics = train_stage("llc_rearrange", _cfg(1, learning_rate=0.0), _env, demo_windows(500),
+                          tmp_path / "o1" / "policy.pt", tmp_path / "w2", tmp_path / "o2")
+    assert metrics["warm_start"].endswith("policy.pt")
+    second = torch.load(tmp_path / "o2" / "policy.pt", weights_only=False)
+    for key in ("actor_state_dict", "discriminator_state_dict"):
+        for name, value in first[key].items():
+            if "normalizer" not in name and value.is_floating_point():
+                assert torch.equal(value, second[key][name]), (key, name)
+
+
+def test_nan_observation_stops_with_term_and_iteration_and_keeps_checkpoint(tmp_path):
+    cfg = _cfg(6)
+    cfg["llc"]["ppo"]["num_steps_per_env"] = 4
+    with pytest.raises(LucidError) as err:
+        # 8 envs x 4 steps: a NaN from env step 10 arrives in iteration 2
+        train_stage("llc_carry", cfg, lambda n: _env(n, nan_at_step=10), demo_windows(500), None,
+                    tmp_path / "w", tmp_path / "o")
+    msg = str(err.value)
+    assert "observation group 'policy'" in msg and "iteration 2" in msg and "model_1.pt" in msg
+    assert [it for it, _ in checkpoints(tmp_path / "w")][-1] == 1
+
+
+def test_unstructured_latent_trains_with_encoder_and_diversity(tmp_path):
+    cfg = _cfg(2)
+    cfg["llc"]["latent"]["kind"] = "unstructured"
+    metrics = train_stage("llc_carry", cfg, _env, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    history = json.loads((tmp_path / "o" / "history.json").read_text())
+    assert "encoder" in history[-1]["losses"] and "diversity" in history[-1]["losses"]
+    assert metrics["iterations"] == 2
