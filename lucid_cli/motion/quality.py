@@ -1,0 +1,106 @@
+"""Physical plausibility of a clip, measured on the MJCF by forward kinematics.
+
+- foot skating: horizontal speed of the foot-box corners that touch the floor (height under
+  CONTACT_HEIGHT in two consecutive frames); a planted foot scores 0, a foot rolling about an
+  edge scores 0 too, a sliding foot does not.
+- floor penetration: how far the lowest point of any humanoid geom (or the box) goes below z = 0.
+- joint limits: hinge samples outside the MJCF ranges, and the worst excess.
+- hand-to-box gap: while the clip says the box is held, |distance from each hand sphere's
+  surface to the box surface|.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from lucid_cli.motion.clip import Clip
+from lucid_cli.motion.skeleton import humanoid_model, quat_to_mat
+
+CONTACT_HEIGHT = 0.01  # m; a foot corner this close to the floor is in contact
+# Bounds the procedural clips are held to (issue 4): tests assert them, the stage reports them.
+BOUNDS = {"foot_skate_max": 0.05, "penetration_max": 0.01, "limit_violations": 0, "hand_gap_max": 0.01}
+
+_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
+
+
+def _lowest_point(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
+    t, size = m.geom_type[g], m.geom_size[g]
+    pos, R = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
+    if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return pos[2] - size[0]
+    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return pos[2] - abs(R[2, 2]) * size[1] - size[0]
+    if t == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(np.min(pos[2] + (_CORNERS * size[:3]) @ R.T[:, 2]))
+    raise NotImplementedError(f"geom type {t}")
+
+
+def clip_quality(clip: Clip) -> dict:
+    """Quality metrics of one clip (floats, SI units; counts as ints)."""
+    m = humanoid_model()
+    d = mujoco.MjData(m)
+    feet = [m.geom("right_foot").id, m.geom("left_foot").id]
+    hands = [m.geom("right_hand").id, m.geom("left_hand").id]
+    T = clip.num_frames
+    corners = np.zeros((T, 2, 8, 3))
+    hand_pos = np.zeros((T, 2, 3))
+    lowest = np.inf
+    for t in range(T):
+        d.qpos[:] = clip.qpos[t]
+        mujoco.mj_kinematics(m, d)
+        for g in range(m.ngeom):
+            lowest = min(lowest, _lowest_point(m, d, g))
+        for i, g in enumerate(feet):
+            R = d.geom_xmat[g].reshape(3, 3)
+            corners[t, i] = d.geom_xpos[g] + (_CORNERS * m.geom_size[g]) @ R.T
+        for i, g in enumerate(hands):
+            hand_pos[t, i] = d.geom_xpos[g]
+    # foot skating over corners in contact at both ends of a frame interval
+    contact = (corners[:-1, ..., 2] < CONTACT_HEIGHT) & (corners[1:, ..., 2] < CONTACT_HEIGHT)
+    speed = np.linalg.norm(corners[1:, ..., :2] - corners[:-1, ..., :2], axis=-1) * clip.fps
+    skate = speed[contact]
+    ranges = m.jnt_range[1:]
+    hinges = clip.qpos[:, 7:]
+    excess = np.maximum(ranges[:, 0] - hinges, 0) + np.maximum(hinges - ranges[:, 1], 0)
+    out = {
+        "frames": T,
+        "seconds": round(clip.duration, 3),
+        "foot_skate_mean": float(skate.mean()) if skate.size else 0.0,
+        "foot_skate_max": float(skate.max()) if skate.size else 0.0,
+        "foot_contact_frac": float(contact.any(axis=-1).mean()),
+        "penetration_max": float(max(0.0, -lowest)),
+        "limit_violations": int(np.sum(excess > 1e-6)),
+        "limit_excess_max_deg": float(np.degrees(excess.max())),
+        "root_height_mean": float(clip.qpos[:, 2].mean()),
+        "root_speed_mean": float(np.linalg.norm(clip.qvel[:, :2], axis=1).mean()),
+    }
+    if clip.has_box:
+        half = 0.5 * clip.box_size
+        r_hand = float(m.geom_size[hands[0], 0])
+        box_low = np.inf
+        gaps = []
+        for t in range(T):
+            R = quat_to_mat(clip.box_quat[t])
+            box_low = min(box_low, float(np.min(clip.box_pos[t, 2] + (_CORNERS * half) @ R.T[:, 2])))
+            if clip.held[t]:
+                for i in range(2):
+                    local = R.T @ (hand_pos[t, i] - clip.box_pos[t])
+                    q = np.abs(local) - half
+                    sdf = np.linalg.norm(np.maximum(q, 0)) + min(q.max(), 0.0)
+                    gaps.append(abs(sdf - r_hand))
+        out["penetration_max"] = max(out["penetration_max"], max(0.0, -box_low))
+        out["held_frac"] = float(np.mean(clip.held))
+        out["hand_gap_mean"] = float(np.mean(gaps)) if gaps else 0.0
+        out["hand_gap_max"] = float(np.max(gaps)) if gaps else 0.0
+        out["box_travel"] = float(np.linalg.norm(clip.box_pos[-1] - clip.box_pos[0]))
+    return out
+
+
+def within_bounds(q: dict) -> list[str]:
+    """The names of the BOUNDS a clip's metrics break (empty when it is plausible)."""
+    bad = []
+    for k, bound in BOUNDS.items():
+        if k in q and q[k] > bound:
+            bad.append(f"{k}={q[k]:.4g} > {bound}")
+    return bad
