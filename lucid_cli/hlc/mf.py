@@ -1,0 +1,118 @@
+"""The model-free HLC baseline (the paper's WM ablation): PPO on real macro transitions only.
+
+Same actor, distributional critic (with its slow-critic regularizer), action distribution,
+reward, return-scale-normalized advantages and oracle BC warm start as LUCID; the lambda
+returns come from real rollouts instead of imagined ones, and the actor takes PPO's clipped
+surrogate (the ratio of the summed component log-probs) instead of plain REINFORCE.
+
+Returns on real data: V_t = r_t + gamma c_t [(1 - lambda) v(s_{t+1}) + lambda V_{t+1}], where
+c_t = 0 on a failure or a completed task, the trace is cut at every episode end (time-outs
+bootstrap from v of the true last state), and the rollout's last step bootstraps from v.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from lucid_cli.hlc.actor_critic import bc_loss, critic_loss, ema_update
+from lucid_cli.hlc.distribution import HLAction
+
+
+@dataclass
+class PPOConfig:
+    mf_rollout: int = 16        # macro steps per env per iteration
+    mf_epochs: int = 4
+    mf_minibatches: int = 4
+    mf_clip: float = 0.2
+    gamma: float = 0.997
+    lambda_ret: float = 0.95
+    entropy_coef: float = 3e-4
+
+    @classmethod
+    def from_config(cls, hlc: dict) -> "PPOConfig":
+        return cls(**{k: v for k, v in hlc.items() if k in cls.__dataclass_fields__})
+
+
+def real_lambda_returns(reward, cont, done, v_next, gamma: float, lam: float) -> torch.Tensor:
+    """(T, B) each -> V^lambda (T, B); `cont` is 0 where no future value exists, `done` cuts the trace."""
+    T = reward.shape[0]
+    out = torch.empty_like(reward)
+    nxt = v_next[-1]
+    for t in reversed(range(T)):
+        trace = v_next[t] if t == T - 1 else torch.where(done[t] > 0.5, v_next[t], out[t + 1])
+        out[t] = reward[t] + gamma * cont[t] * ((1 - lam) * v_next[t] + lam * trace)
+    return out
+
+
+class PPOTrainer:
+    def __init__(self, agent, cfg: PPOConfig):
+        self.agent, self.cfg = agent, cfg
+
+    def iterate(self, collector, beta: float) -> tuple[dict, dict]:
+        c, ag = self.cfg, self.agent
+        chunks, acts, logps, rewards = [], [], [], []
+        for _ in range(c.mf_rollout):
+            s_c, s_f = collector.s_c, collector.s_f
+            with torch.no_grad():
+                dist = ag.actor(s_c, s_f)
+                a = dist.sample()
+                logps.append(dist.log_prob(a))
+            rows, r, out = collector.step(a)
+            ag.observe(rows["s_c"])
+            chunks.append(rows)
+            acts.append(a)
+            rewards.append(r)
+        T = len(chunks)
+        st = {k: torch.stack([ch[k] for ch in chunks]) for k in chunks[0]}  # (T, B, ...)
+        action = HLAction(*(torch.stack([getattr(a, f) for a in acts]) for f in ("skill", "u", "offset", "gate")))
+        reward, old_logp = torch.stack(rewards), torch.stack(logps)
+        success_end = (st["done"] > 0.5) & (st["cont"] > 0.5) & self._task_done(collector, st)
+        cont = st["cont"] * (~success_end).float()
+        with torch.no_grad():
+            v = ag.critic.value(st["s_c"], st["s_f"])
+            v_next = ag.critic.value(st["s_c_next"], st["s_f_next"])
+            ret = real_lambda_returns(reward, cont, st["done"], v_next, c.gamma, c.lambda_ret)
+            scale = ag.scale.update(ret)
+            adv = (ret - v) / max(scale, 1e-8)
+
+        flat = lambda x: x.reshape(T * x.shape[1], *x.shape[2:])
+        S_c, S_f, RET, ADV, OLD, OR = flat(st["s_c"]), flat(st["s_f"]), flat(ret), flat(adv), flat(old_logp), flat(st["oracle"])
+        A = HLAction(*(flat(getattr(action, f)) for f in ("skill", "u", "offset", "gate")))
+        n = S_c.shape[0]
+        mb = max(1, n // c.mf_minibatches)
+        m: dict = {}
+        ones = torch.ones(mb)
+        for _ in range(c.mf_epochs):
+            perm = torch.randperm(n)
+            for i in range(0, n - mb + 1, mb):
+                idx = perm[i:i + mb]
+                closs, cm = critic_loss(ag.critic, ag.slow, S_c[idx], S_f[idx], RET[idx], ones[: len(idx)], ag.cfg.slow_critic_weight)
+                cm["critic/grad_norm"] = ag._step(ag.critic_opt, ag.critic.parameters(), closs, ag.cfg.critic_grad_clip)
+                dist = ag.actor(S_c[idx], S_f[idx])
+                ratio = (dist.log_prob(A.index(idx)) - OLD[idx]).exp()
+                a_i = ADV[idx]
+                surr = torch.minimum(ratio * a_i, ratio.clamp(1 - c.mf_clip, 1 + c.mf_clip) * a_i)
+                ent = dist.entropy()
+                loss = -(surr + c.entropy_coef * ent).mean()
+                if beta > 0:
+                    bc = bc_loss(dist, OR[idx])
+                    loss = loss + beta * bc
+                    cm["actor/bc"] = float(bc.detach())
+                cm["actor/grad_norm"] = ag._step(ag.actor_opt, ag.actor.parameters(), loss, ag.cfg.actor_grad_clip)
+                ema_update(ag.slow, ag.critic, ag.cfg.slow_critic_rate)
+                cm.update({"actor/loss": float(loss.detach()), "actor/entropy": float(ent.detach().mean()), "mf/clip_frac": float(((ratio - 1).abs() > c.mf_clip).float().mean())})
+                m = cm
+        rows = {k: flat(v) for k, v in st.items()}
+        m.update({"real/reward_per_step": float(reward.mean()), "mf/return": float(ret[0].mean()), "return_scale": scale})
+        return rows, m
+
+    @staticmethod
+    def _task_done(collector, st) -> torch.Tensor:
+        """Where the transition completed the task: no future value after success."""
+        lay = collector.env.layout
+        f = st["s_f_next"]
+        if lay.task_flag is not None:
+            return f[..., lay.task_flag] > 0.5
+        return f[..., list(lay.subtask_flags)].prod(-1) > 0.5

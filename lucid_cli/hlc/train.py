@@ -1,0 +1,148 @@
+"""Joint world-model and HLC training: the paper's Algorithm 1 (lines 11-20), and its MF ablation.
+
+Per iteration (hlc.algo = wm):
+  1. collect `collect_steps` real macro steps per env with the current HLC (oracle-labelled);
+  2. refresh the replay buffer with them (FIFO at `buffer_capacity`);
+  3. `wm_updates` world-model updates on buffer mini-batches;
+  4. `updates_per_iter` times: sample batch_size * seq_len real start states, imagine Q steps,
+     update the critic, then the actor with beta_BC * BC on the start states' oracle labels,
+     then the slow critic (EMA);
+  5. beta_BC <- bc_start * max(0, 1 - (k + 1) / bc_decay_iters).
+hlc.algo = mf replaces 3-4 by PPO on the collected real transitions (lucid_cli.hlc.mf).
+
+Both models, the optimizers, the buffer, the RNG states and the log history are checkpointed
+into `work_dir` every `checkpoint_every` iterations; a rerun with the same work dir resumes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from lucid_cli.errors import LucidError
+from lucid_cli.hlc.dreamer import ACConfig, ActorCritic, imagine
+from lucid_cli.macro.collect import Collector
+from lucid_cli.wm.buffer import WM_FIELDS, MacroBuffer
+from lucid_cli.wm.losses import WMTrainer
+from lucid_cli.wm.model import WorldModel
+
+ALGOS = ("wm", "mf")
+
+
+def beta_bc(k: int, start: float, decay_iters: int) -> float:
+    """Linear anneal of the oracle BC coefficient from `start` to 0 over `decay_iters` iterations."""
+    if decay_iters <= 0:
+        return 0.0
+    return float(start) * max(0.0, 1.0 - k / decay_iters)
+
+
+@dataclass
+class TrainResult:
+    agent: ActorCritic
+    wm: WorldModel
+    buffer: MacroBuffer
+    history: list[dict] = field(default_factory=list)
+    resumed_from: int = 0
+
+
+def _ckpt_path(work_dir: Path) -> Path:
+    return work_dir / "hlc_train.pt"
+
+
+def train_hlc(
+    env,
+    wm: WorldModel,
+    buffer: MacroBuffer,
+    reward_fn,
+    hlc: dict,
+    wm_cfg: dict,
+    seed: int = 0,
+    work_dir: Path | None = None,
+    log: Callable[[int, dict], None] | None = None,
+    advance: Callable | None = None,
+    device: str = "cpu",
+) -> TrainResult:
+    algo = hlc.get("algo", "wm")
+    if algo not in ALGOS:
+        raise LucidError(f"hlc.algo is {algo!r}; use one of {', '.join(ALGOS)}")
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    cfg = ACConfig.from_config(hlc)
+    agent = ActorCritic(env.layout.d_c, env.layout.d_f, env.n_skills, env.offset_max, cfg)
+    trainer = WMTrainer(wm, wm_cfg.get("learning_rate", 1e-4), wm_cfg.get("grad_clip", 1000.0), wm_cfg.get("lambda_flags", 1.0), wm_cfg.get("lambda_cont", 1.0))
+    buffer.capacity = int(hlc.get("buffer_capacity", buffer.capacity))
+    mf = None
+    if algo == "mf":
+        from lucid_cli.hlc.mf import PPOConfig, PPOTrainer
+
+        mf = PPOTrainer(agent, PPOConfig.from_config(hlc))
+
+    history: list[dict] = []
+    start = 0
+    ckpt = _ckpt_path(work_dir) if work_dir is not None else None
+    if ckpt is not None and ckpt.exists():
+        sd = torch.load(ckpt, map_location="cpu", weights_only=False)
+        agent.load_state_dict(sd["agent"])
+        trainer.load_state_dict(sd["wm_trainer"])
+        buffer = MacroBuffer.load(work_dir / "buffer.npz", capacity=buffer.capacity)
+        rng.bit_generator.state = sd["rng"]
+        torch.set_rng_state(sd["torch_rng"])
+        history, start = sd["history"], int(sd["iteration"])
+        if advance is not None and start:
+            advance(start, "resumed")
+
+    first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
+    collector = Collector(env, reward_fn, first_episode=first_episode)
+    iterations = int(hlc["iterations"])
+    collect_steps = int(hlc.get("collect_steps", 1))
+    n_start = int(hlc.get("batch_size", 64)) * int(hlc.get("seq_len", 32))
+    horizon = int(hlc.get("imagine_horizon", 12))
+    every = int(hlc.get("checkpoint_every", 10))
+
+    def policy(s_c, s_f, oracle):
+        return agent.actor.act(s_c.to(device), s_f.to(device))
+
+    for k in range(start, iterations):
+        beta = beta_bc(k, hlc.get("bc_start", 1.0), int(hlc.get("bc_decay_iters", 0)))
+        m: dict = {"iteration": k, "beta_bc": beta}
+        if algo == "wm":
+            rows, cstats = collector.collect(policy, collect_steps)
+            buffer.add(rows)
+            agent.observe(rows["s_c"])
+            for _ in range(int(hlc.get("wm_updates", 1))):
+                m.update(trainer.update(buffer.sample(int(wm_cfg.get("batch_size", 1024)), rng, device=device, fields=WM_FIELDS)))
+            for _ in range(int(hlc.get("updates_per_iter", 1))):
+                d = buffer.sample(n_start, rng, device=device, fields=("s_c", "s_f", "oracle"))
+                traj = imagine(wm, agent.actor, d["s_c"], d["s_f"], horizon, reward_fn)
+                m.update(agent.update_imagined(traj, d["oracle"], beta))
+        else:
+            rows, mstats = mf.iterate(collector, beta)
+            buffer.add(rows)
+            m.update(mstats)
+            cstats = {}
+        m["real/reward_per_step"] = cstats.get("reward_per_step", m.get("real/reward_per_step"))
+        m.update({f"real/{key}": v for key, v in collector.episode_stats().items()})
+        m["buffer/size"] = len(buffer)
+        history.append(m)
+        if log is not None:
+            log(k, m)
+        if advance is not None:
+            advance(1, f"SR {m.get('real/success', 0):.2f} R {m.get('real/return', 0):.2f} beta {beta:.2f}")
+        if ckpt is not None and ((k + 1) % every == 0 or k + 1 == iterations):
+            buffer.save(work_dir / "buffer.npz")
+            torch.save({
+                "agent": agent.state_dict(), "wm_trainer": trainer.state_dict(), "rng": rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state(), "history": history, "iteration": k + 1,
+            }, ckpt)
+    return TrainResult(agent, wm, buffer, history, start)
+
+
+def save_history(history: list[dict], path: Path) -> None:
+    with open(path, "w") as fh:
+        for m in history:
+            fh.write(json.dumps(m) + "\n")

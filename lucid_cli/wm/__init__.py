@@ -1,0 +1,8 @@
+"""The macro-dynamics world model (paper Eq. 4-5), its replay buffer and its held-out evaluation."""
+
+from lucid_cli.wm.buffer import FIELDS, MacroBuffer, read_mcap_counts, write_mcap
+from lucid_cli.wm.eval import evaluate_wm
+from lucid_cli.wm.losses import WMTrainer, fit, wm_loss
+from lucid_cli.wm.model import RunningNorm, WorldModel, encode_action, mlp
+
+__all__ = ["FIELDS", "MacroBuffer", "RunningNorm", "WMTrainer", "WorldModel", "encode_action", "evaluate_wm", "fit", "mlp", "read_mcap_counts", "wm_loss", "write_mcap"]

@@ -1,0 +1,124 @@
+"""The macro-dynamics world model (paper Eq. 4).
+
+    s^c_{t+1} = s^c_t + f(s^H_t, a^H_t)        residual on the continuous task variables
+    s^f_{t+1} = sigmoid(g(s^H_t, a^H_t))       probabilities of the binary progress flags
+    zeta_t    = sigmoid(h(s^H_t))              continuation: P(the transition does not fail)
+
+f and g share one MLP trunk over (s^H, a^H); h is a separate MLP over s^H only, as the paper
+writes it. Continuous inputs are normalized by running mean/std, and f predicts the residual in
+units of the residuals' own running mean/std (algorithms.md: "normalize continuous inputs and
+residual targets by running statistics"). Flags enter as 0/1, the action as
+[onehot(skill); offset / offset_max; gate].
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+def mlp(in_dim: int, hidden: list[int] | tuple[int, ...], out_dim: int, zero_out: bool = False) -> nn.Sequential:
+    """Linear -> LayerNorm -> SiLU blocks, then a linear output (DreamerV3's layer recipe)."""
+    layers: list[nn.Module] = []
+    d = in_dim
+    for h in hidden:
+        layers += [nn.Linear(d, h), nn.LayerNorm(h), nn.SiLU()]
+        d = h
+    out = nn.Linear(d, out_dim)
+    if zero_out:
+        nn.init.zeros_(out.weight)
+        nn.init.zeros_(out.bias)
+    layers.append(out)
+    return nn.Sequential(*layers)
+
+
+class RunningNorm(nn.Module):
+    """Per-dimension running mean and variance over every batch it is shown (parallel Welford)."""
+
+    def __init__(self, dim: int, eps: float = 1e-4, max_count: float = 1e8):
+        super().__init__()
+        self.eps = eps
+        self.max_count = max_count  # caps the count so the statistics keep tracking a drifting buffer
+        self.register_buffer("mean", torch.zeros(dim))
+        self.register_buffer("var", torch.ones(dim))
+        self.register_buffer("count", torch.zeros(()))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        x = x.reshape(-1, x.shape[-1]).to(self.mean.dtype)
+        n = x.shape[0]
+        if n == 0:
+            return
+        b_mean, b_var = x.mean(0), x.var(0, unbiased=False)
+        tot = self.count + n
+        delta = b_mean - self.mean
+        self.mean += delta * n / tot
+        self.var = (self.var * self.count + b_var * n + delta.pow(2) * self.count * n / tot) / tot
+        self.count = torch.clamp(tot, max=self.max_count)
+
+    def std(self) -> torch.Tensor:
+        return (self.var + self.eps).sqrt()
+
+    def normalize(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std()
+
+    def denormalize(self, x: torch.Tensor) -> torch.Tensor:
+        return x * self.std() + self.mean
+
+
+def encode_action(skill: torch.Tensor, offset: torch.Tensor, gate: torch.Tensor, n_skills: int, offset_max: float) -> torch.Tensor:
+    """a^H as the network sees it: (B, N + 3) = [onehot(skill); offset / offset_max; gate]."""
+    onehot = nn.functional.one_hot(skill.long(), n_skills).to(offset.dtype)
+    return torch.cat([onehot, offset / offset_max, gate.to(offset.dtype).reshape(-1, 1)], dim=-1)
+
+
+class WorldModel(nn.Module):
+    def __init__(self, d_c: int, d_f: int, n_skills: int, offset_max: float, hidden: list[int] | tuple[int, ...]):
+        super().__init__()
+        self.d_c, self.d_f, self.n_skills, self.offset_max = int(d_c), int(d_f), int(n_skills), float(offset_max)
+        self.hidden = [int(h) for h in hidden]
+        d_a = self.n_skills + 3
+        self.trunk = mlp(self.d_c + self.d_f + d_a, self.hidden[:-1], self.hidden[-1])
+        self.trunk_act = nn.Sequential(nn.LayerNorm(self.hidden[-1]), nn.SiLU())
+        self.f_head = nn.Linear(self.hidden[-1], self.d_c)  # normalized residual of s^c
+        self.g_head = nn.Linear(self.hidden[-1], self.d_f)  # flag logits
+        self.h_net = mlp(self.d_c + self.d_f, self.hidden, 1)  # continuation logit, state only
+        self.in_norm = RunningNorm(self.d_c)
+        self.delta_norm = RunningNorm(self.d_c)
+
+    def spec(self) -> dict:
+        """Constructor arguments, saved beside the weights so a checkpoint rebuilds itself."""
+        return {"d_c": self.d_c, "d_f": self.d_f, "n_skills": self.n_skills, "offset_max": self.offset_max, "hidden": self.hidden}
+
+    def _state(self, s_c: torch.Tensor, s_f: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.in_norm.normalize(s_c), s_f], dim=-1)
+
+    def heads(self, s_c, s_f, a_enc):
+        """Raw outputs: normalized residual (B, d_c), flag logits (B, d_f), continuation logit (B,)."""
+        x = self._state(s_c, s_f)
+        z = self.trunk_act(self.trunk(torch.cat([x, a_enc], dim=-1)))
+        return self.f_head(z), self.g_head(z), self.h_net(x).squeeze(-1)
+
+    def continuation(self, s_c: torch.Tensor, s_f: torch.Tensor) -> torch.Tensor:
+        """zeta_t = sigmoid(h(s_t)) in [0, 1]."""
+        return torch.sigmoid(self.h_net(self._state(s_c, s_f)).squeeze(-1))
+
+    def predict(self, s_c, s_f, skill, offset, gate) -> dict[str, torch.Tensor]:
+        """One macro step in physical units: next s^c, flag probabilities, continuation of s_t."""
+        a = encode_action(skill, offset, gate, self.n_skills, self.offset_max)
+        delta_n, flag_logits, cont_logit = self.heads(s_c, s_f, a)
+        return {
+            "s_c": s_c + self.delta_norm.denormalize(delta_n),
+            "flag_prob": torch.sigmoid(flag_logits),
+            "cont": torch.sigmoid(cont_logit),
+        }
+
+    def save(self, path) -> None:
+        torch.save({"spec": self.spec(), "state_dict": self.state_dict()}, path)
+
+    @classmethod
+    def load(cls, path, map_location="cpu") -> "WorldModel":
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)
+        wm = cls(**ckpt["spec"])
+        wm.load_state_dict(ckpt["state_dict"])
+        return wm
