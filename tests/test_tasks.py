@@ -153,11 +153,18 @@ def test_overlapping_objects_are_refused():
     assert "floats" in _bad(lambda d: d["objects"]["box_a"].update(goal_pos=[2.0, -2.0, 0.6]))
 
 
-def test_unreachable_goal_is_refused():
-    def wall(d):  # a wall across the whole room between box_a's start and its goal
+def _wall_at(x):
+    def add(d):  # a wall across the whole room
         d["objects"]["wall"] = {"shape": "box", "size": [0.2, 12.0, 1.0], "density": 500.0, "fixed": True,
-                                "init_pos": [1.0, 0.0, 0.5], "init_rot": [1.0, 0.0, 0.0, 0.0]}
-    assert "goal of box_a is unreachable" in _bad(wall)
+                                "init_pos": [x, 0.0, 0.5], "init_rot": [1.0, 0.0, 0.0, 0.0]}
+    return add
+
+
+def test_unreachable_goal_is_refused():
+    # between box_a's start and its goal
+    assert "goal of box_a at (2.00, -2.00) is unreachable from its start (-1.00, 0.00)" in _bad(_wall_at(1.0))
+    # between the humanoid and box_a
+    assert "box_a at (-1.00, 0.00) cannot be reached from (-3.00, 0.00)" in _bad(_wall_at(-2.0))
 
 
 def test_more_objects_than_slots_are_refused():

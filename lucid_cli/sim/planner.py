@@ -30,7 +30,12 @@ _MOVES = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0), (1, 1, SQRT2), (
 
 
 class PlanningError(LucidError):
-    """No path: the message names the start, the target and why."""
+    """No path: the message names the start, the target and why (`why` alone, for callers that
+    phrase their own message)."""
+
+    def __init__(self, msg: str, why: str = ""):
+        super().__init__(msg)
+        self.why = why or msg
 
 
 @dataclass(frozen=True)
@@ -161,7 +166,8 @@ class OccupancyGrid:
         d[self.blocked] = np.inf
         k = np.unravel_index(int(np.argmin(d)), d.shape)
         if not np.isfinite(d[k]) or d[k] > self.cfg.snap:
-            raise PlanningError(f"start {_fmt(start_xy)} is blocked and no free cell lies within {self.cfg.snap} m")
+            why = f"the start {_fmt(start_xy)} is blocked and no free cell lies within {self.cfg.snap} m"
+            raise PlanningError(why, why)
         return int(k[0]), int(k[1])
 
     def approach_cell(self, target_xy, reachable: np.ndarray, reach: float) -> tuple[int, int] | None:
@@ -232,7 +238,7 @@ class OccupancyGrid:
                     why = f"it lies within {self.cfg.body_radius} m of an obstacle or the room edge"
                 else:
                     why = "it is not connected to the start"
-                raise PlanningError(f"goal {_fmt(goal)} is unreachable from {_fmt(start)}: {why}")
+                raise PlanningError(f"goal {_fmt(goal)} is unreachable from {_fmt(start)}: {why}", why)
         cells = self.astar(s, target)
         assert cells is not None  # the target lies in the start's component
         pts = [start] + [self.center(c) for c in cells[1:]]
@@ -312,11 +318,11 @@ def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], 
         try:
             pre = grid.plan(here, obj, reach=cfg.reach)
         except PlanningError as e:
-            raise PlanningError(f"{mv.name} cannot be approached: {e}") from None
+            raise PlanningError(f"{mv.name} at {_fmt(obj)} cannot be reached from {_fmt(here)}: {e.why}", e.why) from None
         try:
             post = grid.plan(obj, goal, reach=cfg.reach)
         except PlanningError as e:
-            raise PlanningError(f"goal of {mv.name} is unreachable: {e}") from None
+            raise PlanningError(f"goal of {mv.name} at {_fmt(goal)} is unreachable from its start {_fmt(obj)}: {e.why}", e.why) from None
         plans[mv.name] = {"pre": pre, "post": post}
         here = goal  # the humanoid ends beside the placed object (snapped free next time)
     return plans
