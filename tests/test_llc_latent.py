@@ -84,3 +84,12 @@ def test_oracle_is_batched():
     ]
     batch = {k: torch.cat([s[k] for s in states]) for k in states[0]}
     assert oracle_skill(**batch).tolist() == [LOCOMOTION, FETCH]
+
+
+def test_oracle_gives_transit_after_a_chain_moved_on_to_the_next_object():
+    # object A was placed at (4, 0); the env already made B (at (8, 0)) active
+    state = _state([3.6, 0, 0.9], [3.6, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
+    prev = torch.tensor([[4.0, 0.0, 0.2]])
+    assert oracle_skill(**state, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == TRANSIT
+    walked_off = _state([5.5, 0, 0.9], [5.5, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
+    assert oracle_skill(**walked_off, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == LOCOMOTION

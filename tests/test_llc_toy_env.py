@@ -15,8 +15,6 @@ import torch
 from tensordict import TensorDict
 from rsl_rl.env import VecEnv
 
-from lucid_cli.llc.latent import LatentSampler
-from lucid_cli.llc.oracle import oracle_skill
 
 FEAT = 4  # per-step AMP features: velocity (2) + acceleration (2)
 HISTORY = 10
@@ -34,12 +32,15 @@ class PointMassEnv(VecEnv):
         self.goal = torch.zeros(num_envs, 2)
         self.feat_hist = torch.zeros(num_envs, HISTORY, FEAT)
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
-        self.latents = LatentSampler("structured", num_envs, latent_dim, n_skills, 0.1, 1, 10, seed=seed)
+        self.latent = torch.zeros(num_envs, latent_dim)
         self.obs_layout = [("goal_rel", 2), ("vel", 2)]
         self.amp_obs_dim = FEAT * HISTORY
         self.nan_at_step, self.total_steps = nan_at_step, 0
         self._reset(torch.arange(num_envs))
-        self._z = self.latents.step(self._skill())
+
+    def set_latent(self, z: torch.Tensor) -> None:
+        """The skill latent shown in the `latent` group (the LLC trainer's SkillEnv sets it)."""
+        self.latent = z.clone()
 
     def _reset(self, ids: torch.Tensor) -> None:
         n = ids.numel()
@@ -51,7 +52,6 @@ class PointMassEnv(VecEnv):
         self.goal[ids] = 2.0 * torch.stack([ang.cos(), ang.sin()], -1)
         self.feat_hist[ids] = 0.0
         self.episode_length_buf[ids] = 0
-        self.latents.reset(ids)
 
     def skill_state(self) -> dict[str, torch.Tensor]:
         """The oracle's inputs: the point is the 'root', the goal stands in for the object."""
@@ -63,15 +63,12 @@ class PointMassEnv(VecEnv):
             "placed": torch.zeros(self.num_envs, dtype=torch.bool),
         }
 
-    def _skill(self) -> torch.Tensor:
-        return oracle_skill(**self.skill_state())
-
     def get_observations(self) -> TensorDict:
         policy = torch.cat([self.goal - self.pos, self.vel], -1)
         if self.nan_at_step is not None and self.total_steps >= self.nan_at_step:
             policy = policy.clone()
             policy[0, 0] = float("nan")
-        return TensorDict({"policy": policy, "latent": self._z, "critic": policy.clone()}, batch_size=[self.num_envs])
+        return TensorDict({"policy": policy, "latent": self.latent, "critic": policy.clone()}, batch_size=[self.num_envs])
 
     def step(self, actions: torch.Tensor):
         a = actions.clamp(-1.0, 1.0)
@@ -90,7 +87,6 @@ class PointMassEnv(VecEnv):
         time_out = self.episode_length_buf >= self.max_episode_length
         done = fell | time_out
         self._reset(done.nonzero().squeeze(-1))
-        self._z = self.latents.step(self._skill())
         extras = {"time_outs": time_out & ~fell, "amp_obs": amp_obs, "log": {"/toy/goal_dist": dist.mean()}}
         return self.get_observations(), reward, done.long(), extras
 

@@ -8,6 +8,9 @@ Phases, checked from the last to the first so a later phase wins:
 
     placed and root within `transit_clear` of the placed object -> transit   (4)
     placed and farther                                          -> locomotion (0) (heading on)
+    (in chains the env moves on to the next object at once: the previously placed object,
+    if given, gives transit while the root is within `transit_clear` of it and the new
+    active object is neither near nor lifted)
     object within `target_xy` of its goal (xy)                  -> release   (3)
     object lifted > `lift` above rest and hands within `hold`   -> transport (2)
     root within `near` of the object (xy)                       -> fetch     (1)
@@ -47,12 +50,15 @@ def oracle_skill(
     goal_pos: torch.Tensor,
     placed: torch.Tensor,
     thresholds: OracleThresholds = OracleThresholds(),
+    prev_object_pos: torch.Tensor | None = None,
+    has_prev: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Skill index (B,) long in 0..4 for a batch of states, world frame, metres.
 
     root_pos (B, 3); hands_pos (B, 2, 3) (left, right) or (B, 3) already averaged;
     object_pos (B, 3) centre of the active object; object_rest_z (B,) its centre height when
-    resting where it started; goal_pos (B, 3); placed (B,) bool, the active object is placed.
+    resting where it started; goal_pos (B, 3); placed (B,) bool, the active object is placed;
+    prev_object_pos (B, 3) and has_prev (B,) bool: the last placed object of a chain, if any.
     """
     hands = hands_pos.mean(dim=-2) if hands_pos.dim() == 3 else hands_pos
     root_obj_xy = (root_pos[:, :2] - object_pos[:, :2]).norm(dim=-1)
@@ -67,4 +73,8 @@ def oracle_skill(
     skill[at_target] = RELEASE
     skill[placed] = LOCOMOTION
     skill[placed & (root_obj_xy < thresholds.transit_clear)] = TRANSIT
+    if prev_object_pos is not None and has_prev is not None:
+        root_prev_xy = (root_pos[:, :2] - prev_object_pos[:, :2]).norm(dim=-1)
+        retreating = has_prev.bool() & (root_prev_xy < thresholds.transit_clear) & (skill == LOCOMOTION)
+        skill[retreating] = TRANSIT
     return skill

@@ -37,8 +37,7 @@ from lucid_cli.errors import LucidError
 from lucid_cli.llc.amp_ppo import NonFiniteError
 from lucid_cli.llc.export import obs_layout
 from lucid_cli.llc.latent import SKILLS
-from lucid_cli.llc.metrics import SkillTracker
-from lucid_cli.llc.oracle import OracleThresholds
+from lucid_cli.llc.skill_env import SkillEnv
 
 STAGE_KEYS = {"llc_carry": "carry", "llc_rearrange": "rearrange", "llc_chain": "chain"}
 DemoSource = Callable[[int], torch.Tensor] | torch.Tensor
@@ -99,49 +98,12 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
     }
 
 
-# --- env wrapper that feeds the skill tracker ------------------------------------------------
-class TrackedEnv(VecEnv):
-    """Forwards to the env and, if it exposes `skill_state()`, tracks per-skill success."""
-
-    def __init__(self, env: VecEnv, thresholds: OracleThresholds) -> None:
-        self.env = env
-        self.has_state = callable(getattr(env, "skill_state", None))
-        self.tracker = SkillTracker(env.num_envs, thresholds, device=env.device)
-        if self.has_state:
-            self.tracker.observe(env.skill_state())
-
-    num_envs = property(lambda self: self.env.num_envs)
-    num_actions = property(lambda self: self.env.num_actions)
-    device = property(lambda self: self.env.device)
-    cfg = property(lambda self: getattr(self.env, "cfg", {}))
-    max_episode_length = property(lambda self: self.env.max_episode_length)
-
-    @property
-    def episode_length_buf(self):
-        return self.env.episode_length_buf
-
-    @episode_length_buf.setter
-    def episode_length_buf(self, value):
-        self.env.episode_length_buf = value
-
-    def get_observations(self):
-        return self.env.get_observations()
-
-    def step(self, actions):
-        obs, rewards, dones, extras = self.env.step(actions)
-        time_outs = extras.get("time_outs", torch.zeros_like(dones))
-        self.tracker.episode_end(dones, time_outs)
-        if self.has_state:
-            self.tracker.observe(self.env.skill_state())
-        return obs, rewards, dones, extras
-
-
 # --- logger and runner --------------------------------------------------------------------
 class StageLogger(Logger):
     """rsl-rl's logger without the console dump; keys with a '/' go to TensorBoard as named,
     each iteration is recorded in `history` and advances the progress bar."""
 
-    def __init__(self, *args, tracked: TrackedEnv, on_iteration: Callable[[dict], None], **kwargs) -> None:
+    def __init__(self, *args, tracked: SkillEnv, on_iteration: Callable[[dict], None], **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.tracked, self.on_iteration = tracked, on_iteration
         self.history: list[dict] = []
@@ -261,8 +223,7 @@ def train_stage(
             "rebuild the motion library with the env's sim.amp_history and feature function"
         )
     layout = obs_layout(env)
-    thresholds = OracleThresholds.from_config(llc["latent"].get("oracle"))
-    tracked = TrackedEnv(env, thresholds)
+    tracked = SkillEnv(env, llc["latent"], seed=seed)
     critic_group = "critic" if "critic" in layout["groups"] else "policy"
     train_cfg = runner_config(llc, amp_obs_dim, seed, critic_group)
 
@@ -333,7 +294,6 @@ def train_stage(
             "resumed_from_iteration": resumed_from,
             "warm_start": warm_started,
             "wall_s": round(time.time() - started, 2),
-            "skill_state_available": tracked.has_state,
         }
     )
     return metrics

@@ -1,0 +1,87 @@
+"""The LLC training view of an env: the oracle picks each env's skill from geometry, the latent
+sampler turns it into z (Eq. 3, or ASE's prior), and z is written into the env's `latent`
+group before the policy acts. Per-skill success and falls are tracked on the way.
+
+The env must provide `set_latent(z)` and the oracle's inputs, either as `skill_state()` (a dict
+with oracle_skill's argument names) or, like lucid_cli.sim.env.LlcEnv, via `state()` (body_pos,
+box_pos, goal_pos, active, placed) plus `obj_start_z` and, for chains, `_prev_pos`/`_has_prev`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+
+from lucid_cli.llc.latent import LatentSampler
+from lucid_cli.llc.metrics import SkillTracker
+from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
+
+ROOT_BODY = 0  # pelvis is the first body of LlcEnv.state()["body_pos"]
+
+
+def skill_inputs(env) -> dict[str, torch.Tensor]:
+    """The oracle's arguments for every env of a batched env (torch, world frame)."""
+    if callable(getattr(env, "skill_state", None)):
+        return env.skill_state()
+    from lucid_cli.sim import humanoid as H
+
+    st = env.state()
+    i = np.arange(env.num_envs)
+    act = st["active"]
+    t = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
+    out = {
+        "root_pos": t(st["body_pos"][:, ROOT_BODY]),
+        "hands_pos": t(st["body_pos"][:, list(H.HAND_IDX)]),
+        "object_pos": t(st["box_pos"][i, act]),
+        "object_rest_z": t(env.obj_start_z),
+        "goal_pos": t(st["goal_pos"][i, act]),
+        "placed": torch.as_tensor(st["placed"][i, act]),
+    }
+    if hasattr(env, "_prev_pos") and hasattr(env, "_has_prev"):
+        out["prev_object_pos"] = t(env._prev_pos)
+        out["has_prev"] = torch.as_tensor(np.asarray(env._has_prev))
+    return out
+
+
+class SkillEnv(VecEnv):
+    def __init__(self, env: VecEnv, latent_cfg: dict, seed: int = 0) -> None:
+        self.env = env
+        self.thresholds = OracleThresholds.from_config(latent_cfg.get("oracle"))
+        self.sampler = LatentSampler.from_config(latent_cfg, env.num_envs, seed=seed, device=env.device)
+        self.tracker = SkillTracker(env.num_envs, self.thresholds, device=env.device)
+        self.skill = torch.zeros(env.num_envs, dtype=torch.long)
+        self._set_latent()
+
+    num_envs = property(lambda self: self.env.num_envs)
+    num_actions = property(lambda self: self.env.num_actions)
+    device = property(lambda self: self.env.device)
+    cfg = property(lambda self: getattr(self.env, "cfg", {}))
+    max_episode_length = property(lambda self: self.env.max_episode_length)
+
+    @property
+    def episode_length_buf(self):
+        return self.env.episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value):
+        self.env.episode_length_buf = value
+
+    def _set_latent(self) -> None:
+        state = skill_inputs(self.env)
+        self.skill = oracle_skill(**state, thresholds=self.thresholds)
+        self.tracker.observe(state)
+        self.env.set_latent(self.sampler.step(self.skill))
+
+    def get_observations(self):
+        return self.env.get_observations()
+
+    def step(self, actions):
+        _, rewards, dones, extras = self.env.step(actions)
+        time_outs = extras.get("time_outs", torch.zeros_like(dones))
+        self.tracker.episode_end(dones, time_outs)
+        done_ids = dones.bool().nonzero(as_tuple=False).squeeze(-1)
+        if done_ids.numel():
+            self.sampler.reset(done_ids)
+        self._set_latent()
+        return self.env.get_observations(), rewards, dones, extras
