@@ -67,7 +67,9 @@ def test_id_and_ood_never_share_layout_seeds_or_box_sizes(splits):
 
 
 def test_every_generated_task_is_feasible(splits):
-    out, _ = splits
+    out, summary = splits
+    on_furniture = sum(s["goals_on_furniture"] for s in summary["splits"].values())
+    assert on_furniture > 0  # the approach-from-beside path is exercised
     for path in sorted(out.rglob("*_*.json")):
         t = load_task(path, **SLOTS)  # validates, including A* on every leg
         for m in t.move:
