@@ -112,13 +112,17 @@ llc:
     reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}
 
 macro:
-  k_steps: 20                 # K: LLC steps per HLC action (paper)
+  k_steps: 20                 # K: LLC steps per HLC action (paper); a macro step stops early on a fall or a subtask completion
   reward: dense               # sparse (subtask + task completion) | dense (plus shaped progress)
+  subtask_bonus: 1.0          # r^H per object placed (sparse and dense)
+  task_bonus: 1.0             # r^H when every object of the task is placed
+  progress_weight: 0.1        # dense only: per metre of decrease in humanoid-object + object-goal distance
 
 prefill:
   transitions: 100000         # real macro transitions from pi_rand
   oracle_mix: 0.3             # probability a macro action takes the oracle's skill (coverage)
   num_envs: 256
+  mcap: true                  # also write the transitions as an MCAP log (one channel per field, JSON schema; Foxglove)
 
 wm:
   hidden: [512, 512, 512]     # residual MLP (paper: plain MLP over compact state)
@@ -128,7 +132,8 @@ wm:
   lambda_cont: 1.0            # lambda_zeta of Eq. 5
   pretrain_updates: 5000      # N_WM
   batch_size: 1024
-  holdout: 0.1                # share of the buffer held out for one-step and open-loop errors
+  holdout: 0.1                # share of the buffer's episodes held out for one-step and open-loop errors
+  eval_horizon: 12            # open-loop error horizons 1..H from real action sequences (paper Fig. 5: 12)
 
 hlc:
   algo: wm                    # wm (LUCID, Algorithm 1) | mf (model-free PPO baseline)
@@ -147,6 +152,18 @@ hlc:
   bc_start: 1.0               # beta_BC at iteration 0 (oracle warm start)
   bc_decay_iters: 200         # beta_BC anneals linearly to 0 over these iterations
   hidden: [512, 512]
+  collect_steps: 1            # real macro steps per env per iteration with the current HLC (Algorithm 1 l. 12)
+  wm_updates: 1               # world-model updates per iteration (Algorithm 1 l. 14)
+  updates_per_iter: 1         # imagination batches (critic + actor updates) per iteration (l. 15-18)
+  buffer_capacity: 1000000    # replay buffer size; the oldest transitions leave first (FIFO refresh)
+  actor_grad_clip: 100.0      # DreamerV3
+  critic_grad_clip: 100.0     # DreamerV3
+  slow_critic_weight: 1.0     # weight of the slow-critic regularizer (DreamerV3)
+  checkpoint_every: 10        # iterations between checkpoints of both models (resume point)
+  mf_rollout: 16              # mf only: real macro steps per env per PPO iteration
+  mf_epochs: 4                # mf only: PPO epochs per iteration
+  mf_minibatches: 4           # mf only
+  mf_clip: 0.2                # mf only: PPO ratio clip (Schulman et al.)
 
 evaluate:
   seeds: [0, 1, 2]            # three evaluation seeds (paper)
