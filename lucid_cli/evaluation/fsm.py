@@ -60,12 +60,14 @@ class SkillFSM:
         self.obj[ids] = 0
         self.count[ids] = 0
 
-    def step(self, distance: np.ndarray) -> FSMStep:
-        """Advance on this step's stage distances (B,) m; finished envs stay finished."""
+    def step(self, distance: np.ndarray, n_steps: int = 1) -> FSMStep:
+        """Advance on this step's stage distances (B,) m; finished envs stay finished.
+
+        `n_steps` control steps elapsed with that distance (a macro step counts K of them)."""
         d = np.asarray(distance, dtype=float)
         live = ~self.done
         below = (d < self.radius) & live
-        self.count = np.where(below, self.count + 1, 0)
+        self.count = np.where(below, self.count + int(n_steps), 0)
         advanced = self.count >= self.dwell
         self.count[advanced] = 0
         handoff = advanced & (self.stage == self.last_stage)

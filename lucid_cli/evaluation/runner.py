@@ -1,0 +1,313 @@
+"""The episode runner: every method on every split and seed, under one protocol.
+
+Methods (evaluate.methods) act on a batched macro env (lucid_cli/macro/collect.py MacroEnv):
+
+- ``lucid`` / ``mf``: a trained HLC actor (deterministic mode), whichever algorithm trained it;
+- ``oracle``: psi's skill from geometry, zero guidance offset, gate open, no reset;
+- ``fsm``: the TokenHSI-style adapter (fsm.py) advanced by distance and dwell, with the
+  humanoid reset to a favourable pose at each handoff when the env offers `reset_humanoid`.
+
+The protocol is the paper's (reference/tasks.md): the same task lists, a horizon of
+evaluate.seconds_per_object x objects, success within evaluate.threshold (0.2 m), every
+evaluation seed. What the runner needs from the env beyond MacroEnv:
+
+- ``MacroStep.info["obj_goal_dist"]``: (B, M) object-to-goal distance (m) of each task object
+  in move order after the step (before any auto-reset); NaN for slots the task does not use;
+- ``layout.subtask_flags``: the s^f indices of the per-object "placed" flags (placement times);
+- optionally ``reset_humanoid(env_ids)``: teleport the humanoid to a favourable pose in front of
+  the now-active object (the paper's baseline handoff). Without it the FSM runs without reset
+  and results.json records ``handoff_reset: false``.
+
+Outputs (written by `evaluate_methods`): episodes.jsonl, results.json (format in
+lucid_cli/report/build.py) and decisions.mcap (one JSON message per macro decision).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Protocol
+
+import numpy as np
+import torch
+
+from lucid_cli.errors import LucidError
+from lucid_cli.evaluation.fsm import SkillFSM
+from lucid_cli.evaluation.metrics import EpisodeRecord, mean_std, per_seed, summarize
+from lucid_cli.hlc.distribution import HLAction, offset_to_u
+from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
+
+APPROACH_REACH = 0.4  # m: the FSM's locomotion target is this far short of the object centre (arm's reach)
+LIFT = 0.1  # m: lifted above rest (oracle threshold, configs/base.yaml llc.latent.oracle.lift)
+
+
+@dataclass(frozen=True)
+class EvalProtocol:
+    seeds: tuple[int, ...]
+    threshold: float
+    seconds_per_object: float
+    fsm_dwell: int
+    k_steps: int
+    methods: tuple[str, ...]
+    recordings_per_split: int = 0
+
+    @classmethod
+    def from_config(cls, evaluate: dict, macro: dict) -> "EvalProtocol":
+        return cls(tuple(int(s) for s in evaluate["seeds"]), float(evaluate["threshold"]), float(evaluate["seconds_per_object"]),
+                   int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate.get("recordings_per_split", 0)))
+
+
+class Policy(Protocol):
+    def act(self, s_c: torch.Tensor, s_f: torch.Tensor, oracle: torch.Tensor) -> HLAction: ...
+
+
+def _action(skill: torch.Tensor, offset_max: float, gate: float = 1.0) -> HLAction:
+    b = skill.shape[0]
+    offset = torch.zeros(b, 2)
+    return HLAction(skill.long(), offset_to_u(offset, offset_max), offset, torch.full((b,), float(gate)))
+
+
+class OraclePolicy:
+    """psi drives the LLC: the geometric skill, no guidance offset, waypoint gate open."""
+
+    def __init__(self, env):
+        self.offset_max = env.offset_max
+
+    def act(self, s_c, s_f, oracle):
+        return _action(oracle, self.offset_max)
+
+
+class HLCPolicy:
+    """A trained HLC actor, deterministic (mode of each action head)."""
+
+    def __init__(self, actor):
+        self.actor = actor.eval()
+
+    def act(self, s_c, s_f, oracle):
+        return self.actor.act(s_c, s_f, deterministic=True)
+
+
+class FSMPolicy:
+    """The scripted adapter at the macro level: stage distances are read from the compact state,
+    and each macro step counts as k_steps control steps of dwell (tasks.md: 20 control steps)."""
+
+    def __init__(self, env, n_objects, dwell: int, k_steps: int, reset_at_handoff: bool = True):
+        self.env = env
+        self.layout = env.layout
+        self.k_steps = int(k_steps)
+        self.can_reset = reset_at_handoff and hasattr(env, "reset_humanoid")
+        self.fsm = SkillFSM(n_objects, dwell=dwell, reset_at_handoff=self.can_reset)
+        names = list(self.layout.cont_names)
+        flags = list(self.layout.flag_names)
+        self.lift_idx = next((names.index(n) for n in ("obj_lift", "lift") if n in names), None)
+        self.hand_idx = names.index("hands_obj_dist") if "hands_obj_dist" in names else None
+        self.held_idx = next((flags.index(n) for n in ("holding", "held") if n in flags), None)
+        self.distance = np.zeros(len(self.fsm.n_objects))
+
+    def stage_distance(self, s_c: torch.Tensor, s_f: torch.Tensor) -> np.ndarray:
+        """The distance each env's current stage must bring below 0.3 m (fsm.stage_distance's
+        rules, read from s^H: release ends when the env marks the active object placed)."""
+        c, f = s_c.numpy().astype(float), s_f.numpy().astype(float)
+        lay = self.layout
+        root_obj = np.linalg.norm(c[:, list(lay.root_obj)], axis=1)
+        obj_goal = np.linalg.norm(c[:, list(lay.obj_goal)], axis=1)
+        lifted = c[:, self.lift_idx] > LIFT if self.lift_idx is not None else np.ones(len(c), bool)
+        held = f[:, self.held_idx] > 0.5 if self.held_idx is not None else lifted
+        hand = c[:, self.hand_idx] if self.hand_idx is not None else np.zeros(len(c))
+        placed = f[:, list(lay.subtask_flags)].sum(axis=1)
+        d = {
+            LOCOMOTION: np.maximum(0.0, root_obj - APPROACH_REACH),
+            FETCH: np.where(lifted, hand, np.inf),
+            TRANSPORT: np.where(held, obj_goal, np.inf),
+            RELEASE: np.where(placed > self.fsm.obj, 0.0, np.inf),
+            TRANSIT: np.zeros(len(c)),  # s^H has no placed-object geometry: transit lasts the dwell
+        }
+        skill = self.fsm.skill
+        return np.choose(skill, [d[k] for k in range(5)])
+
+    def act(self, s_c, s_f, oracle):
+        return _action(torch.as_tensor(self.fsm.skill), self.env.offset_max)
+
+    def observe(self, out) -> None:
+        step = self.fsm.step(self.stage_distance(out.s_c_next, out.s_f_next), n_steps=self.k_steps)
+        if self.can_reset and step.handoff.any():
+            self.env.reset_humanoid(torch.as_tensor(np.nonzero(step.handoff)[0]))
+
+
+def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: int, threshold: float,
+                 seconds_per_object: float, on_decision: Callable | None = None) -> list[dict]:
+    """One episode per env (env i plays task i) until it ends or its horizon runs out.
+
+    Returns per-episode dicts: task, seed, n_objects, final_error [m], placement_time [s | None],
+    skills [[t_s, skill] at each change], duration_s, fell."""
+    b = env.num_envs
+    if len(task_ids) != b:
+        raise LucidError(f"env has {b} slots but {len(task_ids)} tasks were given")
+    dt = float(env.macro_dt)
+    horizon = [int(math.ceil(seconds_per_object * n / dt)) for n in n_objects]
+    flags = list(env.layout.subtask_flags)
+    s_c, s_f, _ = env.reset()
+    live = np.ones(b, bool)
+    errors: list[list[float] | None] = [None] * b
+    placed_at: list[list[float | None]] = [[None] * n for n in n_objects]
+    skills: list[list[list[float]]] = [[] for _ in range(b)]
+    duration = np.zeros(b)
+    fell = np.zeros(b, bool)
+    t = 0
+    while live.any():
+        action = policy.act(s_c, s_f, env.oracle())
+        out = env.step(action.skill, action.offset, action.gate)
+        if hasattr(policy, "observe"):
+            policy.observe(out)
+        t += 1
+        dist = out.info.get("obj_goal_dist")
+        if dist is None:
+            raise LucidError("the macro env must report info['obj_goal_dist'] (B, M) per step for evaluation; "
+                             "add it to the env's MacroStep.info")
+        dist = torch.as_tensor(dist).numpy()
+        sf_next = out.s_f_next.numpy()
+        done = out.done.numpy().astype(bool)
+        for i in np.nonzero(live)[0]:
+            n = n_objects[i]
+            sk = int(action.skill[i])
+            if not skills[i] or skills[i][-1][1] != sk:
+                skills[i].append([round((t - 1) * dt, 4), sk])
+            if on_decision is not None:
+                on_decision(int(i), (t - 1) * dt, action.index(int(i)))
+            errors[i] = [float(x) for x in dist[i, :n]]
+            for k in range(min(n, len(flags))):
+                if placed_at[i][k] is None and sf_next[i, flags[k]] > 0.5:
+                    placed_at[i][k] = round(t * dt, 4)
+            if done[i] or t >= horizon[i]:
+                live[i] = False
+                duration[i] = t * dt
+                fell[i] = bool(out.cont[i] < 0.5)
+        s_c, s_f = out.s_c, out.s_f
+    return [{"task": task_ids[i], "seed": int(seed), "n_objects": int(n_objects[i]),
+             "final_error": [round(e, 5) for e in errors[i]], "placement_time": placed_at[i],
+             "skills": skills[i], "duration_s": round(float(duration[i]), 4), "fell": bool(fell[i])}
+            for i in range(b)]
+
+
+def records_of(episodes: list[dict], threshold: float) -> list[EpisodeRecord]:
+    return [EpisodeRecord.from_errors(e["task"], e["seed"], e["final_error"], e["placement_time"], e["duration_s"], threshold)
+            for e in episodes]
+
+
+def _finite(x: float) -> float | None:
+    return None if x is None or (isinstance(x, float) and math.isnan(x)) else round(float(x), 6)
+
+
+def split_summary(episodes: list[dict], threshold: float) -> dict:
+    """SR1..SR5, APE, Time as {"mean", "std", "per_seed"} (percent, m, s) for one method and split."""
+    recs = records_of(episodes, threshold)
+    n_obj = max(r.n_objects for r in recs)
+    summ = summarize(recs, max_k=n_obj)
+    from lucid_cli.evaluation.metrics import ape, completion_time, success_rate
+
+    out = {"n_tasks": len({r.task_id for r in recs}), "n_objects": n_obj, "episodes": len(recs)}
+    for k in range(1, 6):
+        if k > n_obj:
+            out[f"SR{k}"] = None
+            continue
+        seeds = per_seed(recs, lambda rs, k=k: success_rate(rs, k))
+        ms = summ[f"SR_{k}"]
+        out[f"SR{k}"] = {"mean": _finite(ms.mean), "std": _finite(ms.std), "per_seed": [_finite(v) for v in seeds.values()]}
+    for name, fn in (("APE", ape), ("Time", completion_time)):
+        seeds = per_seed(recs, fn)
+        ms = mean_std(seeds.values())
+        out[name] = {"mean": _finite(ms.mean), "std": _finite(ms.std), "per_seed": [_finite(v) for v in seeds.values()]}
+    return out
+
+
+class DecisionLog:
+    """The macro decisions of every evaluated episode as an MCAP file of JSON messages, one
+    channel per method/split, log time = simulated time (deterministic)."""
+
+    SCHEMA = {"type": "object", "properties": {k: {"type": t} for k, t in (
+        ("method", "string"), ("split", "string"), ("task", "string"), ("seed", "integer"), ("t", "number"),
+        ("skill", "integer"), ("offset", "array"), ("gate", "number"))}}
+
+    def __init__(self, path: Path):
+        from mcap.writer import Writer
+
+        self._f = open(path, "wb")
+        self.w = Writer(self._f)
+        self.w.start(profile="", library="lucid")
+        self.schema = self.w.register_schema("lucid.MacroDecision", "jsonschema", json.dumps(self.SCHEMA, sort_keys=True).encode())
+        self.channels: dict[str, int] = {}
+        self.seq = 0
+
+    def logger(self, method: str, split: str, seed: int, task_ids: list[str], episode_offset: int) -> Callable:
+        topic = f"/macro/{method}/{split}"
+        if topic not in self.channels:
+            self.channels[topic] = self.w.register_channel(topic, "json", self.schema)
+        ch = self.channels[topic]
+
+        def log(i: int, t: float, a: HLAction) -> None:
+            msg = {"method": method, "split": split, "task": task_ids[i], "seed": seed, "episode": episode_offset + i,
+                   "t": round(t, 4), "skill": int(a.skill), "offset": [round(float(x), 5) for x in a.offset],
+                   "gate": float(a.gate)}
+            ns = int(round(t * 1e9))
+            self.seq += 1
+            self.w.add_message(ch, ns, json.dumps(msg, sort_keys=True).encode(), ns, sequence=self.seq)
+
+        return log
+
+    def close(self) -> None:
+        self.w.finish()
+        self._f.close()
+
+
+def evaluate_methods(
+    env_factory: Callable,
+    policy_factories: dict[str, Callable],
+    splits: dict[str, list],
+    protocol: EvalProtocol,
+    out_dir: Path,
+    meta: dict | None = None,
+    progress: Callable | None = None,
+) -> dict:
+    """Run every method on every split and seed; write episodes.jsonl, results.json, decisions.mcap.
+
+    env_factory(tasks, seed) -> MacroEnv with one env per task (task objects need `.id` and
+    `.move`); policy_factories[method](env) -> Policy; splits: split name -> task list.
+    Returns results.json's content."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    methods: dict[str, dict] = {}
+    log = DecisionLog(out_dir / "decisions.mcap")
+    episode = 0
+    try:
+        with open(out_dir / "episodes.jsonl", "w") as ep_file:
+            for method, make_policy in policy_factories.items():
+                methods[method] = {"handoff_reset": False}
+                for split, tasks in splits.items():
+                    if not tasks:
+                        continue
+                    task_ids = [t.id for t in tasks]
+                    n_objects = [len(t.move) for t in tasks]
+                    eps = []
+                    for seed in protocol.seeds:
+                        env = env_factory(tasks, seed)
+                        policy = make_policy(env)
+                        if getattr(policy, "can_reset", False):
+                            methods[method]["handoff_reset"] = True
+                        torch.manual_seed(seed)
+                        got = run_episodes(env, policy, task_ids, n_objects, seed, protocol.threshold, protocol.seconds_per_object,
+                                           on_decision=log.logger(method, split, seed, task_ids, episode))
+                        episode += len(got)
+                        for e in got:
+                            ep_file.write(json.dumps({"method": method, "split": split, **e}, sort_keys=True) + "\n")
+                        eps += got
+                        if progress:
+                            progress(1, f"{method}/{split}/seed {seed}")
+                    methods[method][split] = split_summary(eps, protocol.threshold)
+    finally:
+        log.close()
+    results = {"format": 1, "threshold_m": protocol.threshold, "seeds": list(protocol.seeds),
+               "seconds_per_object": protocol.seconds_per_object, **(meta or {}), "methods": methods}
+    (out_dir / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    return results

@@ -1,0 +1,96 @@
+"""The episode runner on the synthetic macro chain: protocol, records, results, decision log."""
+
+import json
+from types import SimpleNamespace
+
+import torch
+from rich.console import Console
+
+from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, OraclePolicy, evaluate_methods, run_episodes
+from lucid_cli.hlc.distribution import HLAction
+from lucid_cli.macro.synthetic import ChainMacroEnv
+
+
+class ChainEvalEnv(ChainMacroEnv):
+    """The synthetic chain plus what evaluation reads: per-object goal distances in info."""
+
+    def __init__(self, tasks, seed):
+        super().__init__(len(tasks), max_steps=16, seed=seed)
+
+    def reset(self):
+        out = super().reset()
+        self.err = torch.stack([self.s_c[:, 1], torch.ones(self.num_envs)], 1)
+        return out
+
+    def step(self, skill, offset, gate):
+        before = self.s_c[:, 1].clone()
+        out = super().step(skill, offset, gate)
+        first = out.s_f_next[:, 1] > 0.5
+        second = out.s_f_next[:, 2] > 0.5
+        err = self.err.clone()
+        err[~first, 0] = out.s_c_next[~first, 1]
+        newly_second = second & (self.err[:, 1] != before)
+        err[first & ~second, 1] = out.s_c_next[first & ~second, 1]
+        err[newly_second, 1] = before[newly_second]
+        self.err = err
+        out.info["obj_goal_dist"] = err.clone()
+        done = out.done
+        if done.any():  # the auto-reset starts new episodes
+            self.err[done] = torch.stack([self.s_c[done, 1], torch.ones(int(done.sum()))], 1)
+        return out
+
+
+class Stand:
+    """Never leaves locomotion: nothing is ever placed."""
+
+    def act(self, s_c, s_f, oracle):
+        b = s_c.shape[0]
+        return HLAction(torch.zeros(b, dtype=torch.long), torch.zeros(b, 2), torch.zeros(b, 2), torch.ones(b))
+
+
+def _tasks(n):
+    return [SimpleNamespace(id=f"t{i}", move=["a", "b"]) for i in range(n)]
+
+
+def test_oracle_places_both_objects_and_standing_places_none():
+    tasks = _tasks(6)
+    env = ChainEvalEnv(tasks, 0)
+    eps = run_episodes(env, OraclePolicy(env), [t.id for t in tasks], [2] * 6, seed=0, threshold=0.2, seconds_per_object=15.0)
+    assert all(len(e["placement_time"]) == 2 and None not in e["placement_time"] for e in eps)
+    assert all(max(e["final_error"]) < 0.3 for e in eps)
+    assert all(e["skills"][0] == [0.0, 0] for e in eps)
+    env = ChainEvalEnv(tasks, 0)
+    eps = run_episodes(env, Stand(), [t.id for t in tasks], [2] * 6, seed=0, threshold=0.2, seconds_per_object=15.0)
+    assert all(e["placement_time"] == [None, None] for e in eps)
+    assert all(e["skills"] == [[0.0, 0]] for e in eps)
+
+
+def test_evaluate_methods_writes_results_episodes_and_decisions(tmp_path):
+    from mcap.reader import make_reader
+
+    proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle", "fsm"))
+    factories = {"oracle": OraclePolicy, "fsm": lambda env: FSMPolicy(env, [2] * env.num_envs, dwell=20, k_steps=20)}
+    res = evaluate_methods(ChainEvalEnv, factories, {"id": _tasks(4), "ood": _tasks(3)}, proto, tmp_path, meta={"hlc_algo": "wm"})
+    assert json.loads((tmp_path / "results.json").read_text()) == res
+    lines = (tmp_path / "episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 2 * (4 + 3) * 2
+    oracle = res["methods"]["oracle"]["id"]
+    assert oracle["SR2"]["mean"] == 100.0 and oracle["SR2"]["per_seed"] == [100.0, 100.0] and oracle["SR3"] is None
+    assert oracle["episodes"] == 8 and oracle["n_tasks"] == 4
+    assert res["methods"]["fsm"]["handoff_reset"] is False  # the synthetic env cannot teleport
+    assert res["methods"]["fsm"]["id"]["SR1"]["mean"] == 100.0  # the scripted plan solves the chain
+    with open(tmp_path / "decisions.mcap", "rb") as f:
+        msgs = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/macro/oracle/id"])]
+    assert msgs and {m["skill"] for m in msgs} >= {0, 1, 2, 3}
+
+
+def test_report_reads_what_the_runner_writes(tmp_path):
+    from lucid_cli.report import build_report
+
+    proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",))
+    evaluate_methods(ChainEvalEnv, {"oracle": OraclePolicy}, {"id": _tasks(3), "ood": _tasks(2)}, proto, tmp_path / "ev")
+    out = tmp_path / "rep"
+    build_report({"profile": "smoke", "artifacts": {"evaluate": {"stage": "evaluate", "key": "k" * 64, "path": str(tmp_path / "ev")}}},
+                 out, console=Console(quiet=True))
+    row = next(l for l in (out / "table1.md").read_text().splitlines() if l.startswith("| Oracle"))
+    assert "measured here" in row and "100.0 ± 0.0" in row
