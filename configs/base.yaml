@@ -101,15 +101,21 @@ llc:
     weight_decay: 1.0e-4
     replay_size: 200000
     demo_batch: 4096
-  carry:
+  carry:                      # curriculum stage 1 (paper): approach, contact, lift
     iterations: 2000
-    reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}
-  rearrange:
+    reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}   # names of lucid_cli/sim/rewards.py terms
+    rsi_skills: [locomotion, fetch]                      # motion clips reference-state init draws from
+    objects_per_episode: 1    # boxes of each task's move list an episode uses (1 = single-object carry)
+  rearrange:                  # stage 2: adds transport and placement
     iterations: 2000
     reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}
-  chain:
+    rsi_skills: [locomotion, fetch, transport, release]
+    objects_per_episode: 1
+  chain:                      # stage 3: adds transit, completion bonus, post-placement retreat; two-object episodes
     iterations: 2000
     reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}
+    rsi_skills: [locomotion, fetch, transport, release, transit]
+    objects_per_episode: 2
 
 macro:
   k_steps: 20                 # K: LLC steps per HLC action (paper); a macro step stops early on a fall or a subtask completion
