@@ -156,12 +156,11 @@ class Script:
             root = origin + Rz @ np.array([x, shift, z])
             self._push_posture(root[:2], root[2], pp, pa)
 
-    def _push_posture(self, root_xy, z, pp, pa, box=None):
+    def _push_posture(self, root_xy, z, pp, pa):
         tp, tR = self.torso_pose(self.posture)
-        if self.held and box is None:
-            box = self._carried_box(tp, tR)
-        if box is None:
-            box = self.box
+        if self.held:
+            self.box = self._carried_box(tp, tR)
+        box = self.box
         hands = self.contacts_world(box) if self.held else self.hand_targets
         self._push(root_xy, self.psi, z, pp, [0.0, pa, 0.0], self.feet, [0.0, 0.0], hands, self.hand_w, box, self.held)
 
@@ -172,7 +171,7 @@ class Script:
         xy0, psi0 = self.xy.copy(), self.psi
         # 1. the pelvis path, sampled per frame
         if turn_in_place:
-            T = max(1.0, abs(turn_in_place) / np.radians(60))
+            T = max(1.0, abs(turn_in_place) / np.radians(45))
             n = int(round(T * fps))
             u = minjerk(np.arange(n + 1) / n)
             path_xy = np.repeat(xy0[None], n + 1, axis=0)
@@ -207,7 +206,7 @@ class Script:
             path_xy = np.stack([np.interp(s, fine, fx), np.interp(s, fine, fy)], axis=1)
             path_psi = psi_of(s)
             speed_f = v
-            step_time = float(np.clip(0.5 - 0.12 * (speed - 1.0), 0.42, 0.62))
+            step_time = float(np.clip(0.5 - 0.15 * (speed - 1.0), 0.42, 0.62))
         # 2. footsteps: alternate feet at a fixed cadence until both rest at the final footprints
         swing = 0.8 * step_time  # single support; each foot stands for 2 steps - swing
         n_path = len(path_xy) - 1
@@ -283,6 +282,7 @@ class Script:
                 tp, tR = self.sk.torso_frame(root, R_root, np.array([0.0, self.posture[3], 0.0]))
                 box = self._carried_box(tp, tR)
                 hands = self.contacts_world(box)
+                self.box = box
             else:
                 box, hands = self.box, self.hand_targets
             self._push(root_xy[f], path_psi[f], z[f], pitch[f], [0.0, self.posture[3], 0.0], feet[f], arm[f],
@@ -406,6 +406,12 @@ def solve_frames(ch: Channels, sk: Skeleton) -> np.ndarray:
         for side_i, side in enumerate(("right", "left")):
             x, y, z, yaw = ch.feet[f][side_i]
             sk.solve_leg(side, root, R_root, np.array([x, y, z]), rot_z(yaw), h, prev)
+            ay = sk.legs[side].end_hinges.start + 1
+            lo, hi = sk.ranges[ay] + np.radians([5.0, -5.0])
+            if z > sk.sole_offset + 0.02 and not lo <= h[ay] <= hi:
+                # a swinging foot may point its toes to keep the ankle in range (never a planted one)
+                pitch = float(np.clip(h[ay], lo, hi) - h[ay])
+                sk.solve_leg(side, root, R_root, np.array([x, y, z]), rot_z(yaw) @ rot_y(pitch), h, prev)
         tp, tR = sk.torso_frame(root, R_root, h[sk.abdomen])
         w = ch.hand_weight[f]
         for side_i, side in enumerate(("right", "left")):

@@ -52,10 +52,6 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     return R.reshape(3, 3)
 
 
-def _wrap_near(a: float, ref: float) -> float:
-    return ref + (a - ref + np.pi) % (2 * np.pi) - np.pi
-
-
 def euler_xyz(R: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:
     """Angles (a, b, c) with Rx(a) Ry(b) Rz(c) = R, exactly.
 
@@ -72,13 +68,15 @@ def euler_xyz(R: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev: np.ndarray | 
         M = R @ rot_z(c).T @ rot_y(b).T
         a = np.arctan2(M[2, 1], M[1, 1])
     ref = np.zeros(3) if prev is None else np.asarray(prev, dtype=np.float64)
+    two_pi = 2 * np.pi
     best, best_cost = None, np.inf
-    for cand in ((a, b, c), (a + np.pi, np.pi - b, c + np.pi)):
-        # the wrap that lies in range if one does, else the one nearest the reference
-        x = np.empty(3)
-        for k in range(3):
-            opts = [_wrap_near(cand[k], ref[k]) + s * 2 * np.pi for s in (-1, 0, 1)]
-            x[k] = min(opts, key=lambda v: (max(lo[k] - v, 0.0, v - hi[k]) > 1e-9, abs(v - ref[k])))
+    for cand in (np.array([a, b, c]), np.array([a + np.pi, np.pi - b, c + np.pi])):
+        # per angle: the 2-pi wrap nearest the reference, or one inside the range if that is not
+        near = ref + (cand - ref + np.pi) % two_pi - np.pi
+        opts = near[None, :] + np.array([[-two_pi], [0.0], [two_pi]])  # (3 wraps, 3 angles)
+        outside = (np.maximum(lo - opts, 0) + np.maximum(opts - hi, 0)) > 1e-9
+        score = outside * 1e3 + np.abs(opts - ref)
+        x = opts[np.argmin(score, axis=0), np.arange(3)]
         violation = np.sum(np.maximum(lo - x, 0) + np.maximum(x - hi, 0))
         cost = 1e3 * violation + np.sum(np.abs(x - ref))
         if cost < best_cost:
@@ -86,16 +84,20 @@ def euler_xyz(R: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev: np.ndarray | 
     return best
 
 
+def _cross(a, b) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _frame(primary: np.ndarray, secondary: np.ndarray) -> np.ndarray:
     """Orthonormal columns (p, s', p x s') with s' = secondary made orthogonal to p."""
-    p = primary / np.linalg.norm(primary)
-    s = secondary - np.dot(secondary, p) * p
-    n = np.linalg.norm(s)
+    p = primary / np.sqrt(primary @ primary)
+    s = secondary - (secondary @ p) * p
+    n = np.sqrt(s @ s)
     if n < 1e-9:  # secondary parallel to the limb: any perpendicular will do
-        s = np.cross(p, [0.0, 1.0, 0.0] if abs(p[1]) < 0.9 else [1.0, 0.0, 0.0])
-        n = np.linalg.norm(s)
+        s = _cross(p, np.array([0.0, 1.0, 0.0] if abs(p[1]) < 0.9 else [1.0, 0.0, 0.0]))
+        n = np.sqrt(s @ s)
     s = s / n
-    return np.stack([p, s, np.cross(p, s)], axis=1)
+    return np.stack([p, s, _cross(p, s)], axis=1)
 
 
 @dataclass(frozen=True)
@@ -189,7 +191,8 @@ class Skeleton:
         """Write hip, knee and ankle angles into `hinges` so the foot body reaches
         (foot_pos, foot_R); returns the position error (m) left when out of reach."""
         limb = self.legs[side]
-        forward = foot_R[:, 0]
+        # the knee points between the foot's and the pelvis's forward: hip and ankle share a twist
+        forward = foot_R[:, 0] + np.array([root_R[0, 0], root_R[1, 0], 0.0])
         root_angles, k, R_hip, err = self._two_link(limb, root_R, self.hip(side, root_pos, root_R), foot_pos,
                                                     forward, +1.0, prev)
         hinges[limb.root_hinges] = root_angles
