@@ -44,6 +44,8 @@ def test_joint_rotations_match_mujoco_body_frames():
         local = K.quat_mul(K.quat_conj(xquat[:, parent]), xquat[:, c])
         np.testing.assert_allclose(K.tan_norm(local), K.tan_norm(rot[:, j]), atol=1e-9,
                                    err_msg=joint)
+        np.testing.assert_allclose(K.tan_norm(local), K.joint_tan_norm(qpos[:, 7:])[:, j],
+                                   atol=1e-9, err_msg=joint)
 
 
 def test_simulated_features_equal_kinematic_features():

@@ -60,10 +60,14 @@ def test_ranges_gains_armature(model):
             j = model.joint(hinge)
             np.testing.assert_allclose(np.degrees(j.range), [lo, hi], atol=1e-6)
             assert j.armature[0] == pytest.approx(arm)
-            assert j.stiffness[0] == 0 and model.dof_damping[j.dofadr[0]] == 0  # no springs
+            assert j.stiffness[0] == 0  # no joint springs
             a = model.actuator(hinge)
             assert a.trnid[0] == j.id
-            assert a.gainprm[0] == kp and a.biasprm[1] == -kp and a.biasprm[2] == -kd
+            assert a.gainprm[0] == kp and a.biasprm[1] == -kp
+            # D gain kd = 0.9 kd on the (torque-limited) drive + 0.1 kd passive joint damping
+            damper = model.dof_damping[j.dofadr[0]]
+            assert -a.biasprm[2] + damper == pytest.approx(kd)
+            assert damper == pytest.approx(0.1 * kd)
             np.testing.assert_allclose(a.forcerange, [-tau, tau])
             assert a.forcelimited[0]
 

@@ -12,7 +12,7 @@ Per control step, 125 values (reference/humanoid.md, ASE/AMP order):
 | 85 | 28 | the 28 hinge velocities (rad/s), HINGE_NAMES order |
 | 113 | 12 | key bodies (right hand, left hand, right foot, left foot) relative to the root, heading frame |
 
-Joint rotations are composed exactly from the hinge angles (kinematics.joint_rotations), so a
+Joint rotations are composed exactly from the hinge angles (kinematics.joint_tan_norm), so a
 simulated state and a kinematic clip with the same angles give the same features.
 Quaternions are (w, x, y, z). The discriminator sees AMP_HISTORY consecutive steps.
 """
@@ -52,7 +52,7 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
     key_rel = K.to_heading_frame(key_pos - root_pos[..., None, :], yaw[..., None])
     lin = K.to_heading_frame(root_lin_vel, yaw)
     ang = K.to_heading_frame(root_ang_vel, yaw)
-    joints = K.tan_norm(K.joint_rotations(hinge_pos))  # (..., 12, 6)
+    joints = K.joint_tan_norm(hinge_pos)  # (..., 12, 6), exact composition of the hinges
     lead = root_pos.shape[:-1]
     return np.concatenate([
         root_pos[..., 2:3], K.tan_norm(local), lin, ang,

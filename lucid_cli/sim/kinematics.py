@@ -147,3 +147,37 @@ def forward_kinematics(qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         xpos[i] = d.xpos[1:]
         xquat[i] = d.xquat[1:]
     return xpos, xquat
+
+
+_TRIPLE = [(k, s) for k, (s, c) in enumerate(H.JOINT_SLICES) if c == 3]
+_SINGLE = [(k, s) for k, (s, c) in enumerate(H.JOINT_SLICES) if c == 1]
+_T_JOINT = np.array([k for k, _ in _TRIPLE])
+_T_HINGE = np.array([s for _, s in _TRIPLE])
+_S_JOINT = np.array([k for k, _ in _SINGLE])
+_S_HINGE = np.array([s for _, s in _SINGLE])
+
+
+def joint_tan_norm(hinges: np.ndarray) -> np.ndarray:
+    """(..., 12, 6) tan-norm of the 12 joint rotations from the 28 hinge angles.
+
+    Closed form of tan_norm(joint_rotations(hinges)) (same values, far fewer array ops):
+    for R = Rx(a) Ry(b) Rz(c) the x axis is (cb cc, ca sc + sa sb cc, sa sc - ca sb cc) and
+    the z axis (sb, -sa cb, ca cb); a 1-hinge joint turns about y.
+    """
+    cs, sn = np.cos(hinges), np.sin(hinges)
+    out = np.empty(hinges.shape[:-1] + (12, 6))
+    ca, sa = cs[..., _T_HINGE], sn[..., _T_HINGE]
+    cb, sb = cs[..., _T_HINGE + 1], sn[..., _T_HINGE + 1]
+    cc, sc = cs[..., _T_HINGE + 2], sn[..., _T_HINGE + 2]
+    t = out[..., _T_JOINT, :]
+    t[..., 0] = cb * cc
+    t[..., 1] = ca * sc + sa * sb * cc
+    t[..., 2] = sa * sc - ca * sb * cc
+    t[..., 3] = sb
+    t[..., 4] = -sa * cb
+    t[..., 5] = ca * cb
+    out[..., _T_JOINT, :] = t
+    c1, s1 = cs[..., _S_HINGE], sn[..., _S_HINGE]
+    z = np.zeros_like(c1)
+    out[..., _S_JOINT, :] = np.stack([c1, z, -s1, s1, z, c1], axis=-1)
+    return out

@@ -1,0 +1,600 @@
+"""The batched low-level (LLC) env: rsl-rl 5.5.1's VecEnv over a physics backend.
+
+One control step = `substeps` physics steps of 1/120 s at 30 Hz. Actions (n, 28) in [-1, 1]
+map to PD targets (humanoid.action_to_target). Tasks are dicts in reference/tasks.md's JSON
+form (`plan` waypoints given); each env holds one task, drawn at every reset (`task_mode`
+"random") or fixed per env ("fixed": env i runs tasks[i % len(tasks)]).
+
+Observation groups (TensorDict, float32), all vectors in the root's heading frame:
+
+  policy (POLICY_DIM = 273):
+    [0, 223)   proprioception (humanoid.md): root height 1 | 14 body positions - root 42 |
+               15 body orientations (heading removed) tan-norm 90 | 15 body linear vel 45 |
+               15 body angular vel 45 (BODY_NAMES order)
+    [223, 226) active object centre - root
+    [226, 232) active object orientation tan-norm (x and z axes)
+    [232, 235) active object linear velocity      [235, 238) angular velocity
+    [238, 262) active object's 8 corners - root (corner k = signs ((k>>2)&1, (k>>1)&1, k&1))
+    [262, 265) goal centre - root                 [265, 271) goal orientation tan-norm
+    [271, 273) guidance waypoint (offset applied) - root, xy
+  latent (latent_dim): the skill latent z, set with set_latent (zeros by default)
+  critic (CRITIC_DIM = 279): policy | object size 3 | object lift 1 | placed fraction 1 |
+               episode time fraction 1
+
+extras of step(): "time_outs" (n,) bool; "amp_obs" (n, amp_history * 125) float32, newest
+step first, of the state reached by this step (computed before any auto-reset); "terminated"
+(n,) bool falls; "diverged" (n,) bool; "log" scalars ("/sim/diverged" counts divergences
+this step, "/sim/falls", "/reward/<term>"). Reset envs restart their AMP history from their
+initial state. Quaternions are (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Callable
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from lucid_cli.errors import LucidError
+from lucid_cli.motion.amp_features import AMP_FEATURE_DIM, amp_features
+from lucid_cli.sim import humanoid as H
+from lucid_cli.sim import kinematics as K
+from lucid_cli.sim import macro_state as MS
+from lucid_cli.sim import rewards as R
+from lucid_cli.sim.backends import Backend, make_backend
+from lucid_cli.sim.scene import build_scene, task_slots, write_geometry
+
+PROPRIO_DIM = 223
+OBJECT_DIM = 39   # pos 3, rot 6, lin 3, ang 3, corners 24
+GOAL_DIM = 9
+GUIDE_DIM = 2
+POLICY_DIM = PROPRIO_DIM + OBJECT_DIM + GOAL_DIM + GUIDE_DIM  # 273
+CRITIC_EXTRA = 6
+CRITIC_DIM = POLICY_DIM + CRITIC_EXTRA  # 279
+OBS_LAYOUT = {
+    "root_height": (0, 1), "body_pos": (1, 42), "body_rot": (43, 90), "body_lin_vel": (133, 45),
+    "body_ang_vel": (178, 45), "obj_pos": (223, 3), "obj_rot": (226, 6), "obj_lin_vel": (232, 3),
+    "obj_ang_vel": (235, 3), "obj_corners": (238, 24), "goal_pos": (262, 3),
+    "goal_rot": (265, 6), "waypoint": (271, 2),
+}
+_CORNERS = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], float) * 2 - 1
+_MAX_QVEL = 1e3       # rad/s or m/s; beyond this a state counts as diverged
+_MAX_ROOT_XY = 200.0  # m; a humanoid this far out has left any room: diverged
+
+
+@dataclass
+class EnvConfig:
+    """Knobs of the LLC env; from_config reads configs/base.yaml's `sim:` section."""
+
+    num_envs: int = 16
+    backend: str = "cpu"
+    threads: int = 0
+    timestep: float = 1.0 / 120.0
+    substeps: int = 4
+    integrator: str = "implicitfast"
+    max_boxes: int = 5
+    max_furniture: int = 10
+    box_density: float = 100.0
+    self_collision: bool = False
+    episode_steps: int = 600
+    fall_height: float = 0.15
+    fall_height_head: float = 0.3
+    amp_history: int = 10
+    rsi_fraction: float = 0.5
+    waypoint_radius: float = 0.5
+    guidance_offset_max: float = 0.5
+    latent_dim: int = 64
+    task_mode: str = "random"
+    lift_threshold: float = 0.1
+    near_radius: float = 0.7
+    hold_radius: float = 0.45
+    at_target: float = 0.3
+    place_xy: float = 0.2
+    place_z: float = 0.05
+    place_speed: float = 0.5
+    reward_weights: dict = field(default_factory=lambda: {"walk": 0.4, "hands": 0.3, "lift": 0.3})
+    reward_params: dict = field(default_factory=dict)
+    seed: int = 0
+
+    @classmethod
+    def from_config(cls, sim: dict, **overrides) -> "EnvConfig":
+        """Build from a `sim:` config section (unknown keys ignored) plus keyword overrides."""
+        names = {f.name for f in fields(cls)}
+        kw = {k: v for k, v in dict(sim).items() if k in names}
+        if "rewards" in sim:
+            kw["reward_params"] = dict(sim["rewards"])
+        kw.update(overrides)
+        return cls(**kw)
+
+
+class LlcEnv(VecEnv):
+    """rsl-rl VecEnv of num_envs humanoid scenes; see the module docstring for the layout."""
+
+    def __init__(self, cfg: EnvConfig, tasks: list[dict],
+                 rsi_sampler: Callable[[int, np.random.Generator], dict] | None = None,
+                 device: str = "cpu"):
+        if not tasks:
+            raise LucidError("env: no tasks given; pass at least one task spec")
+        if cfg.task_mode not in ("random", "fixed"):
+            raise LucidError(f"env task_mode {cfg.task_mode!r}: use random or fixed")
+        self.cfg = cfg
+        self.device = device
+        self.num_envs = n = int(cfg.num_envs)
+        self.num_actions = H.NUM_HINGES
+        self.max_episode_length = int(cfg.episode_steps)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self.rsi_sampler = rsi_sampler
+        self.rng = np.random.default_rng(cfg.seed)
+        self.reward_weights = R.check_weights(cfg.reward_weights)
+        self.reward_params = R.RewardParams(**cfg.reward_params)
+
+        self.model, self.layout = build_scene(cfg.max_boxes, cfg.max_furniture,
+                                              timestep=cfg.timestep, integrator=cfg.integrator,
+                                              self_collision=cfg.self_collision)
+        self.backend: Backend = make_backend(cfg.backend, self.model, n, cfg.threads)
+        self._bind()
+        self._load_tasks(tasks)
+
+        M = cfg.max_boxes
+        self.task_index = np.arange(n) % len(self.tasks)
+        self.active = np.zeros(n, dtype=np.int64)
+        self.placed = np.zeros((n, M), dtype=bool)
+        self.wp_index = np.zeros(n, dtype=np.int64)
+        self.obj_start_z = np.zeros(n)
+        self.offset = np.zeros((n, 2))
+        self.gate = np.ones(n, dtype=bool)
+        self.latent = torch.zeros(n, cfg.latent_dim)
+        self.amp_hist = np.zeros((n, cfg.amp_history, AMP_FEATURE_DIM), np.float32)
+        self.diverged_total = 0
+        self._geom_task = np.full(n, -1)
+        self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
+        self._reset_envs(np.arange(n))
+        self._S = self._read()
+        self._obs = self._observations(self._S)
+
+    # ---------------------------------------------------------------- public API
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def reset(self) -> TensorDict:
+        """Reset every env; return the observations."""
+        self._reset_envs(np.arange(self.num_envs))
+        self._S = self._read()
+        self._obs = self._observations(self._S)
+        return self._obs
+
+    def set_latent(self, z) -> None:
+        """Set the skill latent z (n, latent_dim) shown in the `latent` group."""
+        z = torch.as_tensor(z, dtype=torch.float32).reshape(self.num_envs, -1).cpu()
+        if z.shape[1] != self.cfg.latent_dim:
+            raise LucidError(f"set_latent: z has {z.shape[1]} dims, the env expects "
+                             f"{self.cfg.latent_dim} (llc.latent.dim)")
+        self.latent = z.clone()
+        self._obs["latent"] = self.latent.clone()
+
+    def set_guidance(self, offset=None, gate=None) -> None:
+        """HLC guidance p^g: 2-D waypoint offset (n, 2) in metres (clipped to norm
+        guidance_offset_max) and the waypoint-advance gate (n,) bool (True = may advance)."""
+        if offset is not None:
+            off = np.asarray(torch.as_tensor(offset).cpu(), float).reshape(self.num_envs, 2)
+            norm = np.linalg.norm(off, axis=-1, keepdims=True)
+            cap = self.cfg.guidance_offset_max
+            self.offset = off * np.minimum(1.0, cap / np.maximum(norm, 1e-9))
+        if gate is not None:
+            self.gate = np.asarray(torch.as_tensor(gate).cpu()).reshape(self.num_envs).astype(bool)
+
+    def step(self, actions: torch.Tensor):
+        a = np.asarray(actions.detach().cpu(), dtype=np.float64)
+        np.clip(a, -1.0, 1.0, out=a)
+        self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
+        failed = self.backend.step(self.cfg.substeps)
+        S = self._read()
+        bad = failed | self._invalid(S)
+
+        ep = self.episode_length_buf
+        ep += 1
+        epn = ep.numpy()
+        prog = self._progress(S)
+        rew, terms = R.compute(self._reward_state(S, prog), self.reward_weights,
+                               self.reward_params)
+        fell = self._fallen(S) & (epn > 1)
+        time_out = (epn >= self.max_episode_length) | bad
+        done = fell | time_out
+        rew = np.where(bad, 0.0, rew)
+
+        feats = self._amp_features(S)
+        feats[bad] = 0.0
+        self.amp_hist[:, 1:] = self.amp_hist[:, :-1]
+        self.amp_hist[:, 0] = feats
+        amp_obs = torch.from_numpy(self.amp_hist.reshape(self.num_envs, -1).copy())
+
+        ids = np.flatnonzero(done)
+        if len(ids):
+            self._reset_envs(ids)
+            S = self._patch(S, ids)
+        self._S = S
+        self._obs = self._observations(S)
+        n_bad = int(bad.sum())
+        self.diverged_total += n_bad
+        log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
+               "/sim/placed": float(self.placed.sum(axis=1).mean())}
+        for name, value in terms.items():
+            log[f"/reward/{name}"] = float(value.mean())
+        extras = {
+            "time_outs": torch.from_numpy(time_out.copy()),
+            "terminated": torch.from_numpy(fell.copy()),
+            "diverged": torch.from_numpy(bad.copy()),
+            "amp_obs": amp_obs,
+            "log": log,
+        }
+        rewards = torch.from_numpy(rew.astype(np.float32))
+        return self._obs, rewards, torch.from_numpy(done.astype(np.int64)), extras
+
+    def macro_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(s^c (n, 19), s^f (n, 5 + max_boxes)) of the current state; see macro_state.py."""
+        S = self._S
+        i = np.arange(self.num_envs)
+        nxt = np.minimum(self.active + 1, self.cfg.max_boxes - 1)
+        return MS.compute(
+            root_pos=S["root_pos"], root_vel=S["root_vel"], root_up=S["bmat"][:, 0, 2, 2],
+            yaw=S["yaw"], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
+            obj_start_z=self.obj_start_z, goal_pos=self._goal_pos[i, self.active],
+            waypoint=self._waypoint(), hands_mid=S["bpos"][:, list(H.HAND_IDX)].mean(axis=1),
+            next_pos=S["box_pos"][i, nxt], has_next=self.active + 1 < self._n_move,
+            placed=self.placed, all_done=self.placed.sum(axis=1) >= self._n_move,
+            time_frac=self.episode_length_buf.numpy() / self.max_episode_length,
+            near_radius=self.cfg.near_radius, lift_threshold=self.cfg.lift_threshold,
+            hold_radius=self.cfg.hold_radius, at_target=self.cfg.at_target)
+
+    def state(self) -> dict:
+        """World-frame snapshot for recording, metrics and planners (numpy copies)."""
+        S = self._S
+        return {"qpos": self._qpos.copy(), "body_pos": S["bpos"].copy(),
+                "body_quat": self._xquat[:, 1:16].copy(), "box_pos": S["box_pos"].copy(),
+                "box_quat": self._qpos[:, self._box_qadr[:, 3:7]].copy(),
+                "box_size": self._box_size.copy(), "box_active": self._box_active.copy(),
+                "goal_pos": self._goal_pos.copy(), "active": self.active.copy(),
+                "placed": self.placed.copy(), "n_move": self._n_move.copy(),
+                "waypoint": self._waypoint(), "task_index": self.task_index.copy(),
+                "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids].copy(),
+                "furniture_size": self._furn_size.copy()}
+
+    # ---------------------------------------------------------------- tasks
+    def _load_tasks(self, tasks: list[dict]) -> None:
+        cfg = self.cfg
+        self.tasks = list(tasks)
+        self.slots = [task_slots(t, cfg.max_boxes, cfg.max_furniture, cfg.box_density)
+                      for t in self.tasks]
+        T, M = len(self.slots), cfg.max_boxes
+        P = max(max((len(a) + len(b) for a, b in zip(s.plan_pre, s.plan_post)), default=1)
+                for s in self.slots)
+        self._T_paths = np.zeros((T, M, P, 2))
+        self._T_npre = np.ones((T, M), dtype=np.int64)
+        self._T_nlast = np.zeros((T, M), dtype=np.int64)
+        for t, s in enumerate(self.slots):
+            for k, (pre, post) in enumerate(zip(s.plan_pre, s.plan_post)):
+                path = np.concatenate([pre, post])
+                self._T_paths[t, k, :len(path)] = path
+                self._T_paths[t, k, len(path):] = path[-1]
+                self._T_npre[t, k] = len(pre)
+                self._T_nlast[t, k] = len(path) - 1
+        self._T_goal = np.stack([s.box_goal_pos for s in self.slots])
+        self._T_goal_mat = K.quat_to_mat(np.stack([s.box_goal_quat for s in self.slots]))
+        self._T_nmove = np.array([s.n_move for s in self.slots])
+
+    # ---------------------------------------------------------------- physics views
+    def _bind(self) -> None:
+        b = self.backend
+        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._hinge_ctrl = self._ctrl[:, :H.NUM_HINGES]
+        self._mocap_pos, self._mocap_quat = b.bind("mocap_pos"), b.bind("mocap_quat")
+        self._xpos, self._xmat, self._xquat = b.bind("xpos"), b.bind("xmat"), b.bind("xquat")
+        self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
+        self._sensor, self._force = b.bind("sensordata"), b.bind("actuator_force")
+        L = self.layout
+        self._box_qadr = L.box_qpos_adr[:, None] + np.arange(7)
+        self._box_vadr = L.box_qvel_adr[:, None] + np.arange(6)
+        self._body_sl = slice(1, 1 + H.NUM_BODIES)
+        self._fall_thresh = np.where(
+            np.array(L.fall_body_idx) == H.HEAD_IDX, self.cfg.fall_height_head,
+            self.cfg.fall_height)
+
+    def _read(self, ids: np.ndarray | None = None) -> dict:
+        """Derived quantities of the current physics state (rows ids, or all)."""
+        sel = slice(None) if ids is None else ids
+        qpos, qvel = self._qpos[sel], self._qvel[sel]
+        n = len(qpos)
+        root_pos = qpos[:, :3]
+        root_quat = qpos[:, 3:7]
+        yaw = K.heading(root_quat)
+        bpos = self._xpos[sel, self._body_sl]
+        bmat = self._xmat[sel, self._body_sl].reshape(n, H.NUM_BODIES, 3, 3)
+        cv = self._cvel[sel, self._body_sl]
+        bang = cv[..., :3]
+        blin = cv[..., 3:] + np.cross(bang, bpos - self._com[sel, 1][:, None])
+        L = self.layout
+        M = L.n_boxes
+        act = self.active[sel]
+        rows = np.arange(self.num_envs) if ids is None else ids
+        if M:
+            bq = np.take_along_axis(qpos, L.box_qpos_adr[act][:, None] + np.arange(7), axis=1)
+            bv = np.take_along_axis(qvel, L.box_qvel_adr[act][:, None] + np.arange(6), axis=1)
+            omat = self._xmat[rows, L.box_body_ids[act]].reshape(n, 3, 3)
+            box_pos = qpos[:, self._box_qadr[:, :3]]
+        else:
+            bq, bv = np.zeros((n, 7)), np.zeros((n, 6))
+            omat, box_pos = np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 0, 3))
+        return {
+            "root_pos": root_pos, "root_quat": root_quat, "yaw": yaw,
+            "cos": np.cos(yaw), "sin": np.sin(yaw),
+            "root_vel": qvel[:, :3], "bpos": bpos, "bmat": bmat, "blin": blin, "bang": bang,
+            "hinge_pos": qpos[:, 7:35], "hinge_vel": qvel[:, 6:34],
+            "obj_pos": bq[:, :3], "obj_mat": omat, "obj_lin": bv[:, :3],
+            "obj_ang": np.einsum("nij,nj->ni", omat, bv[:, 3:]),
+            "box_pos": box_pos,
+            "contact": self._sensor[sel][:, L.fall_sensor_adr],
+            "power": np.abs(self._force[sel] * qvel[:, 6:34]).sum(axis=1),
+            "finite": np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1),
+            "qvel_max": np.abs(qvel).max(axis=1),
+        }
+
+    def _patch(self, S: dict, ids: np.ndarray) -> dict:
+        """S with rows ids replaced by a fresh read (after those envs were reset)."""
+        fresh = self._read(ids)
+        out = {}
+        for k, v in S.items():
+            v = np.array(v, copy=True)
+            v[ids] = fresh[k]
+            out[k] = v
+        return out
+
+    def _invalid(self, S: dict) -> np.ndarray:
+        return (~S["finite"]) | (S["qvel_max"] > _MAX_QVEL) | \
+            (np.abs(S["root_pos"][:, :2]).max(axis=1) > _MAX_ROOT_XY)
+
+    def _fallen(self, S: dict) -> np.ndarray:
+        low = S["bpos"][:, self.layout.fall_body_idx, 2] < self._fall_thresh
+        return (low & (S["contact"] > 0)).any(axis=1)
+
+    # ---------------------------------------------------------------- task progress
+    def _waypoint(self) -> np.ndarray:
+        i = np.arange(self.num_envs)
+        return self._paths[i, self.active, self.wp_index] + self.offset
+
+    def _progress(self, S: dict) -> dict:
+        """Update placed flags, the active object and the guidance waypoint."""
+        cfg = self.cfg
+        i = np.arange(self.num_envs)
+        act = self.active
+        goal = self._goal_pos[i, act]
+        obj = S["obj_pos"]
+        lifted = obj[:, 2] - self.obj_start_z > cfg.lift_threshold
+        speed = np.linalg.norm(S["obj_lin"], axis=-1)
+        ok = (np.linalg.norm(obj[:, :2] - goal[:, :2], axis=-1) < cfg.place_xy) & \
+             (np.abs(obj[:, 2] - goal[:, 2]) < cfg.place_z) & (speed < cfg.place_speed) & \
+             (act < self._n_move) & ~self.placed[i, act]
+        just = ok.copy()
+        self.placed[i[ok], act[ok]] = True
+        prev_obj = obj.copy()
+        # guidance: follow `pre` with the feet, then (once lifted) `post` with the object
+        npre, nlast = self._npre[i, act], self._nlast[i, act]
+        wp = self._paths[i, act, self.wp_index] + self.offset
+        in_post = self.wp_index >= npre
+        feet = S["bpos"][:, list(H.FOOT_IDX), :2].mean(axis=1)
+        tracker = np.where(in_post[:, None], obj[:, :2], feet)
+        near = np.linalg.norm(tracker - wp, axis=-1) < cfg.waypoint_radius
+        at_last_pre = self.wp_index == npre - 1
+        adv = self.gate & (self.wp_index < nlast) & np.where(at_last_pre, lifted, near)
+        self.wp_index = self.wp_index + adv
+        # next subtask: the first unplaced object in `move` order
+        nxt = ok & (act + 1 < self._n_move)
+        if nxt.any():
+            self.active = np.where(nxt, act + 1, act)
+            self.wp_index = np.where(nxt, 0, self.wp_index)
+            j = np.flatnonzero(nxt)
+            self.obj_start_z[j] = self._qpos[j, self.layout.box_qpos_adr[self.active[j]] + 2]
+            self._prev_pos[j] = prev_obj[j]
+            self._has_prev[j] = True
+            # observations, rewards and the macro state follow the new active object
+            self._refresh_active(S, j)
+        return {"lifted": lifted, "just_placed": just, "in_post": self.wp_index >= self._npre[i, self.active],
+                "placed_active": self.placed[i, self.active]}
+
+    def _refresh_active(self, S: dict, j: np.ndarray) -> None:
+        """Re-read the active object's state for envs j after their active index changed."""
+        fresh = self._read(j)
+        for k in ("obj_pos", "obj_mat", "obj_lin", "obj_ang"):
+            S[k] = np.array(S[k], copy=True)
+            S[k][j] = fresh[k]
+
+    def _reward_state(self, S: dict, prog: dict) -> R.RewardState:
+        i = np.arange(self.num_envs)
+        return R.RewardState(
+            root_pos=S["root_pos"], root_vel=S["root_vel"],
+            hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
+            obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.obj_start_z[:, None]], axis=1),
+            goal_pos=self._goal_pos[i, self.active], waypoint=self._waypoint(),
+            in_post=prog["in_post"], lifted=prog["lifted"], placed=prog["placed_active"],
+            just_placed=prog["just_placed"], prev_pos=self._prev_pos, has_prev=self._has_prev,
+            power=S["power"])
+
+    # ---------------------------------------------------------------- observations
+    def _amp_features(self, S: dict) -> np.ndarray:
+        return amp_features(S["root_pos"], S["root_quat"], S["root_vel"], S["bang"][:, 0],
+                            S["hinge_pos"], S["hinge_vel"], S["bpos"][:, list(H.KEY_BODY_IDX)])
+
+    def _observations(self, S: dict) -> TensorDict:
+        n = len(S["root_pos"])
+        c, s = S["cos"], S["sin"]
+        c1, s1 = c[:, None], s[:, None]
+        root = S["root_pos"]
+
+        def hf(v, cc, ss):  # world -> heading frame (rotate by -yaw), v (..., 3)
+            x, y = v[..., 0], v[..., 1]
+            return np.stack([cc * x + ss * y, -ss * x + cc * y, v[..., 2]], axis=-1)
+
+        bmat = S["bmat"]
+        axes = np.stack([bmat[..., 0], bmat[..., 2]], axis=2)  # (n, 15, 2, 3): x and z axes
+        i = np.arange(n)
+        act = self.active
+        omat = S["obj_mat"]
+        half = self._box_size[i, act] * 0.5
+        corners = S["obj_pos"][:, None] + np.einsum("nij,nkj->nki", omat, _CORNERS[None] * half[:, None])
+        gmat = self._goal_mat[i, act]
+        wp = self._waypoint() - root[:, :2]
+        obs = np.empty((n, CRITIC_DIM), np.float32)
+        obs[:, 0] = root[:, 2]
+        obs[:, 1:43] = hf(S["bpos"][:, 1:] - root[:, None], c1, s1).reshape(n, 42)
+        obs[:, 43:133] = hf(axes, c[:, None, None], s[:, None, None]).reshape(n, 90)
+        obs[:, 133:178] = hf(S["blin"], c1, s1).reshape(n, 45)
+        obs[:, 178:223] = hf(S["bang"], c1, s1).reshape(n, 45)
+        obj = np.concatenate([
+            (S["obj_pos"] - root)[:, None], np.stack([omat[..., 0], omat[..., 2]], 1),
+            S["obj_lin"][:, None], S["obj_ang"][:, None], corners - root[:, None],
+            (self._goal_pos[i, act] - root)[:, None], np.stack([gmat[..., 0], gmat[..., 2]], 1),
+        ], axis=1)  # (n, 16, 3) world vectors
+        obs[:, 223:271] = hf(obj, c1, s1).reshape(n, 48)
+        obs[:, 271] = c * wp[:, 0] + s * wp[:, 1]
+        obs[:, 272] = -s * wp[:, 0] + c * wp[:, 1]
+        obs[:, 273:276] = self._box_size[i, act]
+        obs[:, 276] = S["obj_pos"][:, 2] - self.obj_start_z
+        obs[:, 277] = self.placed.sum(axis=1) / np.maximum(self._n_move, 1)
+        obs[:, 278] = self.episode_length_buf.numpy() / self.max_episode_length
+        np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+        critic = torch.from_numpy(obs)
+        return TensorDict({"policy": critic[:, :POLICY_DIM], "latent": self.latent.clone(),
+                           "critic": critic}, batch_size=[n])
+
+    # ---------------------------------------------------------------- resets
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        cfg, L = self.cfg, self.layout
+        k = len(ids)
+        if cfg.task_mode == "random":
+            self.task_index[ids] = self.rng.integers(len(self.tasks), size=k)
+        tix = self.task_index[ids]
+        slots = [self.slots[t] for t in tix]
+        self._gather_task(ids, tix)
+        # reshape slots only where the task changed (mj_setConst costs ~0.2 ms per env)
+        changed = self._geom_task[ids] != tix
+        if changed.any():
+            cids = ids[changed]
+            write_geometry(self.backend.model_field, L, cids, [s for s, c in zip(slots, changed) if c])
+            self.backend.set_const(cids)
+            self._geom_task[cids] = tix[changed]
+        self.backend.reset(ids)
+
+        # humanoid: default pose at the task's start, facing its heading
+        qpos = np.tile(H.default_qpos(), (k, 1))
+        qvel = np.zeros((k, H.NV))
+        robot = np.stack([s.robot_pos for s in slots])
+        yaw = K.heading(np.stack([s.robot_quat for s in slots]))
+        qpos[:, :2] = robot[:, :2]
+        qpos[:, 3:7] = K.yaw_quat(yaw)
+        box_pos = np.stack([s.box_init_pos for s in slots])      # (k, M, 3)
+        box_quat = np.stack([s.box_init_quat for s in slots])
+        box_lin = np.zeros((k, L.n_boxes, 3))
+        box_ang = np.zeros((k, L.n_boxes, 3))
+        history = None
+        if self.rsi_sampler is not None and cfg.rsi_fraction > 0:
+            use = np.flatnonzero(self.rng.random(k) < cfg.rsi_fraction)
+            if len(use):
+                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_pos, box_quat,
+                                          box_lin, box_ang)
+        self._qpos[ids, :H.NQ] = qpos
+        self._qvel[ids, :H.NV] = qvel
+        if L.n_boxes:
+            self._qpos[ids[:, None, None], self._box_qadr[None, :, :3]] = box_pos
+            self._qpos[ids[:, None, None], self._box_qadr[None, :, 3:7]] = box_quat
+            self._qvel[ids[:, None, None], self._box_vadr[None, :, :3]] = box_lin
+            rot_inv = np.swapaxes(K.quat_to_mat(box_quat), -1, -2)
+            self._qvel[ids[:, None, None], self._box_vadr[None, :, 3:]] = np.einsum("nkij,nkj->nki", rot_inv, box_ang)
+        if L.n_furniture:
+            self._mocap_pos[ids[:, None], L.furn_mocap_ids] = np.stack([s.furn_pos for s in slots])
+            self._mocap_quat[ids[:, None], L.furn_mocap_ids] = np.stack([s.furn_quat for s in slots])
+        self._hinge_ctrl[ids] = qpos[:, 7:]  # PD targets hold the initial pose
+        self.backend.forward(ids)
+
+        self.episode_length_buf[torch.from_numpy(ids)] = 0
+        self.active[ids] = 0
+        self.placed[ids] = False
+        self.wp_index[ids] = 0
+        self.offset[ids] = 0.0
+        self.gate[ids] = True
+        self._prev_pos[ids] = 0.0
+        self._has_prev[ids] = False
+        # lift is measured from the task's resting height (an RSI box may start in the hands)
+        self.obj_start_z[ids] = [sl.box_init_pos[0, 2] if L.n_boxes else 0.0 for sl in slots]
+        # AMP history restarts from the initial state (or the sampler's reference history)
+        feats = self._amp_features(self._read(ids))
+        self.amp_hist[ids] = feats[:, None]
+        if history is not None:
+            use_ids, hist = history
+            self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
+
+    def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
+        """Per-env copies of the task arrays the step reads (vectorised lookups)."""
+        if not hasattr(self, "_paths"):
+            n, M = self.num_envs, self.cfg.max_boxes
+            self._paths = np.zeros((n,) + self._T_paths.shape[1:])
+            self._npre = np.ones((n, M), dtype=np.int64)
+            self._nlast = np.zeros((n, M), dtype=np.int64)
+            self._goal_pos = np.zeros((n, M, 3))
+            self._goal_mat = np.tile(np.eye(3), (n, M, 1, 1))
+            self._n_move = np.zeros(n, dtype=np.int64)
+            self._box_size = np.zeros((n, M, 3))
+            self._box_active = np.zeros((n, M), dtype=bool)
+            self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
+            self._prev_pos = np.zeros((n, 3))
+            self._has_prev = np.zeros(n, dtype=bool)
+        self._paths[ids] = self._T_paths[tix]
+        self._npre[ids] = self._T_npre[tix]
+        self._nlast[ids] = self._T_nlast[tix]
+        self._goal_pos[ids] = self._T_goal[tix]
+        self._goal_mat[ids] = self._T_goal_mat[tix]
+        self._n_move[ids] = self._T_nmove[tix]
+        self._box_size[ids] = np.stack([self.slots[t].box_size for t in tix])
+        self._box_active[ids] = np.stack([self.slots[t].box_active for t in tix])
+        self._furn_size[ids] = np.stack([self.slots[t].furn_size for t in tix])
+
+    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_pos, box_quat, box_lin, box_ang):
+        """Reference-state init for rows `use` of a reset batch (arrays edited in place).
+
+        The sampler's states are in its clip frame. With an object state, the clip is
+        translated so that its object lands on the task's first object (xy); without one, it
+        is moved and turned so that its root lands on the task's start pose.
+        """
+        sample = self.rsi_sampler(len(use), self.rng)
+        q = np.asarray(sample["qpos"], float).reshape(len(use), H.NQ).copy()
+        v = np.asarray(sample["qvel"], float).reshape(len(use), H.NV).copy()
+        has_box = "box_pos" in sample and self.layout.n_boxes > 0
+        if has_box:
+            bp = np.asarray(sample["box_pos"], float).reshape(-1, 3)
+            shift = box_pos[use, 0, :2] - bp[:, :2]
+            turn = np.zeros(len(use))
+        else:
+            turn = yaw[use] - K.heading(q[:, 3:7])
+            c, s = np.cos(turn), np.sin(turn)
+            shift = robot[use, :2] - np.stack([c * q[:, 0] - s * q[:, 1],
+                                               s * q[:, 0] + c * q[:, 1]], -1)
+        spin = K.yaw_quat(turn)
+        q[:, :3] = K.quat_rotate(spin, q[:, :3])
+        q[:, :2] += shift
+        q[:, 3:7] = K.quat_mul(spin, q[:, 3:7])
+        v[:, :3] = K.quat_rotate(spin, v[:, :3])  # angular qvel is body-frame: unchanged
+        qpos[use], qvel[use] = q, v
+        if has_box:
+            box_pos[use, 0] = np.asarray(sample["box_pos"], float).reshape(-1, 3) + \
+                np.concatenate([shift, np.zeros((len(use), 1))], axis=1)
+            if "box_quat" in sample:
+                box_quat[use, 0] = np.asarray(sample["box_quat"], float).reshape(-1, 4)
+            if "box_linvel" in sample:
+                box_lin[use, 0] = np.asarray(sample["box_linvel"], float).reshape(-1, 3)
+            if "box_angvel" in sample:
+                box_ang[use, 0] = np.asarray(sample["box_angvel"], float).reshape(-1, 3)
+        if "amp_history" in sample and self.cfg.amp_history > 1:
+            hist = np.asarray(sample["amp_history"], np.float32)
+            return use, hist.reshape(len(use), -1, AMP_FEATURE_DIM)
+        return None

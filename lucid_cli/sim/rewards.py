@@ -1,0 +1,143 @@
+"""Named task-reward terms of the LLC curriculum (reference/algorithms.md; TokenHSI carry,
+HumanVLA rearrangement). Each term maps a RewardState (numpy, one row per env) to (n,)
+values; the env sums `weight * term` over the weights its config names (the curriculum
+stage picks them). Shaping terms lie in [0, 1] and saturate to 1 once their phase is done;
+`power` and `object_speed` are penalties (>= 0) and take negative weights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lucid_cli.errors import LucidError
+
+
+@dataclass
+class RewardParams:
+    walk_speed: float = 1.5        # m/s target approach speed (algorithms.md)
+    near_object: float = 0.5       # m; walk reward is 1 within this xy distance
+    hands_radius: float = 0.7      # m; hands reward only within this root-object xy distance
+    lift_height: float = 0.3       # m; object centre gain that earns the full lift reward
+    carry_speed: float = 1.5       # m/s target object speed toward the waypoint/goal
+    place_xy: float = 0.1          # m; put-down xy tolerance
+    place_z: float = 0.01          # m; put-down height tolerance ("a few mm")
+    retreat_distance: float = 1.0  # m; retreat reward saturates beyond this from the placed box
+    object_speed_max: float = 2.5  # m/s; object_speed penalises speed above this
+
+
+@dataclass
+class RewardState:
+    """What the reward terms read; world frame, metres, seconds."""
+
+    root_pos: np.ndarray        # (n, 3)
+    root_vel: np.ndarray        # (n, 3)
+    hands_pos: np.ndarray       # (n, 2, 3)
+    obj_pos: np.ndarray         # (n, 3) active object centre
+    obj_vel: np.ndarray         # (n, 3)
+    obj_init_pos: np.ndarray    # (n, 3) where the active object started this subtask
+    goal_pos: np.ndarray        # (n, 3) active object's goal centre
+    waypoint: np.ndarray        # (n, 2) current guidance waypoint (offset applied)
+    in_post: np.ndarray         # (n,) bool: guidance is on the carry path
+    lifted: np.ndarray          # (n,) bool: active object lifted above its start
+    placed: np.ndarray          # (n,) bool: active object placed (phase complete)
+    just_placed: np.ndarray     # (n,) bool: an object became placed this step
+    prev_pos: np.ndarray        # (n, 3) the last placed object (retreat), any if has_prev False
+    has_prev: np.ndarray        # (n,) bool
+    power: np.ndarray           # (n,) sum |tau * qdot| over the hinges, W
+
+
+def _xy_norm(v: np.ndarray) -> np.ndarray:
+    return np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
+
+
+def _speed_toward(vel: np.ndarray, frm: np.ndarray, to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(speed of vel along the xy direction frm -> to, xy distance)."""
+    d = to[..., :2] - frm[..., :2]
+    dist = _xy_norm(d)
+    u = d / np.maximum(dist, 1e-6)[..., None]
+    return (vel[..., 0] * u[..., 0] + vel[..., 1] * u[..., 1]), dist
+
+
+def walk(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Approach the active object: exp(-5 (v* - v_toward)^2), 0 moving away, 1 when near."""
+    v, dist = _speed_toward(s.root_vel, s.root_pos, s.obj_pos)
+    r = np.where(v > 0, np.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
+    return np.where((dist < p.near_object) | s.lifted | s.placed, 1.0, r)
+
+
+def hands(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Hands on the object: exp(-5 ||mean(hands) - object||^2) within hands_radius of the root."""
+    err = np.sum((s.hands_pos.mean(axis=1) - s.obj_pos) ** 2, axis=-1)
+    near = _xy_norm(s.obj_pos - s.root_pos) < p.hands_radius
+    return np.where(s.placed, 1.0, np.where(near, np.exp(-5.0 * err), 0.0))
+
+
+def lift(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Object height gain over lift_height, clipped to [0, 1]."""
+    gain = np.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
+    return np.where(s.placed, 1.0, gain)
+
+
+def carry(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Object toward the waypoint (while lifted; stops kicking) and close to its goal."""
+    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
+    r_vel = np.where(s.lifted & (v > 0), np.exp(-5.0 * (p.carry_speed - v) ** 2), 0.0)
+    goal_dist = _xy_norm(s.goal_pos - s.obj_pos)
+    r_vel = np.where(goal_dist < p.near_object, 1.0, r_vel)  # near the goal: speed no longer asked
+    r_pos = np.exp(-10.0 * np.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
+    return np.where(s.placed, 1.0, 0.5 * r_vel + 0.5 * r_pos)
+
+
+def place(s: RewardState, p: RewardParams) -> np.ndarray:
+    """1 when the object rests at its goal: height within place_z and xy within place_xy."""
+    ok = (np.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
+         (_xy_norm(s.obj_pos - s.goal_pos) < p.place_xy)
+    return np.where(s.placed | ok, 1.0, 0.0)
+
+
+def retreat(s: RewardState, p: RewardParams) -> np.ndarray:
+    """After a placement: move away from the placed object (saturates beyond retreat_distance)."""
+    v, dist = _speed_toward(s.root_vel, s.prev_pos, s.root_pos)  # speed away from prev object
+    r = np.where(v > 0, np.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
+    r = np.where(dist > p.retreat_distance, 1.0, r)
+    return np.where(s.has_prev, r, 0.0)
+
+
+def bonus(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Subtask-completion bonus: 1 on the step an object becomes placed."""
+    return s.just_placed.astype(np.float64)
+
+
+def power(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Mechanical power sum |tau * qdot| (W); use a negative weight (ASE-style 0.0005)."""
+    return s.power
+
+
+def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Object speed above object_speed_max (m/s); use a negative weight."""
+    return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
+
+
+TERMS = {"walk": walk, "hands": hands, "lift": lift, "carry": carry, "place": place,
+         "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
+
+
+def check_weights(weights: dict) -> dict:
+    """Validate a {term: weight} mapping against TERMS."""
+    for name in weights:
+        if name not in TERMS:
+            raise LucidError(f"reward_weights: unknown term {name!r}; known: {', '.join(TERMS)}")
+    return {k: float(v) for k, v in weights.items()}
+
+
+def compute(s: RewardState, weights: dict, params: RewardParams) -> tuple[np.ndarray, dict]:
+    """Weighted sum of the named terms and each term's (unweighted) values."""
+    total = np.zeros(len(s.root_pos))
+    terms = {}
+    for name, w in weights.items():
+        terms[name] = TERMS[name](s, params)
+        total += w * terms[name]
+    return total, terms
