@@ -1,0 +1,139 @@
+"""`lucid bench train`: LLC training throughput (AMP-PPO on the humanoid env).
+
+Runs a few real training iterations at the profile's sizes (envs, horizon, nets, batches) and
+reports samples/s for collection and for the update separately, plus where collection time
+goes: physics (the backend's substeps), the rest of the env (observations, rewards, resets),
+the policy (actor + critic forward) and the style reward / bookkeeping of AMP-PPO.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+from lucid_cli.errors import LucidError
+
+
+class _Timer:
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def wrap(self, name: str, fn):
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+
+        return timed
+
+
+@contextlib.contextmanager
+def _patched(obj, name: str, new):
+    old = getattr(obj, name)
+    setattr(obj, name, new)
+    try:
+        yield
+    finally:
+        setattr(obj, name, old)
+
+
+def _demo_source(cfg: dict, env_factory, seed: int):
+    """The motion library's AMP windows if it is built; else windows of the env's own
+    default-pose rollouts (throughput does not depend on what the demo windows hold)."""
+    try:
+        from lucid_cli.llc.stages import motion_sources
+
+        folder = Path(tempfile.mkdtemp(prefix="lucid-bench-motion-"))
+        from lucid_cli.motion.library import build_library  # issue 4
+
+        build_library(cfg, folder)
+        demo, _ = motion_sources(folder, ["locomotion"], seed)
+        return demo, "motion library"
+    except Exception:
+        env = env_factory(8)
+        windows = []
+        zero = torch.zeros(env.num_envs, env.num_actions)
+        for _ in range(16):
+            windows.append(env.step(zero)[3]["amp_obs"])
+        return torch.cat(windows), "env rollout windows (motion library not available)"
+
+
+def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dict:
+    """Time `iterations` AMP-PPO iterations at the sizes of `cfg` (a resolved config)."""
+    from lucid_cli.llc import amp_ppo
+    from lucid_cli.llc.stages import load_training_tasks
+    from lucid_cli.llc.train import STAGE_KEYS, train_stage
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.sim.tasks import build_splits
+
+    llc = cfg["llc"]
+    stage_cfg = llc[STAGE_KEYS[stage]]
+    tmp = Path(tempfile.mkdtemp(prefix="lucid-bench-train-"))
+    tasks_cfg = {**cfg["tasks"], "n_id": 4, "n_ood": 1, "n_ext": 1}
+    build_splits(tasks_cfg, tmp / "tasks", max_boxes=int(cfg["sim"]["max_boxes"]),
+                 max_furniture=int(cfg["sim"]["max_furniture"]), box_density=float(cfg["sim"]["box_density"]))
+    tasks = load_training_tasks(tmp / "tasks", int(stage_cfg["objects_per_episode"]))
+    timer = _Timer()
+    envs: list = []
+
+    def env_factory(n: int):
+        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=int(cfg["run"].get("threads", 0)),
+                                        latent_dim=int(llc["latent"]["dim"]),
+                                        reward_weights=dict(stage_cfg["reward_weights"]), seed=int(cfg["seed"]))
+        env = LlcEnv(env_cfg, tasks, device="cpu")
+        env.backend.step = timer.wrap("physics", env.backend.step)
+        env.step = timer.wrap("env", env.step)
+        envs.append(env)
+        return env
+
+    demo, demo_label = _demo_source(cfg, lambda n: LlcEnv(
+        EnvConfig.from_config(cfg["sim"], num_envs=n, latent_dim=int(llc["latent"]["dim"])), tasks), int(cfg["seed"]))
+    run_cfg = {**cfg, "llc": {**llc, STAGE_KEYS[stage]: {**stage_cfg, "iterations": int(iterations)}},
+               "run": {**cfg["run"], "progress": False}}
+    cls = amp_ppo.AMPPPO
+    with _patched(cls, "act", timer.wrap("policy", cls.act)), \
+            _patched(cls, "process_env_step", timer.wrap("amp_step", cls.process_env_step)), \
+            _patched(cls, "update", timer.wrap("update", cls.update)), \
+            _patched(cls, "compute_returns", timer.wrap("returns", cls.compute_returns)):
+        t0 = time.perf_counter()
+        metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out")
+        wall = time.perf_counter() - t0
+    if not envs:
+        raise LucidError("bench train: the env was never built")
+    import json
+
+    history = json.loads((tmp / "out" / "history.json").read_text())
+    collect = sum(r["collect_s"] for r in history)
+    learn = sum(r["learn_s"] for r in history)
+    samples = metrics["samples"]
+    s = timer.seconds
+    physics = s.get("physics", 0.0)
+    env_other = s.get("env", 0.0) - physics
+    policy = s.get("policy", 0.0)
+    amp_step = s.get("amp_step", 0.0)
+    update = s.get("update", 0.0) + s.get("returns", 0.0)
+    glue = max(0.0, collect - s.get("env", 0.0) - policy - amp_step)  # SkillEnv (oracle, latent), logger
+    total = collect + learn
+    row = {
+        "envs": int(llc["ppo"]["num_envs"]),
+        "horizon": int(llc["ppo"]["num_steps_per_env"]),
+        "iterations": int(iterations),
+        "samples": int(samples),
+        "collect_samples_per_s": samples / collect,
+        "update_samples_per_s": samples / learn,
+        "total_samples_per_s": samples / total,
+        "share_physics": physics / total,
+        "share_env_other": env_other / total,
+        "share_policy": policy / total,
+        "share_amp_reward": amp_step / total,
+        "share_skill_glue": glue / total,
+        "share_update": update / total,
+    }
+    return {"results": [row], "demo_source": demo_label, "wall_s": wall,
+            "actor_hidden": llc["policy"]["actor_hidden"], "disc_hidden": llc["policy"]["disc_hidden"]}
