@@ -52,7 +52,8 @@ tasks:
 
 motion:
   fps: 30                     # clip frame rate (the LLC's control rate)
-  sources: [procedural]       # procedural | deepmimic (needs the `mocap` extra) | paths to .npz/.bvh
+  sources: [procedural]       # procedural | deepmimic (needs the `mocap` extra) | mocap paths (.txt DeepMimic, .npz AMASS, .bvh), "skill:path" to label one (default locomotion)
+  deepmimic_clips: [walk]     # pybullet_data humanoid3d_<name>.txt clips the `deepmimic` source loads (as locomotion)
   skip_bad: true              # skip clips that fail to load (listed in the manifest) instead of failing
   clips_per_skill: 4          # procedural variants per skill (box sizes, surface heights, speeds)
   walk_speeds: [0.6, 1.0, 1.4]  # m/s for procedural locomotion clips

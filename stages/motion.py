@@ -1,11 +1,21 @@
 """The reference motion library: per-skill clips on the 28-DoF humanoid and AMP windows."""
 
-from lucid_cli.pipeline import not_built
-
 NAME = "motion"
 VERSION = 1
 DEPENDS: list[str] = []
 CONFIG = ["motion", "sim.timestep", "sim.substeps", "sim.amp_history"]
 SEEDED = False
 
-run = not_built(NAME, "issue 4: motion library")
+
+def run(ctx):
+    from lucid_cli.motion.build import build_library, count_sources
+    from lucid_cli.motion.recording import record_library
+    from lucid_cli.motion.quality import library_metrics
+
+    cfg = ctx.cfg["motion"]
+    control_dt = ctx.cfg["sim"]["timestep"] * ctx.cfg["sim"]["substeps"]
+    with ctx.progress(count_sources(cfg), "clips") as advance:
+        lib, skipped = build_library(cfg, control_dt, progress=advance)
+    lib.save(ctx.out, skipped)
+    record_library(lib, ctx.out / "motion.rrd")
+    return library_metrics(lib, skipped, ctx.cfg["sim"]["amp_history"])

@@ -14,6 +14,7 @@ the ankles on the floor. Quaternions are (w, x, y, z).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -450,7 +451,7 @@ def reach_posture(sk: Skeleton, hand_x: float, hand_y: float, hand_z: float, box
     L1, L2 = sk.legs["right"].upper, sk.legs["right"].lower
     A1, A2 = sk.arms["right"].upper, sk.arms["right"].lower
     sole = sk.sole_offset
-    X, Z, PP, PA = np.meshgrid(np.arange(-0.35, 0.101, 0.025), np.arange(0.36, STAND_Z + 1e-9, 0.02),
+    X, Z, PP, PA = np.meshgrid(np.arange(-0.35, 0.101, 0.03), np.arange(0.36, STAND_Z + 1e-9, 0.025),
                                np.radians(np.arange(-5, 51, 5)), np.radians(np.arange(0, 86, 5)), indexing="ij")
     X, Z, PP, PA = (a.ravel() for a in (X, Z, PP, PA))
     ux, uz = -X, sole - Z
@@ -528,7 +529,17 @@ def carry_offset(sk: Skeleton, size: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.array([chest + 0.5 * size[0], 0.0, 0.0]), np.eye(3)
 
 
+@functools.lru_cache(maxsize=64)
+def _placement_cached(size: tuple, surface: float):
+    return _placement_search(skeleton(), np.array(size), surface)
+
+
 def _placement(sk: Skeleton, size: np.ndarray, surface: float):
+    cands, x_near = _placement_cached(tuple(float(v) for v in size), float(surface))
+    return [c.copy() for c in cands], x_near
+
+
+def _placement_search(sk: Skeleton, size: np.ndarray, surface: float):
     """Where to stand and how to crouch to hold a box resting at `surface` height in front:
     returns (posture, x_near) with x_near the box's near face ahead of the ankles."""
     best = None

@@ -24,16 +24,19 @@ BOUNDS = {"foot_skate_max": 0.05, "penetration_max": 0.01, "limit_violations": 0
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
 
 
-def _lowest_point(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
-    t, size = m.geom_type[g], m.geom_size[g]
-    pos, R = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
-    if t == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return pos[2] - size[0]
-    if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return pos[2] - abs(R[2, 2]) * size[1] - size[0]
-    if t == mujoco.mjtGeom.mjGEOM_BOX:
-        return float(np.min(pos[2] + (_CORNERS * size[:3]) @ R.T[:, 2]))
-    raise NotImplementedError(f"geom type {t}")
+def lowest_points(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    """(ngeom,) height of each sphere, capsule and box geom's lowest point (others: +inf)."""
+    t, size = m.geom_type, m.geom_size
+    z = d.geom_xpos[:, 2]
+    Rz = d.geom_xmat.reshape(-1, 3, 3)[:, 2, :]  # world z row: each local axis's z component
+    out = np.full(m.ngeom, np.inf)
+    sph = t == mujoco.mjtGeom.mjGEOM_SPHERE
+    cap = t == mujoco.mjtGeom.mjGEOM_CAPSULE
+    box = t == mujoco.mjtGeom.mjGEOM_BOX
+    out[sph] = z[sph] - size[sph, 0]
+    out[cap] = z[cap] - np.abs(Rz[cap, 2]) * size[cap, 1] - size[cap, 0]
+    out[box] = z[box] - np.sum(np.abs(Rz[box]) * size[box], axis=1)
+    return out
 
 
 def clip_quality(clip: Clip) -> dict:
@@ -49,8 +52,7 @@ def clip_quality(clip: Clip) -> dict:
     for t in range(T):
         d.qpos[:] = clip.qpos[t]
         mujoco.mj_kinematics(m, d)
-        for g in range(m.ngeom):
-            lowest = min(lowest, _lowest_point(m, d, g))
+        lowest = min(lowest, float(np.min(lowest_points(m, d))))
         for i, g in enumerate(feet):
             R = d.geom_xmat[g].reshape(3, 3)
             corners[t, i] = d.geom_xpos[g] + (_CORNERS * m.geom_size[g]) @ R.T
@@ -104,3 +106,24 @@ def within_bounds(q: dict) -> list[str]:
         if k in q and q[k] > bound:
             bad.append(f"{k}={q[k]:.4g} > {bound}")
     return bad
+
+
+def library_metrics(lib, skipped: list[dict], history: int) -> dict:
+    """The `motion` stage's manifest metrics: totals, worst-case quality over the procedural
+    clips (the ones held to BOUNDS), and every clip's own metrics."""
+    per_clip = {c.name: q for c, q in zip(lib.clips, lib.quality)}
+    proc = [q for c, q in zip(lib.clips, lib.quality) if c.source == "procedural"]
+    out = {
+        "clips": len(lib.clips),
+        "frames": int(lib.lengths.sum()),
+        "seconds": round(float(lib.lengths.sum() / lib.fps), 2),
+        "skills": {s: int(sum(c.skill == s for c in lib.clips)) for s in lib.skills},
+        "amp_window": [history, 125],
+        "skipped": skipped,
+    }
+    if proc:
+        worst = {k: max(q.get(k, 0.0) for q in proc) for k in ("foot_skate_max", "penetration_max", "limit_violations", "hand_gap_max")}
+        out["procedural_worst"] = worst
+        out["procedural_within_bounds"] = not any(within_bounds(q) for q in proc)
+    out["per_clip"] = per_clip
+    return out

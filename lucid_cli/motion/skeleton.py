@@ -10,6 +10,7 @@ Rotation matrices act on column vectors; quaternions are (w, x, y, z).
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -58,30 +59,38 @@ def euler_xyz(R: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev: np.ndarray | 
     Of the two solutions, take the one inside [lo, hi] (or least outside it), then the one
     nearest `prev` so a clip stays continuous through b = +-90 deg.
     """
-    sb = float(np.clip(R[0, 2], -1.0, 1.0))
-    b = np.arcsin(sb)
-    if np.cos(b) > 1e-7:
-        a = np.arctan2(-R[1, 2], R[2, 2])
-        c = np.arctan2(-R[0, 1], R[0, 0])
+    sb = min(1.0, max(-1.0, float(R[0, 2])))
+    b = math.asin(sb)
+    if math.cos(b) > 1e-7:
+        a = math.atan2(-R[1, 2], R[2, 2])
+        c = math.atan2(-R[0, 1], R[0, 0])
     else:  # gimbal: only a + c (or a - c) is defined; keep c from the previous frame
         c = 0.0 if prev is None else float(prev[2])
         M = R @ rot_z(c).T @ rot_y(b).T
-        a = np.arctan2(M[2, 1], M[1, 1])
-    ref = np.zeros(3) if prev is None else np.asarray(prev, dtype=np.float64)
-    two_pi = 2 * np.pi
-    best, best_cost = None, np.inf
-    for cand in (np.array([a, b, c]), np.array([a + np.pi, np.pi - b, c + np.pi])):
-        # per angle: the 2-pi wrap nearest the reference, or one inside the range if that is not
-        near = ref + (cand - ref + np.pi) % two_pi - np.pi
-        opts = near[None, :] + np.array([[-two_pi], [0.0], [two_pi]])  # (3 wraps, 3 angles)
-        outside = (np.maximum(lo - opts, 0) + np.maximum(opts - hi, 0)) > 1e-9
-        score = outside * 1e3 + np.abs(opts - ref)
-        x = opts[np.argmin(score, axis=0), np.arange(3)]
-        violation = np.sum(np.maximum(lo - x, 0) + np.maximum(x - hi, 0))
-        cost = 1e3 * violation + np.sum(np.abs(x - ref))
+        a = math.atan2(M[2, 1], M[1, 1])
+    ref = (0.0, 0.0, 0.0) if prev is None else tuple(float(v) for v in prev)
+    lo = tuple(float(v) for v in lo)
+    hi = tuple(float(v) for v in hi)
+    best, best_cost = None, math.inf
+    for cand in ((a, b, c), (a + math.pi, math.pi - b, c + math.pi)):
+        x, cost = [], 0.0
+        for k in range(3):
+            # the 2-pi wrap nearest the reference, or one inside the range if that is not
+            near = ref[k] + (cand[k] - ref[k] + math.pi) % _TWO_PI - math.pi
+            pick, pick_score = near, math.inf
+            for v in (near - _TWO_PI, near, near + _TWO_PI):
+                out = max(lo[k] - v, 0.0, v - hi[k])
+                score = (1e3 if out > 1e-9 else 0.0) + abs(v - ref[k])
+                if score < pick_score:
+                    pick, pick_score = v, score
+            x.append(pick)
+            cost += 1e3 * max(lo[k] - pick, 0.0, pick - hi[k]) + abs(pick - ref[k])
         if cost < best_cost:
             best, best_cost = x, cost
-    return best
+    return np.array(best)
+
+
+_TWO_PI = 2 * math.pi
 
 
 def _cross(a, b) -> np.ndarray:
@@ -187,12 +196,14 @@ class Skeleton:
         angles = euler_xyz(R, lo, hi, prev_root)
         return angles, k, R, abs(d - d_c)
 
-    def solve_leg(self, side: str, root_pos, root_R, foot_pos, foot_R, hinges: np.ndarray, prev=None) -> float:
+    def solve_leg(self, side: str, root_pos, root_R, foot_pos, foot_R, hinges: np.ndarray, prev=None,
+                  pole=None) -> float:
         """Write hip, knee and ankle angles into `hinges` so the foot body reaches
-        (foot_pos, foot_R); returns the position error (m) left when out of reach."""
+        (foot_pos, foot_R); returns the position error (m) left when out of reach. The knee
+        bends toward `pole` (world), by default between the foot's and the pelvis's forward
+        so hip and ankle share a twist."""
         limb = self.legs[side]
-        # the knee points between the foot's and the pelvis's forward: hip and ankle share a twist
-        forward = foot_R[:, 0] + np.array([root_R[0, 0], root_R[1, 0], 0.0])
+        forward = foot_R[:, 0] + np.array([root_R[0, 0], root_R[1, 0], 0.0]) if pole is None else pole
         root_angles, k, R_hip, err = self._two_link(limb, root_R, self.hip(side, root_pos, root_R), foot_pos,
                                                     forward, +1.0, prev)
         hinges[limb.root_hinges] = root_angles

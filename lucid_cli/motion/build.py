@@ -1,0 +1,68 @@
+"""Build the motion library from the `motion` config section (what the `motion` stage runs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+from lucid_cli.errors import ConfigError, LucidError
+from lucid_cli.motion.clip import SKILLS, Clip
+from lucid_cli.motion.library import MotionLibrary
+from lucid_cli.motion.loaders import deepmimic_path, load_clip
+from lucid_cli.motion.procedural import skill_clips
+from lucid_cli.motion.quality import clip_quality
+
+
+def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
+    """(label, loader) per configured source; a loader returns clips or raises LucidError."""
+    fps = float(cfg["fps"])
+    out = []
+    for src in cfg["sources"]:
+        if src == "procedural":
+            for skill in SKILLS:
+                out.append((f"procedural:{skill}", lambda s=skill: skill_clips(
+                    s, int(cfg["clips_per_skill"]), fps, cfg["walk_speeds"], cfg["box_sizes"], cfg["surface_heights"])))
+        elif src == "deepmimic":
+            for name in cfg.get("deepmimic_clips", ["walk"]):
+                out.append((f"deepmimic:{name}", lambda n=name: [load_clip(deepmimic_path(n), "locomotion", fps)]))
+        else:
+            # "path" (a locomotion clip) or "skill:path"
+            skill, _, path = src.partition(":") if src.split(":", 1)[0] in SKILLS else ("locomotion", "", src)
+            out.append((src, lambda p=path, s=skill: [load_clip(Path(p).expanduser(), s, fps)]))
+    return out
+
+
+def build_library(cfg: dict, control_dt: float | None = None, progress=None) -> tuple[MotionLibrary, list[dict]]:
+    """All clips of the configured sources with their quality metrics, and the skipped ones.
+
+    cfg is the `motion` section; control_dt (s), when given, must match 1 / fps so AMP demo
+    windows step like the env. `progress(n, info)` is called per source."""
+    fps = float(cfg["fps"])
+    if fps <= 0:
+        raise ConfigError(f"motion.fps = {fps}: the frame rate must be positive")
+    if control_dt is not None and abs(control_dt * fps - 1.0) > 1e-6:
+        raise ConfigError(f"motion.fps = {fps} but the LLC steps every {control_dt:.6f} s; set motion.fps to "
+                          f"{1.0 / control_dt:g} so demo windows match the env's")
+    if not cfg["sources"]:
+        raise ConfigError("motion.sources is empty: list procedural, deepmimic or mocap file paths")
+    clips: list[Clip] = []
+    skipped: list[dict] = []
+    for label, loader in _sources(cfg):
+        try:
+            got = loader()
+        except LucidError as e:
+            if not cfg.get("skip_bad", False):
+                raise
+            skipped.append({"source": label, "error": str(e)})
+            got = []
+        clips.extend(got)
+        if progress is not None:
+            progress(1, label)
+    if not clips:
+        raise ConfigError("no motion clip loaded (all sources failed: " + "; ".join(s["error"] for s in skipped) + ")")
+    quality = [clip_quality(c) for c in clips]
+    return MotionLibrary(clips, quality=quality), skipped
+
+
+def count_sources(cfg: dict) -> int:
+    return len(_sources(cfg))
