@@ -21,7 +21,8 @@ from sklearn.model_selection import StratifiedKFold
 LIFT_THRESHOLD = 0.4  # paper Fig. 6: a command "lifts" when it holds the object up this share of the time
 
 
-def probe_commands(features: np.ndarray, commands: np.ndarray, seed: int, n_folds: int = 5, n_trees: int = 200) -> dict:
+def probe_commands(features: np.ndarray, commands: np.ndarray, seed: int, n_folds: int = 5, n_trees: int = 200,
+                   tsne_iters: int = 1000) -> dict:
     """Decode commands from features and embed the features.
 
     features (n, d) float; commands (n,) int in 0..N-1. Returns balanced_accuracy (mean over
@@ -43,7 +44,7 @@ def probe_commands(features: np.ndarray, commands: np.ndarray, seed: int, n_fold
         forest.fit(x[train], y[train])
         scores.append(float(balanced_accuracy_score(y[test], forest.predict(x[test]))))
     perplexity = float(min(30.0, max(2.0, (len(x) - 1) / 3.0)))
-    tsne = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed).fit_transform(x)
+    tsne = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=seed, max_iter=max(250, int(tsne_iters))).fit_transform(x)
     return {
         "balanced_accuracy": float(np.mean(scores)),
         "fold_scores": scores,
@@ -84,9 +85,10 @@ def lift_fractions(lifting: np.ndarray, commands: np.ndarray, names: list[str]) 
     return {name: float(frac[y == c].mean()) if (y == c).any() else 0.0 for c, name in enumerate(names)}
 
 
-def probe_record(interface: str, names: list[str], features: np.ndarray, commands: np.ndarray, lifting: np.ndarray, seed: int) -> dict:
+def probe_record(interface: str, names: list[str], features: np.ndarray, commands: np.ndarray, lifting: np.ndarray, seed: int,
+                 **probe_kw) -> dict:
     """The probe.json the report reads (lucid_cli/report/build.py documents the format)."""
-    res = probe_commands(features, commands, seed)
+    res = probe_commands(features, commands, seed, **probe_kw)
     return {
         "interface": interface,
         "commands": list(names),
@@ -98,3 +100,57 @@ def probe_record(interface: str, names: list[str], features: np.ndarray, command
         "lift_fraction": {k: round(v, 6) for k, v in lift_fractions(lifting, commands, names).items()},
         "n_states": res["n_states"],
     }
+
+
+def drive_commands(env, n_commands: int, command_steps: int, approach_steps: int, exclude: tuple[str, ...] = ("time_frac",)) -> dict:
+    """Collect probe data from a batched macro env (lucid_cli/macro/collect.py MacroEnv).
+
+    Every env first follows the oracle until its `near` flag says the object is reachable
+    (at most `approach_steps` macro steps; envs that never get there are dropped), then holds
+    command c = env index mod N for `command_steps` macro steps, guidance offset 0, gate open.
+    Features are the same for every interface: mean, std and net change of each continuous
+    s^c dimension over the command window (minus `exclude`). Lifting is the `lifted` flag.
+    Returns {"features" (n, 3 D), "commands" (n,), "lifting" (n, command_steps)}.
+    """
+    import torch
+
+    lay = env.layout
+    flags = list(lay.flag_names)
+    near = flags.index("near") if "near" in flags else None
+    lifted = next((flags.index(n) for n in ("lifted", "held") if n in flags), None)
+    keep_dims = [i for i, n in enumerate(lay.cont_names) if n not in exclude]
+    b = env.num_envs
+    cmd = torch.arange(b) % n_commands
+    s_c, s_f, _ = env.reset()
+    started = torch.zeros(b, dtype=torch.bool) if near is not None else torch.ones(b, dtype=torch.bool)
+    if near is not None:
+        started |= s_f[:, near] > 0.5
+    alive = torch.ones(b, dtype=torch.bool)
+    traj = [[] for _ in range(b)]
+    lift = [[] for _ in range(b)]
+    zero = torch.zeros(b, 2)
+    for _ in range(approach_steps + command_steps):
+        if all(len(traj[i]) > command_steps or not alive[i] for i in range(b)):
+            break
+        skill = torch.where(started, cmd, env.oracle().long())
+        out = env.step(skill, zero, torch.ones(b))
+        for i in range(b):
+            if not alive[i]:
+                continue
+            if started[i]:
+                if not traj[i]:
+                    traj[i].append(s_c[i, keep_dims].numpy())
+                if len(traj[i]) <= command_steps:
+                    traj[i].append(out.s_c_next[i, keep_dims].numpy())
+                    lift[i].append(bool(out.s_f_next[i, lifted] > 0.5) if lifted is not None else False)
+            if out.done[i] and len(traj[i]) <= command_steps:
+                alive[i] = False  # fell or timed out before the window closed: dropped
+        if near is not None:
+            started |= (out.s_f[:, near] > 0.5) & alive
+        s_c, s_f = out.s_c, out.s_f
+    keep = [i for i in range(b) if alive[i] and len(traj[i]) == command_steps + 1]
+    if not keep:
+        return {"features": np.zeros((0, 3 * len(keep_dims))), "commands": np.zeros(0, int), "lifting": np.zeros((0, command_steps), bool)}
+    seqs = np.stack([np.stack(traj[i]) for i in keep])  # (n, W + 1, D)
+    feats = np.concatenate([seqs.mean(1), seqs.std(1), seqs[:, -1] - seqs[:, 0]], axis=1)
+    return {"features": feats, "commands": cmd[keep].numpy(), "lifting": np.array([lift[i] for i in keep], bool)}
