@@ -45,8 +45,8 @@ def collect_inputs(
     for role, (stage, overlays) in role_overlays().items():
         cfg = load_config(profile, overrides=overrides, ablations=overlays, seed=seed, config_dir=config_dir)
         eng = Engine(registry, store, cfg, console=quiet)
-        key = eng.keys[stage]
-        path = str(store.load(stage, key).path) if store.has(stage, key) else None
+        key = eng.keys.get(stage, "")  # a registry without the stage: always missing
+        path = str(store.load(stage, key).path) if key and store.has(stage, key) else None
         artifacts[role] = {"stage": stage, "key": key, "path": path, "ablations": overlays,
                            "command": default_command(role, profile)}
     return {"profile": profile, "artifacts": artifacts}
