@@ -1,0 +1,274 @@
+"""The LLC env: VecEnv contract, stability, heading invariance, resets, progress, slots."""
+
+import copy
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+from lucid_cli.errors import LucidError  # noqa: E402
+from lucid_cli.motion.amp_features import AMP_FEATURE_DIM  # noqa: E402
+from lucid_cli.sim import humanoid as H  # noqa: E402
+from lucid_cli.sim import kinematics as K  # noqa: E402
+from lucid_cli.sim.env import CRITIC_DIM, OBS_LAYOUT, POLICY_DIM, EnvConfig, LlcEnv  # noqa: E402
+
+
+def make_task(tid="t0", box=0.3, robot=(0.0, 0.0), yaw=0.0):
+    return {
+        "id": tid, "room": "warehouse", "split": "id",
+        "robot": {"init_pos": [robot[0], robot[1], 0.0],
+                  "init_rot": list(K.yaw_quat(np.array(yaw)))},
+        "objects": {
+            "a": {"shape": "box", "size": [box, box, box], "density": 100,
+                  "init_pos": [1.5, 0.5, box / 2], "goal_pos": [3.0, 2.0, box / 2]},
+            "b": {"shape": "box", "size": [0.4, 0.3, 0.2],
+                  "init_pos": [-1.0, 1.0, 0.1], "goal_pos": [0.0, 3.0, 0.6]},
+            "table": {"shape": "box", "size": [1.0, 1.0, 0.5], "fixed": True,
+                      "init_pos": [0.0, 3.0, 0.25]},
+        },
+        "move": ["a", "b"],
+        "plan": {"a": {"pre": [[0.7, 0.2], [1.2, 0.4]], "post": [[2.0, 1.0], [3.0, 2.0]]},
+                 "b": {"pre": [[-0.5, 0.8]], "post": [[0.0, 2.2]]}},
+    }
+
+
+def rotate_task(task, angle, shift=(0.0, 0.0)):
+    """The same task with the whole scene turned about z by angle and moved by shift."""
+    t = copy.deepcopy(task)
+    c, s = np.cos(angle), np.sin(angle)
+
+    def xy(p):
+        p = list(p)
+        return [c * p[0] - s * p[1] + shift[0], s * p[0] + c * p[1] + shift[1]] + p[2:]
+
+    spin = K.yaw_quat(np.array(angle))
+    t["robot"]["init_pos"] = xy(t["robot"]["init_pos"])
+    t["robot"]["init_rot"] = list(K.quat_mul(spin, np.array(t["robot"]["init_rot"])))
+    for obj in t["objects"].values():
+        for key in ("init_pos", "goal_pos"):
+            if key in obj:
+                obj[key] = xy(obj[key])
+        for key in ("init_rot", "goal_rot"):
+            obj[key] = list(K.quat_mul(spin, np.array(obj.get(key, [1, 0, 0, 0]), float)))
+    for plan in t["plan"].values():
+        for key in plan:
+            plan[key] = [xy(p) for p in plan[key]]
+    return t
+
+
+def small_cfg(**kw):
+    base = dict(num_envs=4, max_boxes=2, max_furniture=2, episode_steps=50, threads=1,
+                task_mode="fixed", latent_dim=8)
+    base.update(kw)
+    return EnvConfig(**base)
+
+
+def random_actions(rng, n):
+    return torch.from_numpy(rng.uniform(-1, 1, (n, 28)).astype(np.float32))
+
+
+def test_no_divergence_under_random_actions():
+    # 16 envs x 625 control steps = 10,000 control steps of uniformly random actions
+    env = LlcEnv(small_cfg(num_envs=16, episode_steps=200, threads=0, task_mode="random"),
+                 [make_task("t0"), make_task("t1", box=0.5)])
+    rng = np.random.default_rng(0)
+    for _ in range(625):
+        obs, rew, done, extras = env.step(random_actions(rng, 16))
+        assert torch.isfinite(obs["critic"]).all() and torch.isfinite(rew).all()
+    assert env.diverged_total == 0
+
+
+def test_vecenv_contract_and_time_outs():
+    env = LlcEnv(small_cfg(episode_steps=5), [make_task()])
+    obs = env.get_observations()
+    assert obs["policy"].shape == (4, POLICY_DIM) == (4, 273)
+    assert obs["critic"].shape == (4, CRITIC_DIM) and obs["latent"].shape == (4, 8)
+    assert all(v.dtype == torch.float32 for v in obs.values())
+    assert env.num_actions == 28 and env.max_episode_length == 5
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (4, 1)).astype(np.float32))
+    start = env.state()["qpos"][:, :2].copy()
+    for k in range(1, 6):
+        obs, rew, done, extras = env.step(hold)
+        assert rew.shape == (4,) and rew.dtype == torch.float32
+        assert done.shape == (4,) and extras["time_outs"].dtype == torch.bool
+        assert extras["amp_obs"].shape == (4, 10 * AMP_FEATURE_DIM)
+        assert obs["policy"] is not obs["critic"] and obs["policy"].data_ptr() == obs["critic"].data_ptr()
+        if k < 5:
+            assert not done.any() and (env.episode_length_buf == k).all()
+    # the 5th step times out every env (standing still is no fall) and auto-resets it
+    assert done.all() and extras["time_outs"].all() and not extras["terminated"].any()
+    assert (env.episode_length_buf == 0).all()
+    np.testing.assert_allclose(env.state()["qpos"][:, :2], start, atol=1e-9)
+    # observations are fresh tensors each step (rsl-rl keeps the previous ones)
+    obs2 = env.step(hold)[0]
+    assert obs2["policy"].data_ptr() != obs["policy"].data_ptr()
+
+
+def test_rsl_rl_runner_runs_one_iteration(tmp_path):
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = LlcEnv(small_cfg(), [make_task()])
+    train_cfg = {
+        "num_steps_per_env": 4, "save_interval": 100, "obs_groups":
+            {"actor": ["policy", "latent"], "critic": ["critic", "latent"]},
+        "algorithm": {"class_name": "PPO", "num_learning_epochs": 1, "num_mini_batches": 1,
+                      "learning_rate": 1e-4, "schedule": "fixed"},
+        "actor": {"class_name": "MLPModel", "hidden_dims": [16], "activation": "elu",
+                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.1}},
+        "critic": {"class_name": "MLPModel", "hidden_dims": [16], "activation": "elu"},
+    }
+    runner = OnPolicyRunner(env, train_cfg, log_dir=None, device="cpu")
+    runner.learn(num_learning_iterations=1)
+    assert runner.current_learning_iteration == 0
+
+
+def test_observations_invariant_to_rotating_the_scene():
+    task = make_task(yaw=0.3)
+    env = LlcEnv(small_cfg(num_envs=2), [task, rotate_task(task, 2.0, shift=(1.5, -0.7))])
+    obs = env.get_observations()
+    np.testing.assert_allclose(obs["critic"][0], obs["critic"][1], atol=1e-5)
+    a = random_actions(np.random.default_rng(3), 2) * 0.3
+    for _ in range(3):
+        env.step(a)
+    # copy env 0's moving state into env 1, turned by 2.0 rad and shifted like its scene
+    # (MuJoCo's pyramidal friction is not exactly rotation-invariant, so rolling both out
+    # would drift; this isolates the observation and macro-state computation)
+    spin = K.yaw_quat(np.array(2.0))
+    q, v = env._qpos[0].copy(), env._qvel[0].copy()
+    for qa, va in [(0, 0)] + [(int(x), int(y)) for x, y in
+                              zip(env.layout.box_qpos_adr, env.layout.box_qvel_adr)]:
+        q[qa:qa + 3] = K.quat_rotate(spin, q[qa:qa + 3]) + [1.5, -0.7, 0.0]
+        q[qa + 3:qa + 7] = K.quat_mul(spin, q[qa + 3:qa + 7])
+        v[va:va + 3] = K.quat_rotate(spin, v[va:va + 3])  # angular qvel is body-frame
+    env._qpos[1], env._qvel[1] = q, v
+    env.wp_index[1] = env.wp_index[0]
+    env.backend.forward()
+    env._S = env._read()
+    obs = env._observations(env._S)
+    assert obs["critic"][0, 133:223].abs().max() > 0.05      # it is moving
+    np.testing.assert_allclose(obs["critic"][0], obs["critic"][1], atol=1e-5)
+    c0, f0 = env.macro_state()
+    np.testing.assert_allclose(c0[0], c0[1], atol=1e-5)
+    np.testing.assert_array_equal(f0[0], f0[1])
+
+
+def test_amp_history_is_refilled_on_reset():
+    env = LlcEnv(small_cfg(num_envs=2, episode_steps=3), [make_task()])
+    rng = np.random.default_rng(1)
+    for _ in range(2):
+        _, _, done, extras = env.step(random_actions(rng, 2) * 0.2)
+    hist = extras["amp_obs"].reshape(2, 10, AMP_FEATURE_DIM)
+    assert not torch.allclose(hist[:, 0], hist[:, 2])  # moving: newest differs from the initial
+    _, _, done, extras = env.step(random_actions(rng, 2) * 0.2)  # time-out: auto-reset
+    assert done.all()
+    before = extras["amp_obs"].reshape(2, 10, AMP_FEATURE_DIM)
+    assert torch.allclose(before[:, 1], hist[:, 0])  # computed before the reset
+    refilled = torch.from_numpy(env.amp_hist.copy())
+    assert torch.allclose(refilled, refilled[:, :1].expand_as(refilled))
+    assert not torch.allclose(refilled[:, 0], before[:, 0])
+    after = env.step(random_actions(rng, 2) * 0.2)[3]["amp_obs"].reshape(2, 10, AMP_FEATURE_DIM)
+    assert torch.allclose(after[:, 1:], refilled[:, :1].expand(2, 9, AMP_FEATURE_DIM))
+
+
+def test_divergence_is_detected_reset_and_counted():
+    env = LlcEnv(small_cfg(num_envs=3), [make_task()])
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (3, 1)).astype(np.float32))
+    env.step(hold)
+    env._qvel[1, 10] = 1e12  # blow env 1 up
+    obs, rew, done, extras = env.step(hold)
+    assert extras["diverged"].tolist() == [False, True, False]
+    assert extras["log"]["/sim/diverged"] == 1.0 and env.diverged_total == 1
+    assert done[1] and extras["time_outs"][1] and rew[1] == 0
+    assert torch.isfinite(obs["critic"]).all()
+    assert env.episode_length_buf[1] == 0 and np.abs(env._qvel[1]).max() < 1e-9
+
+
+def test_fall_terminates_but_not_in_first_step():
+    env = LlcEnv(small_cfg(num_envs=2), [make_task()])
+    q = H.default_qpos()
+    q[2] = 0.12                                              # pelvis on the floor
+    q[3:7] = K.quat_from_axis_angle(np.array([0, 1.0, 0]), np.array(np.pi / 2))  # lying down
+    env._qpos[0, :35] = q
+    env.backend.forward(np.array([0]))
+    hold = torch.zeros(2, 28)
+    _, _, done, extras = env.step(hold)
+    assert not done.any()                                    # first control step: never a fall
+    env._qpos[0, :35] = q
+    env._qvel[0, :] = 0
+    env.backend.forward(np.array([0]))
+    _, _, done, extras = env.step(hold)
+    assert extras["terminated"].tolist() == [True, False] and not extras["time_outs"][0]
+
+
+def test_progress_placing_advances_the_active_object_and_pays_the_bonus():
+    cfg = small_cfg(num_envs=2, reward_weights={"bonus": 1.0, "place": 0.0})
+    env = LlcEnv(cfg, [make_task()])
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))
+    adr = env.layout.box_qpos_adr[0]
+    env._qpos[0, adr:adr + 3] = [3.0, 2.0, 0.15]             # box a at its goal, at rest
+    env.backend.forward(np.array([0]))
+    _, rew, _, _ = env.step(hold)
+    assert env.placed[0, 0] and not env.placed[1, 0]
+    assert env.active.tolist() == [1, 0] and rew.tolist() == [1.0, 0.0]
+    # observations now describe object b for env 0
+    o, n = OBS_LAYOUT["goal_pos"]
+    goal_b = env.get_observations()["policy"][0, o:o + n].numpy()
+    root = env.state()["qpos"][0, :3]
+    yaw = K.heading(env.state()["qpos"][0, 3:7])
+    np.testing.assert_allclose(goal_b, K.to_heading_frame(np.array([0.0, 3.0, 0.6]) - root, yaw),
+                               atol=1e-4)
+    _, f = env.macro_state()
+    assert f[0, 5] == 1 and f[0, 6] == 0 and f[0, 4] == 0   # placed_0, not placed_1, not done
+
+
+def test_guidance_waypoints_advance_gate_and_offset():
+    env = LlcEnv(small_cfg(num_envs=2), [make_task()])
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))
+    np.testing.assert_allclose(env.state()["waypoint"], [[0.7, 0.2], [0.7, 0.2]])
+    env.set_guidance(gate=torch.tensor([True, False]))
+    for i in range(2):                                       # stand both humanoids on waypoint 0
+        env._qpos[i, :2] = [0.7, 0.2]
+    env.backend.forward(np.arange(2))
+    env.step(hold)
+    assert env.wp_index.tolist() == [1, 0]                   # the closed gate holds env 1
+    env.set_guidance(offset=torch.tensor([[3.0, 4.0], [0.1, 0.0]]))
+    np.testing.assert_allclose(np.linalg.norm(env.offset, axis=1), [0.5, 0.1])  # bounded
+    np.testing.assert_allclose(env.state()["waypoint"][0], [1.2 + 0.3, 0.4 + 0.4])
+
+
+def test_reference_state_init_uses_the_sampler():
+    calls = []
+
+    def sampler(n, rng):
+        calls.append(n)
+        q = np.tile(H.default_qpos(), (n, 1))
+        q[:, 2] += 0.05
+        return {"qpos": q, "qvel": np.zeros((n, 34))}
+
+    env = LlcEnv(small_cfg(num_envs=8, rsi_fraction=1.0), [make_task(robot=(2.0, -1.0), yaw=1.0)],
+                 rsi_sampler=sampler)
+    assert sum(calls) == 8
+    q = env.state()["qpos"]
+    np.testing.assert_allclose(q[:, :2], np.tile([2.0, -1.0], (8, 1)), atol=1e-9)  # moved to the start
+    np.testing.assert_allclose(K.heading(q[:, 3:7]), 1.0, atol=1e-9)
+    assert np.allclose(q[:, 2], H.default_qpos()[2] + 0.05)
+
+
+def test_per_env_box_sizes_and_slot_overflow():
+    env = LlcEnv(small_cfg(num_envs=2), [make_task("small", box=0.2), make_task("big", box=0.6)])
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))
+    adr = env.layout.box_qpos_adr[0]
+    env._qpos[:, adr + 2] += 0.3                             # drop both boxes from 0.3 m
+    env.backend.forward()
+    for _ in range(30):
+        env.step(hold)
+    np.testing.assert_allclose(env._qpos[:, adr + 2], [0.1, 0.3], atol=5e-3)  # each rests on its size
+    crowded = make_task("crowded")
+    crowded["objects"]["c"] = dict(crowded["objects"]["a"], init_pos=[2.0, -2.0, 0.15])
+    with pytest.raises(LucidError, match="crowded.*3 movable objects exceed the 2 box slots"):
+        LlcEnv(small_cfg(), [crowded])
+    with pytest.raises(LucidError, match="t0: missing field 'move'"):
+        LlcEnv(small_cfg(), [{k: v for k, v in make_task().items() if k != "move"}])
