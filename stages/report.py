@@ -1,11 +1,20 @@
 """The report/ folder: the paper's tables and figures from this run's artifacts."""
 
-from lucid_cli.pipeline import not_built
-
 NAME = "report"
 VERSION = 1
 DEPENDS = ["evaluate", "wm_pretrain"]
 CONFIG = ["report"]
 SEEDED = False
 
-run = not_built(NAME, "issue 7: evaluation and report")
+
+def run(ctx):
+    # reads artifacts only; `lucid report` also gathers the ablation variants from the store
+    import json
+
+    from lucid_cli.report import build_report
+    from lucid_cli.report.collect import inputs_from_artifacts
+
+    inputs = inputs_from_artifacts(ctx.profile, ctx.inputs)
+    files = build_report(inputs, ctx.out, console=ctx.console)
+    prov = json.loads((ctx.out / "provenance.json").read_text())
+    return {"files": len(files), "numbers_traced": len(prov["numbers"]), "missing_inputs": len(prov["missing"])}

@@ -117,3 +117,21 @@ def test_fig5_reads_the_world_model_evaluation_as_wm_eval_writes_it(tmp_path):
         assert (out / name).is_file(), name
     prov = json.loads((out / "provenance.json").read_text())
     assert any("no per-env standard error" in p["item"] for p in prov["numbers"])
+
+
+def test_report_stage_body_builds_from_its_upstream_artifacts(tmp_path):
+    from types import SimpleNamespace
+
+    import stages.report as stage
+    from lucid_cli.pipeline import Artifact
+
+    def art(name, folder):
+        files = {p.name: {} for p in (FIX / folder).iterdir()}
+        return Artifact(name, name[0] * 64, FIX / folder, {"files": files})
+
+    ctx = SimpleNamespace(profile="smoke", out=tmp_path, console=Console(quiet=True),
+                          inputs={"evaluate": art("evaluate", "evaluate_main"), "wm_pretrain": art("wm_pretrain", "wm_pretrain")})
+    metrics = stage.run(ctx)
+    assert metrics["missing_inputs"] >= 1 and metrics["numbers_traced"] > 0
+    readme = (tmp_path / "README.md").read_text()
+    assert "`lucid ablate wm --profile smoke`" in readme and (tmp_path / "fig5_wm_rmse.png").is_file()

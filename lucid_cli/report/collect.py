@@ -65,3 +65,23 @@ def report_command(
     stages = os.environ.get("LUCID_STAGES", "stages")
     inputs = collect_inputs(profile, root, overrides=overrides, seed=seed, stages=stages)
     return build_report(inputs, Path(out_dir), console=console)
+
+
+def inputs_from_artifacts(profile: str, artifacts: dict) -> dict:
+    """The `inputs` of build_report for the report stage: only its own upstream artifacts
+    (evaluate, wm_pretrain), each also filling the ablation role its config is (so a default
+    run fills wm/<algo>_<reward> and latent/<kind>); the other variants are listed as missing."""
+    refs: dict[str, dict] = {}
+    for name, art in artifacts.items():
+        refs[name] = {"stage": art.stage, "key": art.key, "path": str(art.path), "ablations": []}
+    ev = artifacts.get("evaluate")
+    if ev is not None and "results.json" in ev.manifest.get("files", {}):
+        import json
+
+        res = json.loads(ev.file("results.json").read_text())
+        algo, reward, kind = res.get("hlc_algo"), res.get("macro_reward"), res.get("latent_kind")
+        if algo and reward:
+            refs[f"wm/{algo}_{reward}"] = dict(refs["evaluate"])
+        if kind and algo == "wm":
+            refs[f"latent/{kind}"] = dict(refs["evaluate"])
+    return {"profile": profile, "artifacts": refs}
