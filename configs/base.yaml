@@ -176,9 +176,14 @@ evaluate:
   seeds: [0, 1, 2]            # three evaluation seeds (paper)
   threshold: 0.2              # m; placement success radius (paper)
   seconds_per_object: 15.0    # horizon budget per object (tasks.md)
-  methods: [lucid, fsm, oracle]
+  methods: [lucid, fsm, oracle]  # lucid = this config's trained HLC (hlc.algo: wm or mf); fsm = TokenHSI-style adapter; oracle = psi
   fsm_dwell: 20               # control steps under 0.3 m before the FSM advances (TokenHSI adapter)
-  recordings_per_split: 2
+  fsm_reset: true             # FSM baseline: teleport the humanoid to a favourable pose at each handoff (paper's adapters)
+  splits: [id, ood, ext]      # task splits to evaluate (ext = the 2..5-object extension set, Fig. 4)
+  recordings_per_split: 2     # episodes per split written as rerun recordings, colored by skill
+  probe_envs: 100             # Fig. 6: envs driven per interface, commands assigned round robin
+  probe_steps: 6              # Fig. 6: macro steps each command is held, from a reachable state
+  probe_approach: 15          # Fig. 6: oracle macro steps allowed to reach the object before a state is dropped
 
 report:
-  filmstrip_frames: 6
+  filmstrip_frames: 6         # frames per filmstrip (Fig. 3 style), when frames are recorded
