@@ -1,0 +1,183 @@
+"""The motion library: procedural clips, AMP features, RSI states, demo windows, the stage."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+import yaml
+
+from lucid_cli.motion.amp_features import amp_features_from_state
+from lucid_cli.motion.build import build_library
+from lucid_cli.motion.clip import SKILLS
+from lucid_cli.motion.library import MotionLibrary, relocate
+from lucid_cli.motion.quality import BOUNDS, within_bounds
+from lucid_cli.motion.skeleton import euler_xyz, humanoid_model, rot_xyz, skeleton
+from lucid_cli.sim import humanoid as H
+from lucid_cli.sim import kinematics as K
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def smoke_motion_cfg() -> dict:
+    cfg = yaml.safe_load((ROOT / "configs/base.yaml").read_text())["motion"]
+    cfg.update(yaml.safe_load((ROOT / "configs/profiles/smoke.yaml").read_text())["motion"])
+    return cfg
+
+
+@pytest.fixture(scope="module")
+def lib() -> MotionLibrary:
+    library, skipped = build_library(smoke_motion_cfg(), control_dt=1 / 30)
+    assert skipped == []
+    return library
+
+
+def test_every_skill_has_a_clip(lib):
+    assert lib.skills == list(SKILLS)
+    for c in lib.clips:
+        assert c.fps == 30 and c.qpos.shape[1] == 35 and c.qvel.shape == (c.num_frames, 34)
+        assert np.allclose(np.linalg.norm(c.qpos[:, 3:7], axis=1), 1.0)
+
+
+def test_clip_features_equal_features_of_the_simulated_state(lib):
+    """Set each frame's qpos/qvel in MjData, run mj_kinematics, take the env's feature function
+    on that state: the library's stored features must agree."""
+    m = humanoid_model()
+    d = mujoco.MjData(m)
+    key_ids = [m.body(b).id for b in H.KEY_BODIES]
+    for c, feats in zip(lib.clips, lib.features):
+        assert feats.shape == (c.num_frames, 125)
+        sim = np.empty_like(feats)
+        for t in range(c.num_frames):
+            d.qpos[:], d.qvel[:] = c.qpos[t], c.qvel[t]
+            mujoco.mj_kinematics(m, d)
+            sim[t] = amp_features_from_state(d.qpos.copy(), d.qvel.copy(), d.xpos[key_ids].copy())
+        np.testing.assert_allclose(sim, feats, atol=1e-5, err_msg=c.name)
+
+
+def test_procedural_clips_are_physically_plausible(lib):
+    for c, q in zip(lib.clips, lib.quality):
+        assert within_bounds(q) == [], (c.name, within_bounds(q))
+        assert q["foot_skate_max"] < 0.05  # m/s of a planted foot
+        assert q["penetration_max"] < 0.01  # m below the floor
+        assert q["limit_violations"] == 0
+        assert q["foot_contact_frac"] > 0.5  # feet are on the floor most of the time
+        if c.skill in ("fetch", "transport", "release"):
+            assert q["held_frac"] > 0.1 and q["hand_gap_max"] < BOUNDS["hand_gap_max"]
+    # the quality function can fail: a clip pushed into the floor with a locked knee breaks it
+    bad = lib.clips[0]
+    broken = type(bad)(name="broken", skill="locomotion", fps=30.0, qpos=bad.qpos.copy())
+    broken.qpos[:, 2] -= 0.05
+    broken.qpos[:, 7 + H.HINGE_NAMES.index("right_knee")] = -0.3
+    from lucid_cli.motion.quality import clip_quality
+
+    q = clip_quality(broken.finalize())
+    assert q["penetration_max"] > 0.04 and q["limit_violations"] > 0
+
+
+def test_box_moves_only_while_held_and_lands_where_placed(lib):
+    for c in lib.clips:
+        if not c.has_box:
+            continue
+        step = np.linalg.norm(np.diff(c.box_pos, axis=0), axis=1)
+        free = ~(c.held[:-1] | c.held[1:])
+        assert np.all(step[free] < 1e-9), c.name
+    fetch = next(c for c in lib.clips if c.skill == "fetch")
+    assert not fetch.held[0] and fetch.held[-1]
+    assert fetch.box_pos[-1, 2] - fetch.box_pos[0, 2] > 0.4  # lifted to the chest
+    release = next(c for c in lib.clips if c.skill == "release")
+    assert release.held[0] and not release.held[-1]
+    h = (release.surface or {}).get("height", 0.0)
+    assert release.box_pos[-1, 2] == pytest.approx(h + 0.5 * release.box_size[2], abs=1e-6)
+
+
+def test_locomotion_walks_forward_at_the_configured_speed(lib):
+    c = next(c for c in lib.clips if c.skill == "locomotion")
+    speed = np.linalg.norm(c.qvel[:, :2], axis=1)
+    assert speed.max() == pytest.approx(1.0, abs=0.15)  # smoke walk_speeds: [1.0]
+    assert 0.75 < c.qpos[:, 2].min() and c.qpos[:, 2].max() < 0.9
+
+
+def test_euler_decomposition_inverts_the_hinge_composition():
+    sk = skeleton()
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        sl = [sk.abdomen, sk.legs["right"].root_hinges, sk.arms["left"].root_hinges][rng.integers(3)]
+        lo, hi = sk.ranges[sl, 0], sk.ranges[sl, 1]
+        ang = rng.uniform(lo, hi)
+        R = rot_xyz(ang)
+        back = euler_xyz(R, lo, hi)
+        np.testing.assert_allclose(rot_xyz(back), R, atol=1e-9)
+        assert np.all(back >= lo - 1e-9) and np.all(back <= hi + 1e-9)
+    # and rot_xyz is the sim's composition (kinematics.joint_rotations, wxyz)
+    h = rng.uniform(sk.ranges[:, 0], sk.ranges[:, 1])
+    q = K.joint_rotations(h)[H.JOINT_NAMES.index("right_hip")]
+    np.testing.assert_allclose(K.quat_to_mat(q), rot_xyz(h[sk.legs["right"].root_hinges]), atol=1e-12)
+
+
+def test_rsi_states_and_demo_windows(lib, tmp_path):
+    lib.save(tmp_path, skipped=[{"source": "x", "error": "y"}])
+    loaded = MotionLibrary.load(tmp_path)
+    assert json.loads((tmp_path / "motion_index.json").read_text())["skipped"][0]["source"] == "x"
+    rng = np.random.default_rng(1)
+    s = loaded.sample_states(64, rng, skills="transport", history=10)
+    assert np.all(s.skill == SKILLS.index("transport")) and np.all(s.has_box) and np.all(s.held)
+    # the hands are on the box in a sampled carry state
+    xpos, _ = K.forward_kinematics(s.qpos)
+    hands = xpos[:, list(H.HAND_IDX)]
+    assert np.all(np.linalg.norm(hands - s.box_pos[:, None], axis=-1) < 0.5 * np.sqrt(3) * s.box_size.max() + 0.05)
+    # the stored history ends with the sampled frame's own features
+    for i in range(len(s.qpos)):
+        np.testing.assert_array_equal(s.amp_history[i, -1], loaded.features[s.clip[i]][s.frame[i]])
+    w = loaded.demo_windows(32, rng, history=10)
+    assert w.shape == (32, 1250) and w.dtype == np.float32
+    # a window is 10 consecutive frames of one clip, oldest first
+    feats = np.concatenate(loaded.features)
+    first = w[0].reshape(10, 125)
+    row = np.nonzero(np.all(np.abs(feats - first[0]) < 1e-7, axis=1))[0]
+    assert any(np.allclose(feats[r:r + 10], first) for r in row)
+    sampler = loaded.demo_sampler(history=10, skills=["fetch"], seed=0)
+    assert tuple(sampler(8).shape) == (8, 1250)
+
+
+def test_relocated_states_keep_their_features(lib):
+    rng = np.random.default_rng(2)
+    s = lib.sample_states(16, rng, skills=["fetch", "release"])
+    moved = relocate(s, xy=rng.uniform(-3, 3, (16, 2)), yaw=rng.uniform(-np.pi, np.pi, 16))
+    from lucid_cli.motion.amp_features import amp_features_from_qpos
+
+    np.testing.assert_allclose(amp_features_from_qpos(moved.qpos, moved.qvel), amp_features_from_qpos(s.qpos, s.qvel), atol=1e-5)
+    # the box keeps its pose relative to the root
+    rel0 = K.quat_rotate_inv(s.qpos[:, 3:7], s.box_pos - s.qpos[:, :3])
+    rel1 = K.quat_rotate_inv(moved.qpos[:, 3:7], moved.box_pos - moved.qpos[:, :3])
+    np.testing.assert_allclose(rel0, rel1, atol=1e-9)
+
+
+def test_motion_stage_writes_the_library(tmp_path):
+    import stages.motion as stage
+    from contextlib import contextmanager
+
+    @contextmanager
+    def progress(total, desc):
+        yield lambda n=1, info="": None
+
+    cfg = {"motion": smoke_motion_cfg(), "sim": {"timestep": 1 / 120, "substeps": 4, "amp_history": 10}}
+    ctx = SimpleNamespace(cfg=cfg, out=tmp_path, progress=progress)
+    metrics = stage.run(ctx)
+    assert metrics["clips"] == 5 and metrics["procedural_within_bounds"] is True
+    assert set(metrics["skills"]) == set(SKILLS)
+    assert {"foot_skate_max", "penetration_max", "limit_violations", "hand_gap_max"} <= set(metrics["procedural_worst"])
+    for f in ("motion_library.npz", "motion_index.json", "motion.rrd"):
+        assert (tmp_path / f).stat().st_size > 0
+    lib = MotionLibrary.load(tmp_path)
+    assert len(lib.clips) == 5
+    # the control rate must match the clip rate
+    cfg["sim"]["substeps"] = 2
+    from lucid_cli.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="motion.fps"):
+        stage.run(SimpleNamespace(cfg=cfg, out=tmp_path / "x", progress=progress))
