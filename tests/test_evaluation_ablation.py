@@ -113,3 +113,15 @@ def test_unknown_ablation_is_refused_with_the_choices(tmp_path, monkeypatch):
     factory, _, _ = _setup(tmp_path, monkeypatch)
     with pytest.raises(LucidError, match="choose one of: wm, latent"):
         run_ablation("reward", "smoke", factory)
+
+
+def test_ablate_command_uses_the_store_and_stages_from_the_environment(tmp_path, monkeypatch):
+    from lucid_cli.evaluation.ablation import ablate_command
+
+    _, log, cfg = _setup(tmp_path, monkeypatch)
+    monkeypatch.setenv("LUCID_CONFIGS", str(cfg))
+    monkeypatch.setenv("LUCID_STAGES", "abl_stages")
+    monkeypatch.setenv("LUCID_STORE", str(tmp_path / "store2"))
+    rows = ablate_command("latent", "smoke", console=Console(quiet=True))
+    assert [r["variant"] for r in rows] == ["structured", "unstructured"]
+    assert (tmp_path / "store2" / "evaluate").is_dir()

@@ -78,3 +78,30 @@ def summary_table(which: str, profile: str, rows: list[dict]) -> RichTable:
             cells.append("n/a" if v is None or v[0] is None else (f"{v[0]:.{d}f}" + ("" if v[1] is None else f" ± {v[1]:.{d}f}")))
         t.add_row(r["variant"], *cells, r["evaluate_key"][:12])
     return t
+
+
+def ablate_command(
+    which: str,
+    profile: str = "demo",
+    store_root=None,
+    overrides: list[str] | None = None,
+    seed: int | None = None,
+    console: Console | None = None,
+) -> list[dict]:
+    """`lucid ablate wm|latent`: build every variant in the store ($LUCID_STORE, default
+    artifacts/) with the stages of $LUCID_STAGES (default stages), print and return the rows."""
+    import os
+    from pathlib import Path
+
+    from lucid_cli.config import load_config
+    from lucid_cli.pipeline import Engine, Registry, Store
+
+    console = console or Console()
+    registry = Registry.discover(os.environ.get("LUCID_STAGES", "stages"))
+    store = Store(Path(store_root or os.environ.get("LUCID_STORE", "artifacts")))
+
+    def factory(ablations: list[str]):
+        cfg = load_config(profile, overrides=overrides, ablations=ablations, seed=seed)
+        return Engine(registry, store, cfg, console=console)
+
+    return run_ablation(which, profile, factory, console=console)
