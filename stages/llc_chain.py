@@ -1,10 +1,12 @@
 """Curriculum stage 3: transit, completion bonus and retreat, warm-started from llc_rearrange."""
 
-from lucid_cli.pipeline import not_built
-
 NAME = "llc_chain"
 VERSION = 1
 DEPENDS = ["tasks", "motion", "llc_rearrange"]
 CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.chain"]
 
-run = not_built(NAME, "issue 5: low-level controller")
+
+def run(ctx):
+    from lucid_cli.llc.stages import run_curriculum_stage
+
+    return run_curriculum_stage(ctx, NAME)

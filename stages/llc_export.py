@@ -1,10 +1,12 @@
 """The frozen LLC: TorchScript + ONNX with normalizers inside, and interface.json."""
 
-from lucid_cli.pipeline import not_built
-
 NAME = "llc_export"
 VERSION = 1
 DEPENDS = ["llc_chain"]
 CONFIG = ["llc.latent"]
 
-run = not_built(NAME, "issue 5: low-level controller")
+
+def run(ctx):
+    from lucid_cli.llc.stages import run_export
+
+    return run_export(ctx)

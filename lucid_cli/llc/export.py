@@ -26,15 +26,36 @@ INTERFACE_VERSION = 1
 TS_FILE, ONNX_FILE, INTERFACE_FILE = "llc.ts", "llc.onnx", "interface.json"
 
 
+def _named_fields(env) -> list[tuple[str, int]] | None:
+    """The env's names for the `policy` group: `env.obs_layout` as [(name, size), ...] or the
+    env module's OBS_LAYOUT {name: (offset, size)} (lucid_cli.sim.env)."""
+    layout = getattr(env, "obs_layout", None)
+    if layout is None:
+        import sys
+
+        layout = getattr(sys.modules.get(type(env).__module__), "OBS_LAYOUT", None)
+    if layout is None:
+        return None
+    if isinstance(layout, dict):
+        spans = sorted((int(off), int(size), str(name)) for name, (off, size) in layout.items())
+        pos = 0
+        for off, size, name in spans:
+            if off != pos:
+                raise LucidError(f"env OBS_LAYOUT field {name!r} starts at {off}, expected {pos} (gap or overlap)")
+            pos += size
+        return [(name, size) for _, size, name in spans]
+    return [(str(name), int(size)) for name, size in layout]
+
+
 def obs_layout(env) -> dict:
-    """What the policy sees: group sizes and, where the env names them (`env.obs_layout`, a list
-    of (name, size) over the `policy` group), per-field offsets."""
+    """What the policy sees: group sizes and, where the env names them, per-field offsets."""
+    inner = getattr(env, "env", env)  # see through the trainer's SkillEnv wrapper
     obs = env.get_observations()
     groups = {k: int(v.shape[-1]) for k, v in obs.items()}
     fields, offset = [], 0
-    for name, size in getattr(env, "obs_layout", None) or [("policy", groups["policy"])]:
-        fields.append({"name": str(name), "offset": offset, "size": int(size)})
-        offset += int(size)
+    for name, size in _named_fields(inner) or [("policy", groups["policy"])]:
+        fields.append({"name": name, "offset": offset, "size": size})
+        offset += size
     if offset != groups["policy"]:
         raise LucidError(
             f"env obs_layout covers {offset} values but the policy group has {groups['policy']}; fix the env's obs_layout"

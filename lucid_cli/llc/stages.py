@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from lucid_cli.errors import LucidError, NotBuiltError
+from lucid_cli.errors import LucidError
 from lucid_cli.llc.train import STAGE_KEYS, train_stage
 
 PREVIOUS = {"llc_carry": None, "llc_rearrange": "llc_carry", "llc_chain": "llc_rearrange"}
@@ -32,14 +32,46 @@ def load_training_tasks(tasks_dir: Path, objects_per_episode: int) -> list[dict]
     return tasks
 
 
-def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int):
-    """(demo sampler over every clip's AMP windows, RSI sampler over the stage's skills)."""
-    try:
-        from lucid_cli.motion.library import MotionLibrary  # issue 4
-    except ImportError:
-        raise NotBuiltError("the motion library (lucid_cli.motion.library) is not built yet (issue 4)") from None
+def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: int = 10):
+    """(demo sampler over every clip's AMP windows, RSI sampler over the stage's skills), in
+    the forms AMPPPO.attach_demo and LlcEnv's `rsi_sampler` take.
+
+    Two conventions differ between the library and the env and are bridged here:
+    - AMP windows: the library's are oldest step first, LlcEnv's `amp_obs` newest first; demo
+      windows are flipped to the env's order so the discriminator compares like with like.
+    - RSI: the env wants a dict (qpos, qvel, box_pos, box_quat, box_linvel, box_angvel in the
+      world frame, amp_history of the *previous* steps newest first) and applies box keys to a
+      whole reset batch, so RSI draws from the stage's skills whose clips hold a box (the
+      default-pose half of the resets covers plain locomotion); if none holds one, no box keys.
+    """
+    import numpy as np
+    import torch
+
+    from lucid_cli.motion.library import MotionLibrary
+    from lucid_cli.sim import kinematics as K
+
     lib = MotionLibrary.load(motion_dir)
-    return lib.demo_sampler(seed=seed), lib.rsi_sampler(rsi_skills)
+    base = lib.demo_sampler(history=history, seed=seed)
+
+    def demo(n: int) -> torch.Tensor:
+        w = base(n).reshape(n, history, -1)
+        return w.flip(1).reshape(n, -1).contiguous()
+
+    with_box = [s for s in rsi_skills if any(c.has_box for c in lib.clips if c.skill == s)]
+    skills = with_box or list(rsi_skills)
+    lib.clip_ids(skills)  # refuses a skill the library lacks, naming it
+
+    def rsi(n: int, rng: np.random.Generator) -> dict:
+        st = lib.sample_states(n, rng, skills, history)
+        out = {"qpos": st.qpos, "qvel": st.qvel,
+               "amp_history": np.ascontiguousarray(st.amp_history[:, :-1][:, ::-1])}
+        if with_box:
+            rot = K.quat_to_mat(st.box_quat)  # (w, x, y, z)
+            out.update(box_pos=st.box_pos, box_quat=st.box_quat, box_linvel=st.box_vel[:, :3],
+                       box_angvel=np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:]))
+        return out
+
+    return demo, rsi
 
 
 def run_curriculum_stage(ctx, stage_name: str) -> dict:
@@ -49,7 +81,8 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     llc = cfg["llc"]
     stage_cfg = llc[STAGE_KEYS[stage_name]]
     tasks = load_training_tasks(ctx.inputs["tasks"].path, int(stage_cfg["objects_per_episode"]))
-    demo, rsi = motion_sources(ctx.inputs["motion"].path, list(stage_cfg["rsi_skills"]), ctx.seed)
+    demo, rsi = motion_sources(ctx.inputs["motion"].path, list(stage_cfg["rsi_skills"]), ctx.seed,
+                               history=int(cfg["sim"]["amp_history"]))
     threads = int(cfg.get("run", {}).get("threads", 0))
 
     def env_factory(num_envs: int) -> LlcEnv:
@@ -62,7 +95,10 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     previous = PREVIOUS[stage_name]
     warm = ctx.inputs[previous].file("policy.pt") if previous else None
     cfg = {**cfg, "seed": ctx.seed}
-    return train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress)
+    metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress)
+    if previous:
+        metrics["warm_start"] = f"{previous}/{ctx.inputs[previous].key[:12]}"
+    return metrics
 
 
 def run_export(ctx) -> dict:
