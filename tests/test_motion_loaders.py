@@ -1,0 +1,221 @@
+"""Mocap loaders (DeepMimic, AMASS, BVH) on small files the tests write, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lucid_cli.motion.build import build_library
+from lucid_cli.motion.clip import ClipError
+from lucid_cli.motion.loaders import Y_UP_TO_Z_UP, deepmimic_path, load_clip
+from lucid_cli.motion.procedural import locomotion_clip
+from lucid_cli.motion.skeleton import mat_to_quat, quat_to_mat, rot_xyz, skeleton
+from lucid_cli.sim import humanoid as H
+from lucid_cli.sim import kinematics as K
+
+DM_ORDER = ("abdomen", "neck", "right_hip", "right_knee", "right_ankle", "right_shoulder", "right_elbow",
+            "left_hip", "left_knee", "left_ankle", "left_shoulder", "left_elbow")
+
+
+def _foot_heights(qpos):
+    xpos, _ = K.forward_kinematics(qpos)
+    return xpos[:, list(H.FOOT_IDX), 2]
+
+
+def _write_deepmimic(path, qpos, dt=1 / 30):
+    """Our qpos as a DeepMimic humanoid3d file (the inverse of the loader's mapping)."""
+    C = Y_UP_TO_Z_UP
+    frames = []
+    for q in qpos:
+        fr = [dt, *(C.T @ q[:3]), *mat_to_quat(C.T @ quat_to_mat(q[3:7]) @ C)]
+        for joint in DM_ORDER:
+            start, count = H.JOINT_SLICES[H.JOINT_NAMES.index(joint)]
+            h = q[7 + start:7 + start + count]
+            fr += [-h[0]] if count == 1 else list(mat_to_quat(C.T @ rot_xyz(h) @ C))
+        frames.append(fr)
+    path.write_text(json.dumps({"Loop": "wrap", "Frames": frames}))
+    return path
+
+
+def test_deepmimic_mapping_roundtrips_our_skeleton(tmp_path):
+    clip = locomotion_clip(30.0, 1.0, 0, "src")
+    q = clip.qpos[::4]
+    loaded = load_clip(_write_deepmimic(tmp_path / "humanoid3d_test.txt", q, dt=4 / 30), fps=7.5)
+    assert loaded.num_frames == len(q)
+    a, _ = K.forward_kinematics(q)
+    b, _ = K.forward_kinematics(loaded.qpos)
+    # same body poses up to the loader's vertical grounding shift
+    np.testing.assert_allclose(a - a[:, :1], b - b[:, :1], atol=1e-9)
+    np.testing.assert_allclose(b[:, 0, :2], a[:, 0, :2], atol=1e-9)
+
+
+def test_deepmimic_walk_from_pybullet_is_a_forward_walk():
+    pytest.importorskip("pybullet_data")
+    c = load_clip(deepmimic_path("walk"), "locomotion", 30.0)
+    assert c.fps == 30 and c.num_frames >= 30
+    speed = np.linalg.norm(c.qpos[-1, :2] - c.qpos[0, :2]) / c.duration
+    assert speed == pytest.approx(1.0, abs=0.25)
+    assert np.mean(c.qpos[:, 2]) == pytest.approx(0.85, abs=0.05)
+    feet = _foot_heights(c.qpos) - skeleton().sole_offset
+    down = feet < 0.03
+    only_right = down[:, 0] & ~down[:, 1]
+    only_left = down[:, 1] & ~down[:, 0]
+    assert only_right.sum() >= 5 and only_left.sum() >= 5  # alternating single support
+
+
+def _smpl_file(path, poses, trans, fps=60.0, **extra):
+    np.savez(path, poses=poses, trans=trans, mocap_framerate=np.array(fps), betas=np.zeros(16), **extra)
+    return path
+
+
+def test_amass_rotations_map_onto_our_joints(tmp_path):
+    T = 40
+    poses = np.zeros((T, 156))
+    poses[:, 0] = np.pi / 2  # root_orient: SMPL's y-up body stood up in AMASS's z-up world
+    poses[:, 3 * 4 + 0] = np.linspace(0.0, 1.0, T)  # left knee flexes about SMPL's x axis
+    trans = np.stack([np.zeros(T), np.linspace(0, 0.65, T), np.full(T, 0.9)], axis=1)
+    c = load_clip(_smpl_file(tmp_path / "walk_poses.npz", poses, trans), "locomotion", 30.0)
+    assert c.num_frames == 20  # 60 fps -> 30 fps
+    knee = c.qpos[:, 7 + H.HINGE_NAMES.index("left_knee")]
+    np.testing.assert_allclose(knee, np.linspace(0.0, 1.0, T)[::2][:20], atol=1e-6)
+    # upright root; SMPL's T-pose arms stay horizontal on our skeleton
+    up = K.quat_rotate(c.qpos[:, 3:7], np.array([0.0, 0, 1]))
+    assert np.all(up[:, 2] > 0.999)
+    xpos, _ = K.forward_kinematics(c.qpos[:1])
+    hand, shoulder = xpos[0, H.BODY_NAMES.index("left_hand")], xpos[0, H.BODY_NAMES.index("left_upper_arm")]
+    assert abs(hand[2] - shoulder[2]) < 0.01 and np.linalg.norm(hand - shoulder) > 0.5
+    assert np.min(_foot_heights(c.qpos)) == pytest.approx(skeleton().sole_offset, abs=0.02)  # grounded
+
+
+BVH_HIERARCHY = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Spine
+  {
+    OFFSET 0 10 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT Spine1
+    {
+      OFFSET 0 12 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      JOINT Neck
+      {
+        OFFSET 0 25 0
+        CHANNELS 3 Zrotation Xrotation Yrotation
+        JOINT Head
+        {
+          OFFSET 0 10 0
+          CHANNELS 3 Zrotation Xrotation Yrotation
+          End Site
+          {
+            OFFSET 0 15 0
+          }
+        }
+      }
+{ARMS}
+    }
+  }
+{LEGS}
+}
+"""
+
+
+def _bvh_limb(side, sign, kind):
+    if kind == "leg":
+        names, offs = (f"{side}UpLeg", f"{side}Leg", f"{side}Foot", f"{side}ToeBase"), \
+            [(sign * 9, 0, 0), (0, -42, 0), (0, -41, 0), (0, -5, 12)]
+    else:
+        names, offs = (f"{side}Shoulder", f"{side}Arm", f"{side}ForeArm", f"{side}Hand"), \
+            [(sign * 4, 22, 0), (sign * 12, 0, 0), (sign * 27, 0, 0), (sign * 26, 0, 0)]
+    out, close = "", ""
+    for i, (n, o) in enumerate(zip(names, offs)):
+        pad = "  " * (i + 2)
+        out += f"{pad}JOINT {n}\n{pad}{{\n{pad}  OFFSET {o[0]} {o[1]} {o[2]}\n{pad}  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        close = f"{pad}}}\n" + close
+    pad = "  " * (len(names) + 2)
+    return out + f"{pad}End Site\n{pad}{{\n{pad}  OFFSET 0 -3 0\n{pad}}}\n" + close
+
+
+def _write_bvh(path, frames=30, frame_time=1 / 60, knee_deg=40.0, names_ok=True):
+    arms = _bvh_limb("Left", 1, "arm") + _bvh_limb("Right", -1, "arm")
+    legs = _bvh_limb("Left", 1, "leg") + _bvh_limb("Right", -1, "leg")
+    if not names_ok:
+        legs = legs.replace("UpLeg", "Wing").replace("Leg", "Fin")
+    text = BVH_HIERARCHY.replace("{ARMS}", arms).replace("{LEGS}", legs)
+    joints = text.count("CHANNELS 3")
+    rows = []
+    for t in range(frames):
+        row = [0.0, 90.0, 1.0 * t, 0, 0, 0] + [0.0] * (3 * joints)
+        # the left knee ("LeftLeg") bends: joint order Hips, Spine, Spine1, Neck, Head, arms (8), legs (8)
+        left_leg = 5 + 8 + 1
+        row[6 + 3 * (left_leg - 1) + 1] = knee_deg * t / (frames - 1)
+        rows.append(" ".join(f"{v:.4f}" for v in row))
+    text += f"MOTION\nFrames: {frames}\nFrame Time: {frame_time}\n" + "\n".join(rows) + "\n"
+    path.write_text(text)
+    return path
+
+
+def test_bvh_is_retargeted_by_positions(tmp_path):
+    c = load_clip(_write_bvh(tmp_path / "walk.bvh"), "locomotion", 30.0)
+    assert c.num_frames == 15  # 60 fps -> 30 fps
+    # 1 cm of hip travel per 60 fps frame in the file, scaled by our leg over its leg (83 cm)
+    travel = np.linalg.norm(c.qpos[-1, :2] - c.qpos[0, :2])
+    src = 0.01 * 60 * c.duration
+    assert travel == pytest.approx(src * skeleton().legs["right"].reach / 0.83, abs=0.005)
+    knee = c.qpos[:, 7 + H.HINGE_NAMES.index("left_knee")]
+    assert knee[0] < 0.05 and knee[-1] > np.radians(25)
+    assert np.all(np.isfinite(c.qvel))
+    assert np.min(_foot_heights(c.qpos)) > skeleton().sole_offset - 0.02  # grounded, nothing under the floor
+
+
+@pytest.mark.parametrize("case", ["missing", "format", "nan", "zero_rate", "bvh_zero_rate", "bvh_unmappable",
+                                  "amass_keys", "amass_rate", "dm_skeleton"])
+def test_bad_files_fail_with_one_clear_line(tmp_path, case):
+    q = locomotion_clip(30.0, 1.0, 3, "src").qpos[:5]
+    if case == "missing":
+        path = tmp_path / "nope.bvh"
+    elif case == "format":
+        path = tmp_path / "clip.fbx"
+        path.write_text("x")
+    elif case in ("nan", "zero_rate", "dm_skeleton"):
+        path = _write_deepmimic(tmp_path / "humanoid3d_bad.txt", q, dt=0.0 if case == "zero_rate" else 1 / 30)
+        doc = json.loads(path.read_text())
+        if case == "nan":
+            doc["Frames"][2][5] = float("nan")
+            path.write_text(json.dumps(doc).replace("NaN", "NaN"))
+        if case == "dm_skeleton":
+            doc["Frames"] = [f[:40] for f in doc["Frames"]]
+            path.write_text(json.dumps(doc))
+    elif case == "bvh_zero_rate":
+        path = _write_bvh(tmp_path / "a.bvh", frame_time=0.0)
+    elif case == "bvh_unmappable":
+        path = _write_bvh(tmp_path / "b.bvh", names_ok=False)
+    elif case == "amass_keys":
+        path = tmp_path / "c.npz"
+        np.savez(path, poses=np.zeros((4, 66)))
+    else:
+        path = _smpl_file(tmp_path / "d.npz", np.zeros((4, 66)), np.zeros((4, 3)), fps=0.0)
+    with pytest.raises(ClipError) as e:
+        load_clip(path, "locomotion", 30.0)
+    msg = str(e.value)
+    assert "\n" not in msg and path.name in msg
+    want = {"missing": "not found", "format": "unknown motion format", "nan": "NaN", "zero_rate": "frame rate",
+            "bvh_zero_rate": "Frame Time", "bvh_unmappable": "cannot map", "amass_keys": "lacks trans",
+            "amass_rate": "not positive", "dm_skeleton": "another character"}[case]
+    assert want in msg
+
+
+def test_skip_bad_keeps_going_and_lists_the_skipped(tmp_path):
+    good = _write_bvh(tmp_path / "good.bvh")
+    cfg = {"fps": 30, "sources": [str(good), f"fetch:{tmp_path / 'missing.npz'}"], "skip_bad": True,
+           "clips_per_skill": 1, "walk_speeds": [1.0], "box_sizes": [0.4], "surface_heights": [0.0]}
+    lib, skipped = build_library(cfg, control_dt=1 / 30)
+    assert [c.source for c in lib.clips] == [str(good)]
+    assert len(skipped) == 1 and "missing.npz" in skipped[0]["error"] and skipped[0]["source"].startswith("fetch:")
+    cfg["skip_bad"] = False
+    with pytest.raises(ClipError, match="not found"):
+        build_library(cfg, control_dt=1 / 30)
