@@ -184,6 +184,8 @@ evaluate:
   probe_envs: 100             # Fig. 6: envs driven per interface, commands assigned round robin
   probe_steps: 6              # Fig. 6: macro steps each command is held, from a reachable state
   probe_approach: 15          # Fig. 6: oracle macro steps allowed to reach the object before a state is dropped
+  probe_trees: 200            # Fig. 6: random-forest size of the five-fold command decoder
+  probe_tsne_iters: 1000      # Fig. 6: t-SNE optimisation iterations (scikit-learn default)
 
 report:
   filmstrip_frames: 6         # frames per filmstrip (Fig. 3 style), when frames are recorded

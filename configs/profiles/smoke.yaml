@@ -20,4 +20,4 @@ llc:
 prefill: {transitions: 64, num_envs: 4}
 wm: {hidden: [32, 32], pretrain_updates: 20, batch_size: 32}
 hlc: {iterations: 2, num_envs: 4, batch_size: 8, hidden: [32, 32], bc_decay_iters: 2}
-evaluate: {seeds: [0], recordings_per_split: 1, probe_envs: 10, probe_steps: 2, probe_approach: 4}
+evaluate: {seeds: [0], recordings_per_split: 1, probe_envs: 10, probe_steps: 2, probe_approach: 4, probe_trees: 20, probe_tsne_iters: 250}

@@ -72,7 +72,7 @@ def _action(skill: torch.Tensor, offset_max: float, gate: float = 1.0) -> HLActi
 class OraclePolicy:
     """psi drives the LLC: the geometric skill, no guidance offset, waypoint gate open."""
 
-    def __init__(self, env):
+    def __init__(self, env, tasks=None):
         self.offset_max = env.offset_max
 
     def act(self, s_c, s_f, oracle):
@@ -82,7 +82,7 @@ class OraclePolicy:
 class HLCPolicy:
     """A trained HLC actor, deterministic (mode of each action head)."""
 
-    def __init__(self, actor):
+    def __init__(self, actor, env=None, tasks=None):
         self.actor = actor.eval()
 
     def act(self, s_c, s_f, oracle):
@@ -93,12 +93,15 @@ class FSMPolicy:
     """The scripted adapter at the macro level: stage distances are read from the compact state,
     and each macro step counts as k_steps control steps of dwell (tasks.md: 20 control steps)."""
 
-    def __init__(self, env, n_objects, dwell: int, k_steps: int, reset_at_handoff: bool = True):
+    def __init__(self, env, tasks, dwell: int, k_steps: int, reset_at_handoff: bool = True):
         self.env = env
+        n_objects = [len(t.move) for t in tasks]
         self.layout = env.layout
         self.k_steps = int(k_steps)
         self.can_reset = reset_at_handoff and hasattr(env, "reset_humanoid")
         self.fsm = SkillFSM(n_objects, dwell=dwell, reset_at_handoff=self.can_reset)
+        if len(n_objects) != env.num_envs:
+            raise LucidError(f"FSM adapter: {len(n_objects)} tasks for {env.num_envs} envs")
         names = list(self.layout.cont_names)
         flags = list(self.layout.flag_names)
         self.lift_idx = next((names.index(n) for n in ("obj_lift", "lift") if n in names), None)
@@ -273,7 +276,7 @@ def evaluate_methods(
     """Run every method on every split and seed; write episodes.jsonl, results.json, decisions.mcap.
 
     env_factory(tasks, seed) -> MacroEnv with one env per task (task objects need `.id` and
-    `.move`); policy_factories[method](env) -> Policy; splits: split name -> task list.
+    `.move`); policy_factories[method](env, tasks) -> Policy; splits: split name -> task list.
     Returns results.json's content."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -292,7 +295,7 @@ def evaluate_methods(
                     eps = []
                     for seed in protocol.seeds:
                         env = env_factory(tasks, seed)
-                        policy = make_policy(env)
+                        policy = make_policy(env, tasks)
                         if getattr(policy, "can_reset", False):
                             methods[method]["handoff_reset"] = True
                         torch.manual_seed(seed)

@@ -1,0 +1,119 @@
+"""The `evaluate` stage body: episodes of every method, the latent probe, results.json.
+
+`run_evaluate(ctx, make_env)` is all of it; `make_env(tasks, seed) -> MacroEnv` is the only
+thing it needs from the simulator side (one env per task, the frozen LLC inside, see the
+runner's module docstring for the extras it reads). `default_env_factory(ctx)` builds the
+humanoid macro env from the stage's upstream artifacts once lucid_cli.macro.env provides it.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Callable
+
+import numpy as np
+import torch
+
+from lucid_cli.errors import LucidError, NotBuiltError
+from lucid_cli.evaluation.probe import drive_commands, probe_record
+from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, HLCPolicy, OraclePolicy, evaluate_methods
+
+ACTOR_FILES = ("actor.pt", "hlc_actor.pt")  # where hlc_train may keep the actor (Actor.save format)
+
+
+def default_env_factory(ctx) -> Callable:
+    """The humanoid macro env over this run's frozen LLC (lucid_cli.macro.env.make_macro_env)."""
+    try:
+        from lucid_cli.macro.env import make_macro_env
+    except ImportError:
+        raise NotBuiltError("stage evaluate needs the humanoid macro env (lucid_cli.macro.env.make_macro_env), "
+                            "which is not built yet (issue 6: macro level)") from None
+    llc_dir = ctx.inputs["llc_export"].path
+    sim, macro = ctx.cfg["sim"], ctx.cfg["macro"]
+
+    def make(tasks, seed):
+        return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed))
+
+    return make
+
+
+def load_actor(hlc_art):
+    from lucid_cli.hlc.actor_critic import Actor
+
+    for name in ACTOR_FILES:
+        if name in hlc_art.manifest.get("files", {}):
+            return Actor.load(hlc_art.file(name))
+    raise LucidError(f"hlc_train artifact {hlc_art.key[:12]} holds no actor ({' or '.join(ACTOR_FILES)}); "
+                     f"rebuild it with `lucid run --stage hlc_train --force`")
+
+
+def _upstream_config(art, section: str, key: str, default):
+    """A knob an upstream stage was built with (its manifest's hashed inputs)."""
+    return ((art.manifest.get("inputs", {}).get("config", {}).get(section)) or {}).get(key, default)
+
+
+def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict | None = None) -> dict:
+    """The stage body; make_env / actor / splits are injectable for tests (default: from ctx)."""
+    ev, macro, sim = ctx.cfg["evaluate"], ctx.cfg["macro"], ctx.cfg["sim"]
+    proto = EvalProtocol.from_config(ev, macro)
+    make_env = make_env or default_env_factory(ctx)
+    if splits is None:
+        from lucid_cli.sim.tasks import load_split
+
+        splits = {s: load_split(ctx.inputs["tasks"].path, s, max_boxes=int(sim["max_boxes"]), max_furniture=int(sim["max_furniture"]))
+                  for s in ev["splits"]}
+    hlc_art = ctx.inputs["hlc_train"]
+    hlc_algo = _upstream_config(hlc_art, "hlc", "algo", "wm")
+    kind = _upstream_config(ctx.inputs["llc_export"], "llc.latent", "kind", "structured")
+    actor = actor if actor is not None else (load_actor(hlc_art) if {"lucid", "mf"} & set(proto.methods) else None)
+
+    factories: dict[str, Callable] = {}
+    skipped = []
+    for m in proto.methods:
+        if m == "lucid" or (m == "mf" and hlc_algo == "mf"):
+            factories[m] = lambda env, tasks: HLCPolicy(actor)
+        elif m == "mf":
+            skipped.append("mf (this config's HLC is the world-model one; `lucid ablate wm` trains the MF-HLC)")
+        elif m == "fsm":
+            factories[m] = lambda env, tasks: FSMPolicy(env, tasks, dwell=proto.fsm_dwell, k_steps=proto.k_steps,
+                                                        reset_at_handoff=bool(ev["fsm_reset"]))
+        elif m == "oracle":
+            factories[m] = OraclePolicy
+        else:
+            raise LucidError(f"evaluate.methods has unknown method {m!r}; use lucid, mf, fsm or oracle")
+    runs = len(factories) * sum(1 for t in splits.values() if t) * len(proto.seeds) + 1
+    meta = {"hlc_algo": hlc_algo, "macro_reward": macro.get("reward"), "latent_kind": kind, "skipped": skipped}
+    with ctx.progress(runs, "episodes") as advance:
+        results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance)
+        probe = run_probe(make_env, splits.get("id") or next(iter(splits.values())), ev, kind, seed=ctx.seed)
+        (ctx.out / "probe.json").write_text(json.dumps(probe, sort_keys=True) + "\n")
+        advance(1, "probe")
+    metrics = {}
+    for m, block in results["methods"].items():
+        for split in ("id", "ood"):
+            for k in ("SR1", "SR2", "APE"):
+                v = (block.get(split) or {}).get(k)
+                if v:
+                    metrics[f"{m}/{split}/{k}"] = v["mean"]
+    metrics["probe/balanced_accuracy"] = probe["balanced_accuracy"]
+    return metrics
+
+
+def run_probe(make_env: Callable, tasks: list, ev: dict, kind: str, seed: int) -> dict:
+    """Fig. 6 data: the first task's two-object scene in every env, each command held from a
+    reachable start; decodability and lift fractions (probe.py)."""
+    n_env = int(ev["probe_envs"])
+    env = make_env([tasks[0]] * n_env, seed)
+    torch.manual_seed(seed)
+    data = drive_commands(env, env.n_skills, int(ev["probe_steps"]), int(ev["probe_approach"]))
+    names = [f"command_{c}" for c in range(env.n_skills)]
+    if kind == "structured":
+        from lucid_cli.llc.latent import SKILLS
+
+        names = list(SKILLS[: env.n_skills])
+    counts = np.bincount(data["commands"], minlength=env.n_skills) if len(data["commands"]) else np.zeros(env.n_skills, int)
+    if counts.min() < 2:
+        raise LucidError(f"latent probe: too few reachable states per command ({counts.tolist()}); "
+                         f"raise evaluate.probe_envs or evaluate.probe_approach")
+    return probe_record(kind, names, data["features"], data["commands"], data["lifting"], seed,
+                        n_trees=int(ev["probe_trees"]), tsne_iters=int(ev["probe_tsne_iters"]))
