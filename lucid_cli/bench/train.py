@@ -43,25 +43,15 @@ def _patched(obj, name: str, new):
         setattr(obj, name, old)
 
 
-def _demo_source(cfg: dict, env_factory, seed: int):
-    """The motion library's AMP windows if it is built; else windows of the env's own
-    default-pose rollouts (throughput does not depend on what the demo windows hold)."""
-    try:
-        from lucid_cli.llc.stages import motion_sources
+def _demo_source(cfg: dict, folder: Path, seed: int):
+    """Demo windows from the motion library built from the config's `motion` section."""
+    from lucid_cli.llc.stages import motion_sources
+    from lucid_cli.motion.build import build_library
 
-        folder = Path(tempfile.mkdtemp(prefix="lucid-bench-motion-"))
-        from lucid_cli.motion.library import build_library  # issue 4
-
-        build_library(cfg, folder)
-        demo, _ = motion_sources(folder, ["locomotion"], seed)
-        return demo, "motion library"
-    except Exception:
-        env = env_factory(8)
-        windows = []
-        zero = torch.zeros(env.num_envs, env.num_actions)
-        for _ in range(16):
-            windows.append(env.step(zero)[3]["amp_obs"])
-        return torch.cat(windows), "env rollout windows (motion library not available)"
+    lib, _ = build_library(cfg["motion"], float(cfg["sim"]["timestep"]) * int(cfg["sim"]["substeps"]))
+    lib.save(folder)
+    demo, _ = motion_sources(folder, ["locomotion"], seed, history=int(cfg["sim"]["amp_history"]))
+    return demo
 
 
 def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dict:
@@ -92,8 +82,7 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         envs.append(env)
         return env
 
-    demo, demo_label = _demo_source(cfg, lambda n: LlcEnv(
-        EnvConfig.from_config(cfg["sim"], num_envs=n, latent_dim=int(llc["latent"]["dim"])), tasks), int(cfg["seed"]))
+    demo = _demo_source(cfg, tmp / "motion", int(cfg["seed"]))
     run_cfg = {**cfg, "llc": {**llc, STAGE_KEYS[stage]: {**stage_cfg, "iterations": int(iterations)}},
                "run": {**cfg["run"], "progress": False}}
     cls = amp_ppo.AMPPPO
@@ -135,5 +124,5 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         "share_skill_glue": glue / total,
         "share_update": update / total,
     }
-    return {"results": [row], "demo_source": demo_label, "wall_s": wall,
+    return {"results": [row], "wall_s": wall,
             "actor_hidden": llc["policy"]["actor_hidden"], "disc_hidden": llc["policy"]["disc_hidden"]}

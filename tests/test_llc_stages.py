@@ -1,0 +1,46 @@
+"""The smoke curriculum through the pipeline: three stages on the humanoid env, each warm-started
+from the last, then the export that later stages load."""
+
+import json
+
+import torch
+from rich.console import Console
+
+from lucid_cli.config import load_config
+from lucid_cli.llc.export import load_llc, obs_layout
+from lucid_cli.pipeline import Engine, Registry, Store
+
+
+def test_smoke_curriculum_and_export(tmp_path):
+    cfg = load_config("smoke")
+    engine = Engine(Registry.discover(), Store(tmp_path), cfg, console=Console(quiet=True))
+    done = engine.run("llc_export")
+    carry, rearrange, chain = (done[s].manifest["metrics"] for s in ("llc_carry", "llc_rearrange", "llc_chain"))
+    for m, stage in ((carry, "carry"), (rearrange, "rearrange"), (chain, "chain")):
+        assert m["iterations"] == cfg["llc"][stage]["iterations"]
+        assert m["task_reward"] is not None and m["style_reward"] is not None
+    assert carry["warm_start"] is None
+    assert rearrange["warm_start"] == f"llc_carry/{done['llc_carry'].key[:12]}"
+    assert chain["warm_start"] == f"llc_rearrange/{done['llc_rearrange'].key[:12]}"
+    history = json.loads(done["llc_chain"].file("history.json").read_text())
+    assert len(history) == cfg["llc"]["chain"]["iterations"]
+
+    export = done["llc_export"]
+    assert export.manifest["metrics"]["max_abs_diff_onnx"] < 1e-5
+    interface = json.loads(export.file("interface.json").read_text())
+    assert interface["obs"]["size"] == 273 and interface["num_actions"] == 28
+    assert [f["name"] for f in interface["obs"]["fields"]][:2] == ["root_height", "body_pos"]
+    assert abs(interface["control_rate_hz"] - 30.0) < 1e-6
+
+    # the frozen LLC drives the real env it was trained on
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.llc.stages import load_training_tasks
+
+    env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=2), load_training_tasks(done["tasks"].path, 1))
+    llc = load_llc(export.path, env_layout=obs_layout(env))
+    actions = llc.act(env.get_observations()["policy"], llc.command_latent(torch.tensor([0, 1])))
+    assert actions.shape == (2, 28) and torch.isfinite(actions).all()
+
+    # a second run is fully cached
+    again = engine.run("llc_export")
+    assert again["llc_chain"].key == done["llc_chain"].key
