@@ -140,6 +140,8 @@ def test_rsi_states_and_demo_windows(lib, tmp_path):
     first = w[0].reshape(10, 125)
     row = np.nonzero(np.all(np.abs(feats - first[0]) < 1e-7, axis=1))[0]
     assert any(np.allclose(feats[r:r + 10], first) for r in row)
+    near = loaded.sample_states(8, rng, skills=["fetch", "release"], box_size=0.45)
+    assert np.allclose(near.box_size, 0.4)  # the smoke library's only box size
     sampler = loaded.demo_sampler(history=10, skills=["fetch"], seed=0)
     assert tuple(sampler(8).shape) == (8, 1250)
 

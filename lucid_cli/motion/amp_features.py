@@ -48,14 +48,17 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
       hinge_pos, hinge_vel (..., 28); key_pos (..., 4, 3) KEY_BODIES world positions.
     """
     yaw = K.heading(root_quat)
-    local = K.remove_heading(root_quat, yaw)
+    # tan-norm of the heading-removed root rotation = the root's x and z axes turned by -yaw
+    axes = K.tan_norm(root_quat)
+    root_rot = np.concatenate([K.to_heading_frame(axes[..., :3], yaw),
+                               K.to_heading_frame(axes[..., 3:], yaw)], axis=-1)
     key_rel = K.to_heading_frame(key_pos - root_pos[..., None, :], yaw[..., None])
     lin = K.to_heading_frame(root_lin_vel, yaw)
     ang = K.to_heading_frame(root_ang_vel, yaw)
     joints = K.joint_tan_norm(hinge_pos)  # (..., 12, 6), exact composition of the hinges
     lead = root_pos.shape[:-1]
     return np.concatenate([
-        root_pos[..., 2:3], K.tan_norm(local), lin, ang,
+        root_pos[..., 2:3], root_rot, lin, ang,
         joints.reshape(*lead, 72), hinge_vel, key_rel.reshape(*lead, 12),
     ], axis=-1).astype(np.float32)
 

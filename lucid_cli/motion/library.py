@@ -73,11 +73,24 @@ class MotionLibrary:
             raise ArtifactError(f"the motion library has no clip of skill(s) {skills}; it holds {', '.join(self.skills)}")
         return ids
 
-    def sample_frames(self, n: int, rng: np.random.Generator, skills=None, min_frame: int = 0):
+    def sample_frames(self, n: int, rng: np.random.Generator, skills=None, min_frame: int = 0, box_size=None):
         """(clip, frame) pairs: a clip uniformly among those of `skills`, then a frame uniformly
-        in [min_frame, length) (clamped for short clips)."""
+        in [min_frame, length) (clamped for short clips). With `box_size` (scalar or (n,), m),
+        each draw is among the box clips whose largest side is nearest that size."""
         ids = self.clip_ids(skills)
-        clip = ids[rng.integers(0, len(ids), size=n)]
+        if box_size is None:
+            clip = ids[rng.integers(0, len(ids), size=n)]
+        else:
+            boxed = np.array([i for i in ids if self.clips[i].has_box])
+            if len(boxed) == 0:
+                raise ArtifactError(f"no clip of skill(s) {skills} holds a box; drop box_size or add box clips")
+            sides = np.array([float(np.max(self.clips[i].box_size)) for i in boxed])
+            want = np.broadcast_to(np.asarray(box_size, dtype=np.float64), (n,))
+            clip = np.empty(n, dtype=int)
+            for k in range(n):
+                gap = np.abs(sides - want[k])
+                near = boxed[gap <= gap.min() + 1e-9]
+                clip[k] = near[rng.integers(0, len(near))]
         lo = np.minimum(min_frame, self.lengths[clip] - 1)
         frame = lo + (rng.random(n) * (self.lengths[clip] - lo)).astype(int)
         return clip, np.minimum(frame, self.lengths[clip] - 1)
@@ -104,10 +117,12 @@ class MotionLibrary:
 
         return sampler
 
-    def sample_states(self, n: int, rng: np.random.Generator, skills=None, history: int = 10) -> RSIStates:
-        """Reference-state init: n random frames of random clips of `skills`, with the box's
-        state and the AMP history that led there (for refilling the env's window)."""
-        clip, frame = self.sample_frames(n, rng, skills)
+    def sample_states(self, n: int, rng: np.random.Generator, skills=None, history: int = 10,
+                      box_size=None) -> RSIStates:
+        """Reference-state init: n random frames of random clips of `skills` (nearest in box size
+        when `box_size` is given), with the box's state and the AMP history that led there
+        (for refilling the env's window)."""
+        clip, frame = self.sample_frames(n, rng, skills, box_size=box_size)
         return self.states_at(clip, frame, history)
 
     def states_at(self, clip: np.ndarray, frame: np.ndarray, history: int = 10) -> RSIStates:

@@ -50,7 +50,7 @@ def _finish(name, skill, src_fps, qpos, fps, path) -> Clip:
         raise ClipError(f"{path}: NaN or inf in frame {bad}; repair or drop the clip")
     sk = skeleton()
     qpos = clamp_to_limits(qpos, sk)
-    if abs(src_fps - fps) > 1e-6:
+    if abs(src_fps / fps - 1.0) > 1e-3:  # DeepMimic's 0.033332 s frames count as 30 fps
         qpos = resample_qpos(qpos, src_fps, fps)
     qpos = ground(qpos)
     return Clip(name=name, skill=skill, fps=fps, qpos=qpos, source=str(path)).finalize()

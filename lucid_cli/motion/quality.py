@@ -126,4 +126,15 @@ def library_metrics(lib, skipped: list[dict], history: int) -> dict:
         out["procedural_worst"] = worst
         out["procedural_within_bounds"] = not any(within_bounds(q) for q in proc)
     out["per_clip"] = per_clip
-    return out
+    return _rounded(out)
+
+
+def _rounded(x, digits: int = 6):
+    """Floats rounded for a readable manifest (tiny IK residuals print as 0)."""
+    if isinstance(x, float):
+        return round(x, digits)
+    if isinstance(x, dict):
+        return {k: _rounded(v, digits) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_rounded(v, digits) for v in x]
+    return x
