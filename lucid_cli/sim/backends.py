@@ -21,8 +21,8 @@ import torch
 from lucid_cli.errors import LucidError, NotBuiltError
 
 # warnings that mean the integration blew up (MuJoCo resets such a simulation itself)
-_DIVERGENCE_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                        mujoco.mjtWarning.mjWARN_BADQACC)
+_DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                            mujoco.mjtWarning.mjWARN_BADQACC)]
 
 
 class Backend(ABC):
@@ -70,7 +70,8 @@ class CpuBackend(Backend):
         self.model = model
         self.nsim = int(nsim)
         self.batch = mjbatch.Batch(model, self.nsim, nthread=int(nthread), persistent=True)
-        self._warn_seen = self._warn_count()
+        self.batch.reset()
+        self._default_row = self.batch.state[0].copy()  # the model's default state
 
     def bind(self, name: str) -> np.ndarray:
         return self.batch.bind(name)
@@ -83,7 +84,7 @@ class CpuBackend(Backend):
             self.batch.set_const(np.asarray(ids, dtype=np.int64))
 
     def _warn_count(self) -> np.ndarray:
-        return self.batch.warning[:, list(_DIVERGENCE_WARNINGS), 1].sum(axis=1)
+        return self.batch.warning[:, _DIVERGENCE_WARNINGS, 1].sum(axis=1)
 
     def step(self, nstep: int) -> np.ndarray:
         failed = np.zeros(self.nsim, dtype=bool)
@@ -91,15 +92,17 @@ class CpuBackend(Backend):
             self.batch.step(nstep=nstep, stage=mujoco.mjtStage.mjSTAGE_VEL)
         except self._mjbatch.SimulationError as err:  # mju_error in some sims: they kept their state
             failed[err.ids] = True
-        count = self._warn_count()
-        failed |= count > self._warn_seen
-        self._warn_seen = count
+        # MuJoCo auto-resets a diverged simulation and bumps its warning counter; zero the
+        # counters after each look so every new divergence shows as a count above 0
+        failed |= self._warn_count() > 0
+        self.batch.warning[...] = 0
         return failed
 
     def reset(self, ids: np.ndarray) -> None:
+        # a copy into the state rows (time, qpos, qvel, warmstart, ctrl, mocap, ...): the
+        # same as Batch.reset to the defaults without a call into the thread pool
         if len(ids):
-            self.batch.reset(np.asarray(ids, dtype=np.int64), stage=mujoco.mjtStage.mjSTAGE_NONE)
-            self._warn_seen = self._warn_count()
+            self.batch.state[ids] = self._default_row
 
     def forward(self, ids: np.ndarray | None = None) -> None:
         ids = None if ids is None else np.asarray(ids, dtype=np.int64)

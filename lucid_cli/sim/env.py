@@ -213,8 +213,7 @@ class LlcEnv(VecEnv):
 
         ids = np.flatnonzero(done)
         if len(ids):
-            self._reset_envs(ids)
-            S = self._patch(S, ids)
+            S = self._patch(S, ids, self._reset_envs(ids))
         self._S = S
         self._obs = self._observations(S)
         n_bad = int(bad.sum())
@@ -341,9 +340,8 @@ class LlcEnv(VecEnv):
             "qvel_max": np.abs(qvel).max(axis=1),
         }
 
-    def _patch(self, S: dict, ids: np.ndarray) -> dict:
-        """S with rows ids replaced by a fresh read (after those envs were reset)."""
-        fresh = self._read(ids)
+    def _patch(self, S: dict, ids: np.ndarray, fresh: dict) -> dict:
+        """S with rows ids replaced by their fresh read (after those envs were reset)."""
         out = {}
         for k, v in S.items():
             v = np.array(v, copy=True)
@@ -469,7 +467,7 @@ class LlcEnv(VecEnv):
                            "critic": critic}, batch_size=[n])
 
     # ---------------------------------------------------------------- resets
-    def _reset_envs(self, ids: np.ndarray) -> None:
+    def _reset_envs(self, ids: np.ndarray) -> dict:
         cfg, L = self.cfg, self.layout
         k = len(ids)
         if cfg.task_mode == "random":
@@ -528,11 +526,12 @@ class LlcEnv(VecEnv):
         # lift is measured from the task's resting height (an RSI box may start in the hands)
         self.obj_start_z[ids] = [sl.box_init_pos[0, 2] if L.n_boxes else 0.0 for sl in slots]
         # AMP history restarts from the initial state (or the sampler's reference history)
-        feats = self._amp_features(self._read(ids))
-        self.amp_hist[ids] = feats[:, None]
+        fresh = self._read(ids)
+        self.amp_hist[ids] = self._amp_features(fresh)[:, None]
         if history is not None:
             use_ids, hist = history
             self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
+        return fresh
 
     def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
         """Per-env copies of the task arrays the step reads (vectorised lookups)."""
