@@ -95,7 +95,8 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
                 v = (block.get(split) or {}).get(k)
                 if v:
                     metrics[f"{m}/{split}/{k}"] = v["mean"]
-    metrics["probe/balanced_accuracy"] = probe["balanced_accuracy"]
+    if probe.get("balanced_accuracy") is not None:
+        metrics["probe/balanced_accuracy"] = probe["balanced_accuracy"]
     return metrics
 
 
@@ -112,8 +113,8 @@ def run_probe(make_env: Callable, tasks: list, ev: dict, kind: str, seed: int) -
 
         names = list(SKILLS[: env.n_skills])
     counts = np.bincount(data["commands"], minlength=env.n_skills) if len(data["commands"]) else np.zeros(env.n_skills, int)
-    if counts.min() < 2:
-        raise LucidError(f"latent probe: too few reachable states per command ({counts.tolist()}); "
-                         f"raise evaluate.probe_envs or evaluate.probe_approach")
+    if counts.min() < 2:  # cannot cross-validate: say so in the artifact instead of failing the stage
+        return {"interface": kind, "commands": names, "balanced_accuracy": None, "n_states": int(len(data["commands"])),
+                "error": f"too few reachable states per command ({counts.tolist()}); raise evaluate.probe_envs or evaluate.probe_approach"}
     return probe_record(kind, names, data["features"], data["commands"], data["lifting"], seed,
                         n_trees=int(ev["probe_trees"]), tsne_iters=int(ev["probe_tsne_iters"]))

@@ -88,6 +88,7 @@ class _Collector:
         self.refs: dict[str, dict] = inputs.get("artifacts", {})
         self.missing: dict[str, dict] = {}
         self.provenance: list[dict] = []
+        self.notes: list[str] = []
 
     def json(self, role: str, filename: str, needed_for: str, record: bool = True):
         ref = self.refs.get(role)
@@ -280,7 +281,9 @@ def fig6(c: _Collector, out: Path) -> tuple[Path | None, list[str]]:
     probes = {}
     for v in LATENT_VARIANTS:
         p = c.json(f"latent/{v}", "probe.json", "Fig. 6")
-        if p is not None:
+        if p is not None and p.get("balanced_accuracy") is None:
+            c.notes.append(f"Fig. 6 · {v} interface: probe not computed ({p.get('error', 'no value')})")
+        elif p is not None:
             probes[v] = p
             c.cite(f"Fig. 6 · {v} interface", f"latent/{v}", "probe.json")
     if not probes:
@@ -344,6 +347,8 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
         md += ["**Fig. 6 probe.** Five-fold random-forest balanced accuracy of command decoding, and how many commands lift the object more than 0.4 of the time.", ""] + probe_lines + [""]
     if figs:
         md += ["## Figures", ""] + [f"- {title}: ![{p.stem}]({p.name})" for title, p in figs] + [""]
+    if c.notes:
+        md += ["## Notes", ""] + [f"- {n}" for n in c.notes] + [""]
     md += ["## Missing inputs", ""]
     if c.missing:
         md += ["| Input | Needed for | Files | Make it with |", "|---|---|---|---|"]
