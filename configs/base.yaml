@@ -26,6 +26,25 @@ sim:
   fall_height_head: 0.3       # m; the head's fall threshold
   amp_history: 10             # control steps per discriminator window (AMP/ASE)
   rsi_fraction: 0.5           # share of resets to a reference-motion frame (ASE RSI)
+  self_collision: false       # humanoid limbs collide with each other (off: cheaper; the AMP prior keeps poses plausible)
+  task_mode: random           # random = each reset draws a task; fixed = env i keeps task i mod n (evaluation)
+  lift_threshold: 0.1         # m; object centre above its start counts as lifted (TokenHSI/HumanVLA 0.1-0.2)
+  near_radius: 0.7            # m; root within this xy distance of the object is "near" (oracle/flag; TokenHSI 0.5-0.7)
+  hold_radius: 0.45           # m; hands' midpoint within this of the lifted object counts as holding
+  at_target: 0.3              # m; object xy within this of its goal is "at target" (TokenHSI/HumanVLA 0.3)
+  place_xy: 0.2               # m; placed = xy within this of the goal (the paper's success radius) ...
+  place_z: 0.05               # m; ... and height within this ...
+  place_speed: 0.5            # m/s; ... and slower than this (at rest)
+  rewards:                    # shaping constants of the reward terms (algorithms.md; TokenHSI, HumanVLA)
+    walk_speed: 1.5           # m/s target approach speed
+    near_object: 0.5          # m; walk reward is 1 within this distance
+    hands_radius: 0.7         # m; hands reward only this close (root-object xy)
+    lift_height: 0.3          # m; centre gain for the full lift reward
+    carry_speed: 1.5          # m/s target object speed toward the waypoint
+    place_xy: 0.1             # m; put-down reward xy tolerance
+    place_z: 0.01             # m; put-down reward height tolerance ("a few mm")
+    retreat_distance: 1.0     # m; retreat reward saturates beyond this from the placed object
+    object_speed_max: 2.5     # m/s; the object_speed penalty starts above this
 
 tasks:
   n_id: 62                    # ID split size (paper)
