@@ -698,24 +698,28 @@ def locomotion_clip(fps: float, speed: float, kind: int, name: str) -> Clip:
 def skill_clips(skill: str, count: int, fps: float, walk_speeds, box_sizes, surface_heights) -> list[Clip]:
     """`count` variants of a skill, cycling through the configured speeds, sizes and heights."""
     speeds, sizes, heights = list(walk_speeds), list(box_sizes), list(surface_heights)
+    # (size, option) pairs in an order whose every prefix spreads over both lists without repeats
+    n_opt = {"fetch": 4, "transport": 3, "release": len(heights), "transit": 4}.get(skill, 1)
+    pairs = [(k, (k + shift) % n_opt) for shift in range(n_opt) for k in range(len(sizes))]
     out = []
     for i in range(count):
         v = speeds[i % len(speeds)]
-        s = sizes[i % len(sizes)]
-        h = heights[(i // len(sizes) + i) % len(heights)]
+        k, opt = pairs[i % len(pairs)]
+        s = sizes[k]
+        h = heights[opt % len(heights)] if skill == "release" else heights[(i + k) % len(heights)]
         carry_v = min(v, 1.0)
         if skill == "locomotion":
             out.append(locomotion_clip(fps, v, i, f"locomotion_{i:02d}_v{v:.1f}"))
         elif skill == "fetch":
-            turn = (0.0, np.pi / 6, -np.pi / 4, np.pi / 3)[i % 4]
+            turn = (0.0, np.pi / 6, -np.pi / 4, np.pi / 3)[opt]
             out.append(fetch_clip(fps, s, carry_v, 1.6 + 0.3 * (i % 3), turn, f"fetch_{i:02d}_s{s:.2f}"))
         elif skill == "transport":
-            legs = ([(1.5, 0.0), (1.5, np.pi / 3)], [(3.0, 0.0)], [(1.0, 0.0), (2.0, -np.pi / 2)])[i % 3]
+            legs = ([(1.5, 0.0), (1.5, np.pi / 3)], [(3.0, 0.0)], [(1.0, 0.0), (2.0, -np.pi / 2)])[opt]
             out.append(transport_clip(fps, s, carry_v, legs, f"transport_{i:02d}_s{s:.2f}"))
         elif skill == "release":
             out.append(release_clip(fps, s, h, carry_v, f"release_{i:02d}_s{s:.2f}_h{h:.2f}"))
         elif skill == "transit":
-            turn = (np.pi / 2, -np.pi / 2, np.pi, -3 * np.pi / 4)[i % 4]
+            turn = (np.pi / 2, -np.pi / 2, np.pi, -3 * np.pi / 4)[opt]
             out.append(transit_clip(fps, s, h, v, turn, f"transit_{i:02d}_s{s:.2f}"))
         else:
             raise ValueError(f"unknown skill {skill}")
