@@ -94,3 +94,19 @@ def test_report_reads_what_the_runner_writes(tmp_path):
                  out, console=Console(quiet=True))
     row = next(l for l in (out / "table1.md").read_text().splitlines() if l.startswith("| Oracle"))
     assert "measured here" in row and "100.0 ± 0.0" in row
+
+
+def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from test_env import make_task
+
+    class WithLlc(ChainEvalEnv):
+        def __init__(self, tasks, seed):
+            super().__init__(tasks, seed)
+            self.llc_env = LlcEnv(EnvConfig(num_envs=len(tasks), task_mode="fixed"), [make_task()])
+
+    proto = EvalProtocol(seeds=(0,), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",),
+                         recordings_per_split=1)
+    evaluate_methods(WithLlc, {"oracle": OraclePolicy}, {"id": _tasks(2)}, proto, tmp_path)
+    recs = sorted(p.name for p in (tmp_path / "recordings").glob("*.rrd"))
+    assert recs == ["oracle_id_t0.rrd"] and (tmp_path / "recordings" / recs[0]).stat().st_size > 1000

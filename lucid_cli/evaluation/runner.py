@@ -140,11 +140,13 @@ class FSMPolicy:
 
 
 def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: int, threshold: float,
-                 seconds_per_object: float, on_decision: Callable | None = None) -> list[dict]:
+                 seconds_per_object: float, on_decision: Callable | None = None,
+                 on_step: Callable | None = None) -> list[dict]:
     """One episode per env (env i plays task i) until it ends or its horizon runs out.
 
     Returns per-episode dicts: task, seed, n_objects, final_error [m], placement_time [s | None],
-    skills [[t_s, skill] at each change], duration_s, fell."""
+    skills [[t_s, skill] at each change], duration_s, fell. on_step(t_s, action, live) runs after
+    every macro step (live: the envs whose episode was still running before this step's end)."""
     b = env.num_envs
     if len(task_ids) != b:
         raise LucidError(f"env has {b} slots but {len(task_ids)} tasks were given")
@@ -187,6 +189,8 @@ def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: i
                 live[i] = False
                 duration[i] = t * dt
                 fell[i] = bool(out.cont[i] < 0.5)
+        if on_step is not None:
+            on_step(t * dt, action, live)
         s_c, s_f = out.s_c, out.s_f
     return [{"task": task_ids[i], "seed": int(seed), "n_objects": int(n_objects[i]),
              "final_error": [round(e, 5) for e in errors[i]], "placement_time": placed_at[i],
@@ -264,6 +268,62 @@ class DecisionLog:
         self._f.close()
 
 
+def _llc_env(env):
+    """The LLC env inside a macro env, when it exposes one with a world-frame state()."""
+    for name in ("llc_env", "env"):
+        inner = getattr(env, name, None)
+        if inner is not None and hasattr(inner, "state") and hasattr(inner, "model"):
+            return inner
+    return None
+
+
+class EpisodeRecorder:
+    """Rerun recordings of the first `n` envs of a run, one frame per macro step, colored by the
+    commanded skill (lucid_cli/recording/rerun_log.py). Silent when the env has no LLC state."""
+
+    def __init__(self, env, tasks, n: int, prefix: str, out_dir: Path):
+        self.inner = _llc_env(env)
+        self.n = min(int(n), env.num_envs) if self.inner is not None else 0
+        self.tasks, self.prefix, self.out_dir, self.dt = tasks, prefix, Path(out_dir), float(env.macro_dt)
+        self.frames: list[list[dict]] = [[] for _ in range(self.n)]
+        if self.n:
+            self._grab(None, np.ones(env.num_envs, bool))
+
+    def _grab(self, action, live) -> None:
+        st = self.inner.state()
+        for i in range(self.n):
+            if live[i]:
+                skill = None if action is None else int(action.skill[i])
+                self.frames[i].append({"xpos": st["body_pos"][i], "xquat": st["body_quat"][i],
+                                       "box": np.concatenate([st["box_pos"][i], st["box_quat"][i]], -1),
+                                       "size": st["box_size"][i], "skill": skill})
+
+    def __call__(self, t, action, live) -> None:
+        if self.n:
+            self._grab(action, live)
+
+    def write(self) -> list[Path]:
+        if not self.n:
+            return []
+        from lucid_cli.llc.latent import SKILLS
+        from lucid_cli.recording import record_rollout, task_overlays
+
+        paths = []
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        for i, fr in enumerate(self.frames):
+            skills = [SKILLS[f["skill"]] if f["skill"] is not None and f["skill"] < len(SKILLS) else None for f in fr]
+            skills = skills[1:] + [None]  # frame k shows the state the k-th decision acted from
+            task = self.tasks[i]
+            extra = task_overlays(task) if hasattr(task, "furniture") else {}
+            extra.pop("furniture", None), extra.pop("furniture_names", None)  # furniture is part of the model's geoms
+            paths.append(record_rollout(
+                self.out_dir / f"{self.prefix}_{task.id}.rrd", self.inner.model,
+                np.stack([f["xpos"] for f in fr]), np.stack([f["xquat"] for f in fr]), dt=self.dt,
+                body_ids=list(range(1, 1 + fr[0]["xpos"].shape[0])), box_poses=np.stack([f["box"] for f in fr]),
+                box_sizes=fr[0]["size"], skills=skills, **extra))
+        return paths
+
+
 def evaluate_methods(
     env_factory: Callable,
     policy_factories: dict[str, Callable],
@@ -299,8 +359,12 @@ def evaluate_methods(
                         if getattr(policy, "can_reset", False):
                             methods[method]["handoff_reset"] = True
                         torch.manual_seed(seed)
+                        first = seed == protocol.seeds[0] and method == next(iter(policy_factories))
+                        rec = EpisodeRecorder(env, tasks, protocol.recordings_per_split if first else 0,
+                                              f"{method}_{split}", out_dir / "recordings")
                         got = run_episodes(env, policy, task_ids, n_objects, seed, protocol.threshold, protocol.seconds_per_object,
-                                           on_decision=log.logger(method, split, seed, task_ids, episode))
+                                           on_decision=log.logger(method, split, seed, task_ids, episode), on_step=rec)
+                        rec.write()
                         episode += len(got)
                         for e in got:
                             ep_file.write(json.dumps({"method": method, "split": split, **e}, sort_keys=True) + "\n")
