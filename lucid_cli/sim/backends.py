@@ -6,8 +6,8 @@ derived fields (torch tensors can wrap them without copies via torch.from_numpy)
 is persistent (one MjData per simulation) so that `step(stage=VEL)` leaves positions,
 velocities and position-stage sensors current at the new state at no extra cost.
 
-`make_backend("warp", ...)` is the MuJoCo Warp backend for GPUs; it needs the `warp` extra
-(`pip install 'lucid-mujoco[warp]'`) and is not built yet.
+`make_backend("warp", ...)` is the MuJoCo Warp backend for GPUs (warp_backend.py); it needs
+the `warp` extra (`pip install 'lucid-mujoco[warp]'`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import torch
 
-from lucid_cli.errors import LucidError, NotBuiltError
+from lucid_cli.errors import LucidError
 
 # warnings that mean the integration blew up (MuJoCo resets such a simulation itself)
 _DIVERGENCE_WARNINGS = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
@@ -116,11 +116,7 @@ def make_backend(kind: str, model: mujoco.MjModel, nsim: int, nthread: int = 0) 
     if kind == "cpu":
         return CpuBackend(model, nsim, nthread)
     if kind == "warp":
-        try:
-            import mujoco_warp  # noqa: F401
-        except ImportError as exc:
-            raise LucidError("sim.backend=warp needs MuJoCo Warp: install the extra with "
-                             "pip install 'lucid-mujoco[warp]', or set sim.backend=cpu") from exc
-        raise NotBuiltError("sim.backend=warp: the MuJoCo Warp backend is not built yet; "
-                            "set sim.backend=cpu")
+        from lucid_cli.sim.warp_backend import WarpBackend  # a LucidError names a missing extra
+
+        return WarpBackend(model, nsim)  # nthread: warp picks its own parallelism
     raise LucidError(f"sim.backend: unknown backend {kind!r}; use cpu or warp")

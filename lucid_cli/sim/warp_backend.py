@@ -1,0 +1,317 @@
+"""MuJoCo Warp backend: nsim worlds of one scene model on a GPU (or, slowly, on the CPU).
+
+Same contract as `CpuBackend` (see backends.py), so the env cannot tell them apart except
+by precision (float32 here, float64 there) and speed:
+
+- `bind(name)` gives (nsim, ...) numpy arrays in mujoco.batch's layout (xmat (n, nbody, 9),
+  geom_aabb (n, ngeom, 6)). On the CPU device they are the warp buffers themselves (zero
+  copy); on a GPU they are host mirrors, pushed before and pulled after every call.
+  `torch_view(name)` is always zero-copy (`wp.to_torch`), on the device that holds the data.
+- `step(nstep)` runs nstep full `mjw.step`s, then `mjw.step1` so that positions, velocities
+  and position/velocity sensors describe the new state, as CpuBackend's step(stage=VEL)
+  does. Acceleration-stage sensors read zero afterwards (step1 clears sensordata).
+- Per-world model fields: mujoco_warp batches a Model field by giving it a leading nworld
+  dimension (kernels read row `worldid % shape[0]`). The fields scene.py writes and the
+  constants mj_setConst derives from them are batched at construction (a field batched
+  later recompiles the kernels that read it).
+- `set_const(ids)` runs MuJoCo's own mj_setConst on the host for each world in ids (on a
+  scratch MjModel holding that world's values) and writes back the derived constants, so
+  both backends derive the same constants; mujoco_warp's device `set_const` would redo every
+  world with ~400 kernel launches per call.
+- Collision filters (geom_contype / geom_conaffinity) are shared by all worlds in
+  mujoco_warp (its candidate pairs are fixed by put_model). Per-world writes that only
+  *disable* collisions are accepted and have no effect: scene.py parks disabled slots far
+  apart, so their contacts never form either way. Enabling a collision the model disables
+  is refused. bvh_aabb is accepted and unused (mujoco_warp's collision does not read it).
+- Divergence: a world whose qpos/qvel/qacc is non-finite or beyond mjMAXVAL (the thresholds
+  of MuJoCo's mjWARN_BADQPOS/QVEL/QACC) is reported and reset to the model defaults, as
+  MuJoCo does on the CPU. Contact or constraint buffer overflow raises a LucidError (the
+  physics of that step is wrong: dropped contacts), naming the size to raise.
+- On CUDA the step is captured once per nstep in a CUDA graph (wp.ScopedCapture) and
+  replayed; capture needs no host work inside, which is why the host syncs sit outside it.
+
+The solver must be Newton (mujoco_warp refuses PGS); the scene model already uses Newton,
+and both backends read the same MjModel, so their solver settings match.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import mujoco
+import numpy as np
+import torch
+
+from lucid_cli.errors import LucidError
+from lucid_cli.sim.backends import Backend
+
+# per-world fields scene.py writes, and the constants mj_setConst derives from them
+PER_WORLD_FIELDS = ("geom_size", "geom_rbound", "geom_aabb", "body_mass", "body_inertia",
+                    "body_gravcomp")
+SET_CONST_OUTPUTS = ("body_subtreemass", "body_invweight0", "dof_invweight0",
+                     "tendon_invweight0", "actuator_acc0", "geom_rbound", "geom_aabb")
+# per-world writes accepted although mujoco_warp shares them (see the module docstring)
+_SHARED_FILTERS = ("geom_contype", "geom_conaffinity")
+_UNUSED_FIELDS = ("bvh_aabb",)
+# MjData fields the caller may write (the rest are outputs, bound read-only)
+_STATE_FIELDS = ("qpos", "qvel", "act", "ctrl", "qfrc_applied", "xfrc_applied", "mocap_pos",
+                 "mocap_quat", "qacc_warmstart", "userdata")
+_MAXVAL = 1e10  # mjMAXVAL: MuJoCo's bad-state threshold for qpos, qvel, qacc
+
+
+def _import_warp():
+    try:
+        import mujoco_warp as mjw
+        import warp as wp
+    except ImportError as exc:
+        raise LucidError("sim.backend=warp needs MuJoCo Warp: install the extra with "
+                         "pip install 'lucid-mujoco[warp]', or set sim.backend=cpu") from exc
+    return wp, mjw
+
+
+def default_sizes(model: mujoco.MjModel) -> tuple[int, int]:
+    """(nconmax, njmax) per world for a scene model: room for every free body resting on
+    something with a few contacts each (box-box and box-plane make up to 4-8), pyramidal
+    friction (2*(condim-1) rows per contact) and the joint limits."""
+    n_free = int((model.jnt_type == mujoco.mjtJoint.mjJNT_FREE).sum())
+    nconmax = 32 + 16 * n_free
+    njmax = 4 * nconmax + int(model.jnt_limited.sum())
+    return nconmax, -(-njmax // 32) * 32
+
+
+class WarpBackend(Backend):
+    """nsim worlds on mujoco_warp; device None = warp's default (a GPU if there is one)."""
+
+    def __init__(self, model: mujoco.MjModel, nsim: int, *, device: str | None = None,
+                 nconmax: int | None = None, njmax: int | None = None,
+                 graph: bool = True):
+        wp, mjw = _import_warp()
+        self._wp, self._mjw = wp, mjw
+        if model.opt.solver != mujoco.mjtSolver.mjSOL_NEWTON:
+            raise LucidError("sim.backend=warp needs the Newton solver (MuJoCo Warp refuses "
+                             "PGS); set <option solver=\"Newton\"/> in the scene model")
+        self.model = model
+        self.nsim = n = int(nsim)
+        self.device = wp.get_device(device)
+        self._cuda = self.device.is_cuda
+        default_ncon, default_nj = default_sizes(model)
+        self.nconmax = int(nconmax or default_ncon)
+        self.njmax = int(njmax or default_nj)
+
+        from mujoco_warp._src import types as mjw_types
+        self._types = mjw_types
+        self._batchable = {f.name for f in dataclasses.fields(mjw_types.Model)
+                           if getattr(f.type, "shape", ("",))[0] == "*"}
+        batched = {f: n for f in PER_WORLD_FIELDS + SET_CONST_OUTPUTS if f in self._batchable}
+        with wp.ScopedDevice(self.device):
+            self.m = mjw.put_model(model, batch_sizes=batched)
+            # overflow is checked (and explained) here instead of printed from the kernels
+            self.m.opt.warn_overflow = 0
+            self.d = mjw.make_data(model, nworld=n, nconmax=self.nconmax, njmax=self.njmax)
+        self._overflow_bits = int(mjw_types.OverflowType.NEFC | mjw_types.OverflowType.BROADPHASE
+                                  | mjw_types.OverflowType.NARROWPHASE
+                                  | mjw_types.OverflowType.NJMAX_NNZ)
+
+        self._data_template = mujoco.MjData(model)
+        self._views: dict[str, tuple[np.ndarray, object, object, bool]] = {}
+        self._model_views: dict[str, tuple[np.ndarray, object, object]] = {}
+        self._host_only: dict[str, np.ndarray] = {}
+        self._scratch = copy.copy(model)          # mj_setConst per world runs on this
+        self._scratch_data = mujoco.MjData(self._scratch)
+        self._graph_enabled = bool(graph) and self._cuda
+        self._graphs: dict[int, object] = {}
+        self._all = np.ones(n, dtype=bool)
+
+    # ---------------------------------------------------------------- views
+    def _native_view(self, arr, writable: bool):
+        """(host numpy array in warp's layout, the host-side warp array or None)."""
+        wp = self._wp
+        if not self._cuda:
+            host = arr.numpy()           # shares the buffer on the CPU device
+            return host, None
+        host = arr.numpy().copy()
+        return host, wp.array(host, dtype=arr.dtype, device="cpu", copy=False)
+
+    def _shaped(self, host: np.ndarray, template: np.ndarray, writable: bool) -> np.ndarray:
+        out = host.reshape((self.nsim,) + np.shape(template))
+        if not np.shares_memory(out, host):
+            raise LucidError("warp backend: a field is not contiguous; this is a bug")
+        out.flags.writeable = writable
+        return out
+
+    def bind(self, name: str) -> np.ndarray:
+        if name in self._views:
+            return self._views[name][0]
+        arr = getattr(self.d, name, None)
+        template = getattr(self._data_template, name, None)
+        if arr is None or not isinstance(template, np.ndarray) or arr.shape[0] != self.nsim:
+            raise LucidError(f"warp backend: MjData field {name!r} is not available per "
+                             "world in MuJoCo Warp; bind another field")
+        writable = name in _STATE_FIELDS
+        host, host_wp = self._native_view(arr, writable)
+        out = self._shaped(host, template, writable)
+        self._views[name] = (out, arr, host_wp, writable)
+        return out
+
+    def model_field(self, name: str) -> np.ndarray:
+        if name in self._model_views:
+            return self._model_views[name][0]
+        if name in self._host_only:
+            return self._host_only[name]
+        template = getattr(self.model, name, None)
+        if not isinstance(template, np.ndarray):
+            raise LucidError(f"warp backend: {name!r} is not an MjModel array field")
+        if name in _SHARED_FILTERS or name in _UNUSED_FIELDS:
+            out = np.broadcast_to(template, (self.nsim,) + template.shape).copy()
+            self._host_only[name] = out
+            return out
+        if name not in self._batchable:
+            raise LucidError(f"warp backend: MuJoCo Warp cannot give {name!r} per-world "
+                             "values; keep it shared or use sim.backend=cpu")
+        arr = getattr(self.m, name)
+        if arr.shape[0] != self.nsim:
+            arr = self._batch_field(name, arr)
+        host, host_wp = self._native_view(arr, True)
+        out = self._shaped(host, template, True)
+        self._model_views[name] = (out, arr, host_wp)
+        return out
+
+    def _batch_field(self, name: str, arr):
+        """Give a shared Model field one row per world (kernels reading it recompile)."""
+        wp = self._wp
+        rows = np.broadcast_to(arr.numpy(), (self.nsim,) + arr.numpy().shape[1:]).copy()
+        new = wp.array(rows, dtype=arr.dtype, device=self.device)
+        new._is_batched = True
+        setattr(self.m, name, new)
+        self._graphs.clear()
+        return new
+
+    def torch_view(self, name: str) -> torch.Tensor:
+        """A torch tensor sharing memory with the warp array (on its device)."""
+        wp = self._wp
+        arr = getattr(self.d, name, None)
+        template = getattr(self._data_template, name, None)
+        if arr is None or not isinstance(template, np.ndarray):
+            raise LucidError(f"warp backend: MjData field {name!r} is not available")
+        return wp.to_torch(arr).view((self.nsim,) + np.shape(template))
+
+    # ---------------------------------------------------------------- host <-> device (CUDA)
+    def _push(self) -> None:
+        if not self._cuda:
+            return
+        wp = self._wp
+        for _, arr, host_wp, writable in self._views.values():
+            if writable:
+                wp.copy(arr, host_wp)
+        for _, arr, host_wp in self._model_views.values():
+            wp.copy(arr, host_wp)
+
+    def _pull(self) -> None:
+        if not self._cuda:
+            return
+        wp = self._wp
+        for _, arr, host_wp, _w in self._views.values():
+            wp.copy(host_wp, arr)
+        wp.synchronize_device(self.device)
+
+    # ---------------------------------------------------------------- Backend
+    def set_const(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids, dtype=np.int64)
+        if len(ids) == 0:
+            return
+        self._check_filters(ids)
+        # the per-world inputs mj_setConst reads, and the constants it writes back (the
+        # geom bounds follow geom_size, as on the CPU backend)
+        views = {f: v[0] for f, v in self._model_views.items()} | self._host_only
+        inputs = [f for f in views if f in mujoco.MjModel._setconst_inputs]
+        outputs = {f: self.model_field(f) for f in SET_CONST_OUTPUTS + _UNUSED_FIELDS
+                   if (f in self._batchable or f in _UNUSED_FIELDS)
+                   and np.size(getattr(self.model, f))}
+        sm, sd = self._scratch, self._scratch_data
+        for i in ids:
+            for f in inputs:
+                getattr(sm, f)[...] = views[f][i]
+            mujoco.mj_setConst(sm, sd)
+            for f, out in outputs.items():
+                out[i] = getattr(sm, f)
+        self._push()
+
+    def _check_filters(self, ids: np.ndarray) -> None:
+        for name in _SHARED_FILTERS:
+            if name in self._host_only:
+                extra = self._host_only[name][ids] & ~getattr(self.model, name)
+                if extra.any():
+                    raise LucidError(
+                        f"warp backend: {name} enables a collision the scene model disables; "
+                        "MuJoCo Warp shares collision filters across worlds: compile the "
+                        "model with it enabled, or use sim.backend=cpu")
+
+    def step(self, nstep: int) -> np.ndarray:
+        nstep = int(nstep)
+        self._push()
+        wp, mjw = self._wp, self._mjw
+        with wp.ScopedDevice(self.device):
+            if self._graph_enabled:
+                graph = self._graphs.get(nstep)
+                if graph is None:
+                    self._advance(nstep)  # the first run loads every module eagerly
+                    with wp.ScopedCapture(device=self.device) as cap:
+                        self._advance(nstep)
+                    graph = self._graphs[nstep] = cap.graph
+                    # the capture replayed nothing: this call has advanced nstep so far
+                else:
+                    wp.capture_launch(graph)
+            else:
+                self._advance(nstep)
+            bad, overflow = self._health()
+            if overflow.any():
+                raise LucidError(
+                    f"warp backend: {int(overflow.sum())} worlds overflowed the contact or "
+                    f"constraint buffers (nconmax={self.nconmax}, njmax={self.njmax} per "
+                    "world); pass larger nconmax/njmax to WarpBackend")
+            if bad.any():
+                mjw.reset_data(self.m, self.d, reset=wp.array(bad, dtype=bool))
+                mjw.step1(self.m, self.d)
+        self._pull()
+        return bad
+
+    def _advance(self, nstep: int) -> None:
+        for _ in range(nstep):
+            self._mjw.step(self.m, self.d)
+        self._mjw.step1(self.m, self.d)
+
+    def _health(self) -> tuple[np.ndarray, np.ndarray]:
+        """(diverged, overflowed) per world, in one device-to-host transfer."""
+        wp = self._wp
+        d = self.d
+
+        def bad_rows(arr):
+            t = wp.to_torch(arr)
+            return ~(torch.isfinite(t) & (t.abs() < _MAXVAL)).all(dim=1)
+
+        bad = bad_rows(d.qpos) | bad_rows(d.qvel) | bad_rows(d.qacc)
+        over = (wp.to_torch(d.overflow) & self._overflow_bits) != 0
+        both = torch.stack([bad, over]).cpu().numpy()
+        return both[0].copy(), both[1].copy()
+
+    def reset(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids, dtype=np.int64)
+        if len(ids) == 0:
+            return
+        mask = np.zeros(self.nsim, dtype=bool)
+        mask[ids] = True
+        self._push()
+        wp = self._wp
+        with wp.ScopedDevice(self.device):
+            self._mjw.reset_data(self.m, self.d, reset=wp.array(mask, dtype=bool))
+        self._pull()
+
+    def forward(self, ids: np.ndarray | None = None) -> None:
+        # mujoco_warp runs every world; the others recompute the values they already hold
+        if ids is not None and len(ids) == 0:
+            return
+        self._push()
+        with self._wp.ScopedDevice(self.device):
+            self._mjw.step1(self.m, self.d)
+        self._pull()
