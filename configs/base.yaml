@@ -88,11 +88,11 @@ llc:
     resample_min: 1           # eps resampled every U[min, max) control steps (ASE: U[1, 150))
     resample_max: 150
     oracle:                   # psi's thresholds (lucid_cli/llc/oracle.py; TokenHSI/HumanVLA ranges)
-      near: 0.6               # m; root-object xy distance that starts fetch (0.5-0.7)
+      near: 0.5               # m; root-object xy distance that starts fetch (0.5-0.7; = the locomotion success radius)
       lift: 0.1               # m; object centre above its rest height counts as lifted (0.1-0.2)
       hold: 0.5               # m; mean-hand to object-centre distance counts as held
       target_xy: 0.3          # m; object-goal xy distance that starts release (HumanVLA)
-      transit_clear: 1.0      # m; after placing, transit until the root is this far from the object
+      transit_clear: 1.6      # m; after placing, transit until the root is this far from the object (a 1 m retreat)
   policy:
     actor_hidden: [1024, 1024, 512]   # ASE LLC
     critic_hidden: [1024, 1024, 512]

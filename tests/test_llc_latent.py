@@ -56,8 +56,8 @@ def test_oracle_labels_hand_made_phase_states():
     cases = {
         # far from the box
         LOCOMOTION: _state([0, 0, 0.9], [[0, 0.2, 0.9], [0, -0.2, 0.9]], [2.0, 0, 0.2], 0.2, goal, False),
-        # 0.5 m from the box, box on the floor
-        FETCH: _state([1.5, 0, 0.9], [[1.8, 0.2, 0.5], [1.8, -0.2, 0.5]], [2.0, 0, 0.2], 0.2, goal, False),
+        # 0.4 m from the box, box on the floor
+        FETCH: _state([1.6, 0, 0.9], [[1.8, 0.2, 0.5], [1.8, -0.2, 0.5]], [2.0, 0, 0.2], 0.2, goal, False),
         # box 0.5 m up between the hands, halfway to the goal
         TRANSPORT: _state([2.5, 0, 0.9], [[2.9, 0.2, 0.7], [2.9, -0.2, 0.7]], [3.0, 0, 0.7], 0.2, goal, False),
         # box within 0.3 m of the goal in xy
@@ -71,7 +71,7 @@ def test_oracle_labels_hand_made_phase_states():
     far = _state([2.0, 0, 0.9], [[2, 0.2, 0.9], [2, -0.2, 0.9]], [4.0, 0, 0.2], 0.2, goal, True)
     assert oracle_skill(**far).item() == LOCOMOTION
     # a box in the air without hands on it (kicked) is not transport
-    kicked = _state([1.6, 0, 0.9], [[1.6, 0.2, 0.9], [1.6, -0.2, 0.9]], [2.1, 0, 0.6], 0.2, goal, False)
+    kicked = _state([1.7, 0, 0.9], [[1.6, 0.2, 0.9], [1.6, -0.2, 0.9]], [2.1, 0, 0.6], 0.2, goal, False)
     assert oracle_skill(**kicked).item() == FETCH
     # thresholds come from config
     assert oracle_skill(**cases[FETCH], thresholds=OracleThresholds(near=0.3)).item() == LOCOMOTION
@@ -80,7 +80,7 @@ def test_oracle_labels_hand_made_phase_states():
 def test_oracle_is_batched():
     states = [
         _state([0, 0, 0.9], [0, 0, 0.9], [2.0, 0, 0.2], 0.2, [4, 0, 0.2], False),
-        _state([1.5, 0, 0.9], [1.8, 0, 0.5], [2.0, 0, 0.2], 0.2, [4, 0, 0.2], False),
+        _state([1.6, 0, 0.9], [1.8, 0, 0.5], [2.0, 0, 0.2], 0.2, [4, 0, 0.2], False),
     ]
     batch = {k: torch.cat([s[k] for s in states]) for k in states[0]}
     assert oracle_skill(**batch).tolist() == [LOCOMOTION, FETCH]
@@ -91,5 +91,5 @@ def test_oracle_gives_transit_after_a_chain_moved_on_to_the_next_object():
     state = _state([3.6, 0, 0.9], [3.6, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
     prev = torch.tensor([[4.0, 0.0, 0.2]])
     assert oracle_skill(**state, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == TRANSIT
-    walked_off = _state([5.5, 0, 0.9], [5.5, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
+    walked_off = _state([5.8, 0, 0.9], [5.8, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
     assert oracle_skill(**walked_off, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == LOCOMOTION

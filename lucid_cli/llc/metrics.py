@@ -21,6 +21,16 @@ from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
 REACH_M, LIFT_M, TRANSPORT_M, RELEASE_M, RELEASE_DZ_M, TRANSIT_GAIN_M = 0.5, 0.1, 0.3, 0.2, 0.05, 1.0
 
 
+def _transit_distance(state: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Root xy distance from the object transit walks away from: the previously placed one in a
+    chain (the env has already moved on to the next), else the active one."""
+    obj = state["object_pos"]
+    if state.get("prev_object_pos") is not None and state.get("has_prev") is not None:
+        use_prev = state["has_prev"].bool() & ~state["placed"].bool()
+        obj = torch.where(use_prev[:, None], state["prev_object_pos"], obj)
+    return (state["root_pos"][:, :2] - obj[:, :2]).norm(dim=-1)
+
+
 def _goal_met(state: dict[str, torch.Tensor], start_dist: torch.Tensor) -> torch.Tensor:
     """(B, 5) bool: would a segment of each skill count as done in this state."""
     root, obj, goal = state["root_pos"], state["object_pos"], state["goal_pos"]
@@ -31,7 +41,7 @@ def _goal_met(state: dict[str, torch.Tensor], start_dist: torch.Tensor) -> torch
     met[:, FETCH] = (obj[:, 2] - state["object_rest_z"]) > LIFT_M
     met[:, TRANSPORT] = obj_goal < TRANSPORT_M
     met[:, RELEASE] = (obj_goal < RELEASE_M) & ((obj[:, 2] - goal[:, 2]).abs() < RELEASE_DZ_M)
-    met[:, TRANSIT] = (root_obj - start_dist) > TRANSIT_GAIN_M
+    met[:, TRANSIT] = (_transit_distance(state) - start_dist) > TRANSIT_GAIN_M
     return met
 
 
@@ -57,17 +67,21 @@ class SkillTracker:
         self.successes += torch.bincount(self.skill[ids][self.met[ids]].cpu(), minlength=len(SKILLS))
         self.skill[ids] = -1
 
+    def _credit(self, state: dict[str, torch.Tensor]) -> None:
+        met = _goal_met(state, self.start_dist)
+        self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1) & (self.skill >= 0)
+
     def observe(self, state: dict[str, torch.Tensor]) -> None:
-        """Feed the state of every env before its step's action (after resets)."""
+        """Feed the state of every env before its step's action (after resets). The state that
+        ends a segment (e.g. the step the root comes near the object) still counts for it."""
+        self._credit(state)
         skill = oracle_skill(**state, thresholds=self.thresholds)
-        root_obj = (state["root_pos"][:, :2] - state["object_pos"][:, :2]).norm(dim=-1)
         changed = (skill != self.skill).nonzero(as_tuple=False).squeeze(-1)
         self._close(changed)
         self.skill[changed] = skill[changed]
         self.met[changed] = False
-        self.start_dist[changed] = root_obj[changed]
-        met = _goal_met(state, self.start_dist)
-        self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1)
+        self.start_dist[changed] = _transit_distance(state)[changed]
+        self._credit(state)
 
     def episode_end(self, dones: torch.Tensor, time_outs: torch.Tensor, terminal_state: dict | None = None) -> None:
         """Close the segments of envs that ended this step; a non-time-out end is a fall."""

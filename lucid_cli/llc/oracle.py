@@ -28,11 +28,11 @@ from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
 
 @dataclass(frozen=True)
 class OracleThresholds:
-    near: float = 0.6  # m, root-object xy distance for "near" (TokenHSI/HumanVLA 0.5-0.7)
+    near: float = 0.5  # m, root-object xy distance for "near" (TokenHSI/HumanVLA 0.5-0.7)
     lift: float = 0.1  # m, object centre height above its rest height for "lifted" (0.1-0.2)
     hold: float = 0.5  # m, mean-hand to object-centre distance for "held" (box half-size + reach)
     target_xy: float = 0.3  # m, object-goal xy distance for "at target" (HumanVLA)
-    transit_clear: float = 1.0  # m, after placing: transit until the root is this far from the object
+    transit_clear: float = 1.6  # m, after placing: transit until the root is this far (a 1 m retreat)
 
     @classmethod
     def from_config(cls, cfg: dict | None) -> "OracleThresholds":

@@ -1,0 +1,48 @@
+"""Per-skill success and fall rate from the oracle's segments."""
+
+import torch
+
+from lucid_cli.llc.metrics import SkillTracker
+
+
+def _s(root_x, obj=(3.0, 0.0, 0.2), placed=False, goal=(6.0, 0.0, 0.2)):
+    return {
+        "root_pos": torch.tensor([[root_x, 0.0, 0.9]]), "hands_pos": torch.tensor([[root_x, 0.0, 0.9]]),
+        "object_pos": torch.tensor([obj]), "object_rest_z": torch.tensor([0.2]),
+        "goal_pos": torch.tensor([goal]), "placed": torch.tensor([placed]),
+    }
+
+
+def test_walk_that_reaches_the_object_counts_as_locomotion_success():
+    t = SkillTracker(1)
+    for x in (0.0, 1.0, 2.0, 2.6):  # 2.6 is within 0.5 m: the step that ends locomotion
+        t.observe(_s(x))
+    t.episode_end(torch.tensor([1]), torch.tensor([True]))
+    out = t.summary()
+    assert out["skill_segments"]["locomotion"] == 1 and out["skill_success"]["locomotion"] == 1.0
+    assert out["skill_segments"]["fetch"] == 1 and out["skill_success"]["fetch"] == 0.0  # never lifted
+    assert out["fall_rate"] == 0.0
+
+
+def test_fall_before_arrival_is_a_failed_segment_and_a_fall():
+    t = SkillTracker(1)
+    for x in (0.0, 0.5, 1.0):
+        t.observe(_s(x))
+    t.episode_end(torch.tensor([1]), torch.tensor([False]))
+    out = t.summary()
+    assert out["skill_success"]["locomotion"] == 0.0 and out["fall_rate"] == 1.0
+    assert out["skill_success"]["transport"] is None  # never reached: no segment, no number
+
+
+def test_transit_needs_a_one_metre_retreat():
+    t = SkillTracker(1)
+    placed = dict(obj=(6.0, 0.0, 0.2), placed=True)
+    for x in (5.6, 5.2, 4.9):  # 0.4 -> 1.1 m from the placed box: a 0.7 m retreat
+        t.observe(_s(x, **placed))
+    t.episode_end(torch.tensor([1]), torch.tensor([True]))
+    assert t.summary()["skill_success"]["transit"] == 0.0
+    t.clear_counts()
+    for x in (5.6, 5.0, 4.5, 4.3):  # reaches 1.7 m: 1.3 m gained
+        t.observe(_s(x, **placed))
+    t.episode_end(torch.tensor([1]), torch.tensor([True]))
+    assert t.summary()["skill_success"]["transit"] == 1.0
