@@ -77,6 +77,12 @@ def test_procedural_clips_are_physically_plausible(lib):
 
     q = clip_quality(broken.finalize())
     assert q["penetration_max"] > 0.04 and q["limit_violations"] > 0
+    carry = next(c for c in lib.clips if c.skill == "transport")
+    into_chest = type(carry)(name="into_chest", skill="transport", fps=30.0, qpos=carry.qpos.copy(),
+                             box_pos=carry.box_pos.copy(), box_quat=carry.box_quat, box_size=carry.box_size, held=carry.held)
+    into_chest.box_pos[:, :2] = carry.qpos[:, :2]
+    q = clip_quality(into_chest.finalize())
+    assert q["body_box_penetration_max"] > 0.1 and q["hand_gap_max"] > BOUNDS["hand_gap_max"]
 
 
 def test_box_moves_only_while_held_and_lands_where_placed(lib):
@@ -172,7 +178,7 @@ def test_motion_stage_writes_the_library(tmp_path):
     metrics = stage.run(ctx)
     assert metrics["clips"] == 5 and metrics["procedural_within_bounds"] is True
     assert set(metrics["skills"]) == set(SKILLS)
-    assert {"foot_skate_max", "penetration_max", "limit_violations", "hand_gap_max"} <= set(metrics["procedural_worst"])
+    assert set(BOUNDS) <= set(metrics["procedural_worst"])
     for f in ("motion_library.npz", "motion_index.json", "motion.rrd"):
         assert (tmp_path / f).stat().st_size > 0
     lib = MotionLibrary.load(tmp_path)

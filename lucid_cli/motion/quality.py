@@ -7,19 +7,25 @@
 - joint limits: hinge samples outside the MJCF ranges, and the worst excess.
 - hand-to-box gap: while the clip says the box is held, |distance from each hand sphere's
   surface to the box surface|.
+- body-box penetration: the deepest overlap of any other humanoid geom with the box or the
+  support surface (MuJoCo's collision detection on the MJCF plus the two boxes).
 """
 
 from __future__ import annotations
+
+import functools
 
 import mujoco
 import numpy as np
 
 from lucid_cli.motion.clip import Clip
 from lucid_cli.motion.skeleton import humanoid_model, quat_to_mat
+from lucid_cli.sim import humanoid as H
 
 CONTACT_HEIGHT = 0.01  # m; a foot corner this close to the floor is in contact
 # Bounds the procedural clips are held to (issue 4): tests assert them, the stage reports them.
-BOUNDS = {"foot_skate_max": 0.05, "penetration_max": 0.01, "limit_violations": 0, "hand_gap_max": 0.01}
+BOUNDS = {"foot_skate_max": 0.05, "penetration_max": 0.01, "limit_violations": 0, "hand_gap_max": 0.01,
+          "body_box_penetration_max": 0.01}
 
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
 
@@ -37,6 +43,44 @@ def lowest_points(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
     out[cap] = z[cap] - np.abs(Rz[cap, 2]) * size[cap, 1] - size[cap, 0]
     out[box] = z[box] - np.sum(np.abs(Rz[box]) * size[box], axis=1)
     return out
+
+
+@functools.cache
+def _contact_model():
+    """The humanoid plus a mocap box and a mocap support surface, for body-box penetration."""
+    spec = H.humanoid_spec()
+    for name in ("ref_box", "ref_surface"):
+        body = spec.worldbody.add_body(name=name, mocap=True, pos=[0, 0, -50])
+        body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.1], contype=1, conaffinity=1)
+    m = spec.compile()
+    return m, mujoco.MjData(m)
+
+
+def _body_box_penetration(clip: Clip) -> float:
+    """Deepest overlap (m) of any non-hand humanoid geom with the box or the support surface."""
+    m, d = _contact_model()
+    box, surf = m.geom("ref_box").id, m.geom("ref_surface").id
+    hands = {m.geom("right_hand").id, m.geom("left_hand").id}
+    m.geom_size[box] = 0.5 * clip.box_size
+    m.geom_rbound[box] = float(np.linalg.norm(0.5 * clip.box_size))
+    if clip.surface:
+        s = clip.surface
+        half = np.array([0.5 * s["size"][0], 0.5 * s["size"][1], 0.5 * s["height"]])
+        m.geom_size[surf], m.geom_rbound[surf] = half, float(np.linalg.norm(half))
+    worst = 0.0
+    for t in range(clip.num_frames):
+        d.qpos[:35] = clip.qpos[t]
+        d.mocap_pos[0], d.mocap_quat[0] = clip.box_pos[t], clip.box_quat[t]
+        if clip.surface:
+            d.mocap_pos[1] = [clip.surface["center"][0], clip.surface["center"][1], 0.5 * clip.surface["height"]]
+        else:
+            d.mocap_pos[1] = [0, 0, -50]
+        mujoco.mj_fwdPosition(m, d)
+        for c in d.contact[:d.ncon]:
+            pair = {int(c.geom1), int(c.geom2)}
+            if pair & {box, surf} and not pair & hands and len(pair - {box, surf}) == 1:
+                worst = max(worst, float(-c.dist))
+    return worst
 
 
 def clip_quality(clip: Clip) -> dict:
@@ -96,6 +140,7 @@ def clip_quality(clip: Clip) -> dict:
         out["hand_gap_mean"] = float(np.mean(gaps)) if gaps else 0.0
         out["hand_gap_max"] = float(np.max(gaps)) if gaps else 0.0
         out["box_travel"] = float(np.linalg.norm(clip.box_pos[-1] - clip.box_pos[0]))
+        out["body_box_penetration_max"] = _body_box_penetration(clip)
     return out
 
 
@@ -122,7 +167,7 @@ def library_metrics(lib, skipped: list[dict], history: int) -> dict:
         "skipped": skipped,
     }
     if proc:
-        worst = {k: max(q.get(k, 0.0) for q in proc) for k in ("foot_skate_max", "penetration_max", "limit_violations", "hand_gap_max")}
+        worst = {k: max(q.get(k, 0.0) for q in proc) for k in BOUNDS}
         out["procedural_worst"] = worst
         out["procedural_within_bounds"] = not any(within_bounds(q) for q in proc)
     out["per_clip"] = per_clip
