@@ -3,7 +3,7 @@
 Used to test that world-model + imagination training (and the MF baseline) really learn,
 independently of the humanoid, and to benchmark the HLC learner without a simulator.
 
-Two objects are moved in order. s^c = (root-object distance, object-goal distance, lift height),
+Two objects are moved in order, each starting 1 or 2 m from the humanoid and from its goal. s^c = (root-object distance, object-goal distance, lift height),
 metres; s^f = (held, placed_0, placed_1). Skills act like their humanoid counterparts:
 
     locomotion  not held: root-object distance -1 m (floored at 0); held: drops the object
@@ -52,8 +52,9 @@ class ChainMacroEnv:
 
     def _new_object(self, n: int) -> torch.Tensor:
         d = torch.empty(n, 2)
-        d[:, 0] = 0.5 + torch.rand(n, generator=self.g)
-        d[:, 1] = 0.5 + torch.rand(n, generator=self.g)
+        # distances of 1 or 2 m: every reachable value sits on a 0.5 m grid, clear of the 0.3 m thresholds
+        d[:, 0] = 1.0 + torch.randint(0, 2, (n,), generator=self.g)
+        d[:, 1] = 1.0 + torch.randint(0, 2, (n,), generator=self.g)
         return d
 
     def _reset_ids(self, ids: torch.Tensor) -> None:

@@ -1,0 +1,135 @@
+"""HLC learner pieces: returns, discounting, return scale, two-hot, actor loss, BC, schedule."""
+
+import math
+
+import pytest
+import torch
+
+from lucid_cli.hlc.actor_critic import Actor, Critic, actor_loss, bc_loss, critic_loss, make_slow
+from lucid_cli.hlc.distribution import ActionDist, HLAction
+from lucid_cli.hlc.returns import ReturnScale, TwoHot, discount_weights, lambda_returns, symexp, symlog
+from lucid_cli.hlc.train import beta_bc
+
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Small nets on a shared 2-core box: intra-op threads only add contention."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+def test_lambda_returns_match_a_hand_computed_example():
+    reward = torch.tensor([[1.0], [2.0]])
+    cont = torch.tensor([[1.0], [0.5]])
+    value = torch.tensor([[0.0], [1.0], [3.0]])
+    ret = lambda_returns(reward, cont, value, gamma=0.9, lam=0.5)
+    # V_1 = 2 + 0.9*0.5*(0.5*3 + 0.5*3) = 3.35;  V_0 = 1 + 0.9*1*(0.5*1 + 0.5*3.35) = 2.9575
+    assert ret[:, 0].tolist() == pytest.approx([2.9575, 3.35])
+
+
+def test_lambda_one_is_the_discounted_sum_and_lambda_zero_is_td0():
+    reward = torch.tensor([[1.0], [1.0], [1.0]])
+    cont = torch.ones(3, 1)
+    value = torch.tensor([[5.0], [6.0], [7.0], [10.0]])
+    mc = lambda_returns(reward, cont, value, gamma=0.5, lam=1.0)
+    assert float(mc[0]) == pytest.approx(1 + 0.5 + 0.25 + 0.125 * 10)
+    td = lambda_returns(reward, cont, value, gamma=0.5, lam=0.0)
+    assert td[:, 0].tolist() == pytest.approx([1 + 0.5 * 6, 1 + 0.5 * 7, 1 + 0.5 * 10])
+
+
+def test_discount_weights_are_cumulative_continuation_products():
+    cont = torch.tensor([[1.0], [0.5], [0.2]])
+    w = discount_weights(cont, gamma=0.9)
+    assert w[:, 0].tolist() == pytest.approx([1.0, 0.9, 0.9 * 0.9 * 0.5])
+
+
+def test_return_scale_tracks_the_p5_p95_spread_by_ema_from_zero():
+    s = ReturnScale(decay=0.99)
+    x = torch.linspace(0, 100, 101)  # P5 = 5, P95 = 95
+    s.update(x)
+    assert s.scale == 1.0  # the EMA spread is 0.9 after one update: S = max(1, ...)
+    for n in range(2, 4):
+        s.update(x)
+        assert s.p_high == pytest.approx(95 * (1 - 0.99**n), rel=1e-5)
+        assert s.p_low == pytest.approx(5 * (1 - 0.99**n), rel=1e-5)
+    for _ in range(997):
+        s.update(x)
+    assert s.scale == pytest.approx(90 * (1 - 0.99**1000), rel=1e-4)
+
+
+def test_twohot_round_trips_values_across_magnitudes():
+    th = TwoHot(255, -20, 20)
+    x = torch.tensor([-3e4, -123.4, -1.0, -0.01, 0.0, 0.3, 2.0, 57.0, 8e5])
+    code = th.encode(x)
+    assert code.shape == (9, 255)
+    assert torch.allclose(code.sum(-1), torch.ones(9))
+    assert int((code > 0).sum(-1).max()) <= 2
+    back = th.decode(code, probs=True)
+    assert torch.allclose(back, x, rtol=1e-4, atol=1e-5)
+    assert torch.allclose(symexp(symlog(x)), x, rtol=1e-5)
+
+
+def test_critic_starts_at_zero_and_fits_a_target():
+    c = Critic(3, 2, [32], bins=255)
+    s_c, s_f = torch.randn(64, 3), torch.zeros(64, 2)
+    assert c.value(s_c, s_f).abs().max() < 1e-5  # zero-initialized output layer: uniform bins, mean 0
+    slow = make_slow(c)
+    opt = torch.optim.Adam(c.parameters(), lr=1e-2)
+    target = torch.full((64,), 7.0)
+    for _ in range(200):
+        loss, _ = critic_loss(c, slow, s_c, s_f, target, torch.ones(64), slow_weight=0.0)
+        opt.zero_grad(); loss.backward(); opt.step()
+    assert float(c.value(s_c, s_f).detach().mean()) == pytest.approx(7.0, rel=0.05)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_actor_loss_moves_the_log_prob_with_the_advantage_sign(sign):
+    torch.manual_seed(0)
+    actor = Actor(3, 2, 5, 0.5, [32])
+    s_c, s_f = torch.randn(16, 3), torch.zeros(16, 2)
+    a = actor(s_c, s_f).sample()
+    before = actor(s_c, s_f).log_prob_parts(a)
+    opt = torch.optim.SGD(actor.parameters(), lr=0.05)
+    for _ in range(5):
+        loss, _ = actor_loss(actor(s_c, s_f), a, torch.full((16,), sign), torch.ones(16), entropy_coef=0.0)
+        opt.zero_grad(); loss.backward(); opt.step()
+    after = actor(s_c, s_f).log_prob_parts(a)
+    for part in ("skill", "offset", "gate"):  # REINFORCE moves every component
+        assert sign * float((after[part] - before[part]).mean()) > 0, part
+
+
+def test_tanh_offset_stays_in_bounds_and_log_prob_is_a_density():
+    torch.manual_seed(0)
+    d = ActionDist(torch.zeros(1, 5), torch.zeros(1, 2), torch.zeros(1, 2), torch.zeros(1), offset_max=0.5)
+    a = d.sample()
+    assert a.offset.abs().max() <= 0.5
+    # integrate p(offset_x) over (-0.5, 0.5) numerically for a 1-D slice of the 2-D Gaussian
+    xs = torch.linspace(-0.4999, 0.4999, 20001)
+    u = torch.atanh(xs / 0.5)
+    act = HLAction(torch.zeros(len(xs), dtype=torch.long), torch.stack([u, torch.zeros_like(u)], -1), torch.stack([xs, torch.zeros_like(xs)], -1), torch.zeros(len(xs)))
+    dd = ActionDist(torch.zeros(len(xs), 5), torch.zeros(len(xs), 2), torch.zeros(len(xs), 2), torch.zeros(len(xs)), 0.5)
+    lp = dd.log_prob_parts(act)["offset"]
+    # p(x, y=0) = p_x(x) p_y(0); divide out p_y(0) and integrate over x
+    py0 = dd.offset.log_prob(torch.zeros(1, 2))[0, 1] - math.log(0.5)
+    mass = torch.trapezoid((lp - py0).exp(), xs)
+    assert float(mass) == pytest.approx(1.0, abs=2e-3)
+
+
+def test_bc_loss_alone_makes_the_skill_head_copy_the_oracle():
+    torch.manual_seed(0)
+    actor = Actor(3, 2, 5, 0.5, [32])
+    s_c, s_f = torch.randn(256, 3), torch.zeros(256, 2)
+    oracle = (s_c[:, 0] > 0).long() * 2 + (s_c[:, 1] > 0).long()  # a geometric rule over 4 skills
+    opt = torch.optim.Adam(actor.parameters(), lr=3e-3)
+    for _ in range(300):
+        loss = bc_loss(actor(s_c, s_f), oracle)
+        opt.zero_grad(); loss.backward(); opt.step()
+    agree = (actor(s_c, s_f).skill.probs.argmax(-1) == oracle).float().mean()
+    assert float(agree) > 0.95
+
+
+def test_beta_bc_anneals_linearly_to_zero():
+    assert [beta_bc(k, 1.0, 4) for k in range(6)] == [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
+    assert beta_bc(0, 1.0, 0) == 0.0

@@ -1,0 +1,161 @@
+"""World model (Eq. 4-5), its replay buffer and MCAP log, and the held-out evaluation."""
+
+import numpy as np
+import pytest
+import torch
+
+from lucid_cli.macro import Collector, MacroReward, random_policy
+from lucid_cli.macro.synthetic import ChainMacroEnv
+from lucid_cli.wm import FIELDS, MacroBuffer, RunningNorm, WMTrainer, WorldModel, evaluate_wm, fit, read_mcap_counts, wm_loss, write_mcap
+
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Small nets on a shared 2-core box: intra-op threads only add contention."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+def _pin(wm: WorldModel, delta_bias, flag_bias, cont_bias):
+    """Zero every weight of the heads so their outputs are their biases; unit statistics."""
+    with torch.no_grad():
+        for head, b in ((wm.f_head, delta_bias), (wm.g_head, flag_bias)):
+            head.weight.zero_(); head.bias.copy_(torch.tensor(b))
+        last = wm.h_net[-1]
+        last.weight.zero_(); last.bias.fill_(cont_bias)
+        for norm in (wm.in_norm, wm.delta_norm):
+            norm.mean.zero_(); norm.var.fill_(1.0 - norm.eps)  # std exactly 1
+
+
+def test_wm_loss_on_a_known_transition_matches_eq5():
+    wm = WorldModel(d_c=2, d_f=1, n_skills=3, offset_max=0.5, hidden=[8])
+    _pin(wm, [0.5, -1.0], [0.0], 2.0)
+    batch = {
+        "s_c": torch.tensor([[1.0, 2.0]]), "s_f": torch.tensor([[0.0]]),
+        "skill": torch.tensor([1]), "offset": torch.tensor([[0.1, -0.2]]), "gate": torch.tensor([1.0]),
+        "s_c_next": torch.tensor([[2.0, 2.0]]), "s_f_next": torch.tensor([[1.0]]), "cont": torch.tensor([1.0]),
+    }
+    loss, terms = wm_loss(wm, batch, lambda_flags=2.0, lambda_cont=3.0)
+    mse = ((0.5 - 1.0) ** 2 + (-1.0 - 0.0) ** 2) / 2  # residual target (1, 0), prediction (0.5, -1)
+    flag = np.log(2.0)  # sigmoid(0) = 0.5 against 1
+    cont = -np.log(1 / (1 + np.exp(-2.0)))
+    assert terms["wm/mse"] == pytest.approx(mse, rel=1e-5)
+    assert float(loss.detach()) == pytest.approx(mse + 2.0 * flag + 3.0 * cont, rel=1e-5)
+    pred = wm.predict(batch["s_c"], batch["s_f"], batch["skill"], batch["offset"], batch["gate"])
+    assert pred["s_c"][0].tolist() == pytest.approx([1.5, 1.0], rel=1e-5)  # s + f: residual form
+    assert float(pred["cont"].detach()) == pytest.approx(1 / (1 + np.exp(-2.0)), rel=1e-5)
+
+
+def test_continuation_head_reads_the_state_only():
+    wm = WorldModel(2, 1, 3, 0.5, [8])
+    s_c, s_f = torch.randn(4, 2), torch.zeros(4, 1)
+    a = [wm.predict(s_c, s_f, torch.full((4,), k), torch.zeros(4, 2), torch.ones(4))["cont"] for k in range(3)]
+    assert torch.equal(a[0], a[1]) and torch.equal(a[1], a[2])
+
+
+def test_running_norm_matches_the_statistics_of_all_batches_seen():
+    n = RunningNorm(3)
+    xs = [torch.randn(50, 3) * 4 + 2, torch.randn(7, 3), torch.randn(100, 3) * 0.1 - 5]
+    for x in xs:
+        n.update(x)
+    allx = torch.cat(xs)
+    assert torch.allclose(n.mean, allx.mean(0), atol=1e-4)
+    assert torch.allclose(n.var, allx.var(0, unbiased=False), rtol=1e-4)
+
+
+def _rows(n, d_c=2, d_f=1, episode=None):
+    g = np.random.default_rng(n)
+    return {
+        "s_c": g.normal(size=(n, d_c)), "s_f": g.integers(0, 2, (n, d_f)), "skill": g.integers(0, 5, n),
+        "offset": g.uniform(-0.5, 0.5, (n, 2)), "gate": g.integers(0, 2, n), "s_c_next": g.normal(size=(n, d_c)),
+        "s_f_next": g.integers(0, 2, (n, d_f)), "cont": np.ones(n), "done": np.zeros(n), "oracle": g.integers(0, 5, n),
+        "episode": np.arange(n) // 4 if episode is None else episode, "step": np.arange(n) % 4,
+    }
+
+
+def test_buffer_round_trips_through_npz_and_refreshes_fifo(tmp_path):
+    buf = MacroBuffer(2, 1, capacity=10)
+    buf.add(_rows(8))
+    buf.add(_rows(6))
+    assert len(buf) == 10
+    assert np.allclose(buf.data["s_c"][-6:], _rows(6)["s_c"])  # newest kept
+    buf.save(tmp_path / "b.npz")
+    back = MacroBuffer.load(tmp_path / "b.npz")
+    for k in FIELDS:
+        assert np.array_equal(back.data[k], buf.data[k]), k
+    with pytest.raises(Exception, match="prefill"):
+        MacroBuffer.load(tmp_path / "missing.npz")
+
+
+def test_holdout_split_keeps_whole_episodes_and_sequences_are_consecutive():
+    buf = MacroBuffer(2, 1)
+    buf.add(_rows(40))  # 10 episodes of 4 steps
+    train, held = buf.split_by_episode(0.2, seed=0)
+    assert len(train) + len(held) == 40 and len(held) == 8
+    assert not set(train.data["episode"]) & set(held.data["episode"])
+    seq = buf.sequences(3)
+    assert seq.shape == (20, 3)  # 2 windows of 3 in each 4-step episode
+    for row in seq:
+        assert len(set(buf.data["episode"][row])) == 1
+        assert np.array_equal(np.diff(buf.data["step"][row]), [1, 1])
+
+
+def test_mcap_log_reads_back_with_one_channel_per_field(tmp_path):
+    from mcap.reader import make_reader
+
+    buf = MacroBuffer(2, 1)
+    buf.add(_rows(12))
+    counts = write_mcap(buf, tmp_path / "t.mcap", macro_dt=2 / 3, names={"s_c": ["a", "b"]})
+    back = read_mcap_counts(tmp_path / "t.mcap")
+    assert back == counts == {f"/macro/{k}": 12 for k in FIELDS}
+    with open(tmp_path / "t.mcap", "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert {s.encoding for s in summary.schemas.values()} == {"jsonschema"}
+    assert {c.message_encoding for c in summary.channels.values()} == {"json"}
+
+
+def _synthetic_buffer(steps=20, envs=32, seed=0):
+    env = ChainMacroEnv(envs, seed=seed)
+    col = Collector(env, MacroReward(env.layout, "dense"))
+    rows, _ = col.collect(random_policy(5, 0.5, 0.3, torch.Generator().manual_seed(seed)), steps)
+    buf = MacroBuffer(3, 3)
+    buf.add(rows)
+    return buf
+
+
+def test_trained_wm_beats_persistence_on_held_out_synthetic_transitions(tmp_path):
+    torch.manual_seed(0)
+    train, held = _synthetic_buffer().split_by_episode(0.2, seed=0)
+    wm = WorldModel(3, 3, 5, 0.5, [64, 64])
+    fit(WMTrainer(wm, lr=1e-3), train, 250, 128, np.random.default_rng(0))
+    ev = evaluate_wm(wm, held, horizon=12)
+    one = ev["one_step"]
+    assert one["rmse"] < 0.5 * one["persistence_rmse"]
+    assert one["flag_accuracy"] > one["persistence_flag_accuracy"]
+    assert one["cont_auc"] is None  # the chain never fails: one class, AUC undefined
+    assert len(one["rmse_per_dim"]) == 3
+    ol = ev["open_loop"]
+    assert ol["horizon"][0] == 1 and len(ol["rmse"]) >= 6
+    assert ol["rmse"][0] == pytest.approx(one["rmse"], rel=1e-4)  # horizon 1 is the one-step error
+    assert all(m < p for m, p in zip(ol["rmse"], ol["persistence_rmse"]))
+    wm.save(tmp_path / "wm.pt")
+    back = WorldModel.load(tmp_path / "wm.pt")
+    b = held.tensors()
+    assert torch.equal(back.predict(b["s_c"], b["s_f"], b["skill"], b["offset"], b["gate"])["s_c"],
+                       wm.predict(b["s_c"], b["s_f"], b["skill"], b["offset"], b["gate"])["s_c"])
+
+
+def test_continuation_auc_separates_failing_states():
+    from lucid_cli.wm.eval import one_step_metrics
+
+    torch.manual_seed(0)
+    buf = MacroBuffer(2, 1)
+    rows = _rows(400)
+    rows["cont"] = (rows["s_c"][:, 0] < 1.0).astype(float)  # states with x >= 1 fail
+    buf.add(rows)
+    train, held = buf.split_by_episode(0.25, seed=0)
+    wm = WorldModel(2, 1, 5, 0.5, [32])
+    fit(WMTrainer(wm, lr=3e-3), train, 120, 64, np.random.default_rng(0))
+    assert one_step_metrics(wm, held)["cont_auc"] > 0.9
