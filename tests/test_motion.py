@@ -165,14 +165,25 @@ def test_relocated_states_keep_their_features(lib):
     np.testing.assert_allclose(rel0, rel1, atol=1e-9)
 
 
-def test_motion_stage_writes_the_library(tmp_path):
+def test_motion_stage_writes_the_library(lib, tmp_path, monkeypatch):
+    """The stage body on the smoke config (the library build itself is the fixture's, reused)."""
     import stages.motion as stage
     from contextlib import contextmanager
+
+    import lucid_cli.motion.build as build
 
     @contextmanager
     def progress(total, desc):
         yield lambda n=1, info="": None
 
+    real = build.build_library
+
+    def reuse(cfg, control_dt, progress=None):
+        if abs(control_dt * cfg["fps"] - 1.0) > 1e-9:
+            return real(cfg, control_dt)  # refuses: the rates differ
+        return lib, []
+
+    monkeypatch.setattr(build, "build_library", reuse)
     cfg = {"motion": smoke_motion_cfg(), "sim": {"timestep": 1 / 120, "substeps": 4, "amp_history": 10}}
     ctx = SimpleNamespace(cfg=cfg, out=tmp_path, progress=progress)
     metrics = stage.run(ctx)
