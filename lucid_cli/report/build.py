@@ -138,7 +138,7 @@ def _hlc_label(results: dict) -> str:
 def table1(c: _Collector) -> Table:
     splits, metrics = ["id", "ood"], ["SR1", "SR2", "APE", "Time"]
     t = Table("table1", "Table 1", "Comparison on the ID and OOD splits (mean ± sample std over evaluation seeds). "
-              "Paper baselines and our FSM adapter reset the humanoid at each handoff, so their Time is not comparable.",
+              "The paper's baselines reset the humanoid at each handoff (as do our rows marked 'handoff reset'), so their Time is not comparable.",
               splits, metrics)
     for name, values in paper.TABLE1.items():
         t.rows.append(Row(name, PAPER, _paper_cells(values, splits, metrics)))
@@ -341,6 +341,15 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     md = [f"# LUCID on MuJoCo: report (profile `{c.profile}`)", "",
           "Every measured number below comes from the artifacts named in the provenance section; "
           "rows marked \"reported in the paper\" are the LUCID paper's values.", ""]
+    proto = c.json("evaluate", "results.json", "Table 1, Fig. 4", record=False)
+    if proto:
+        splits = {s: b for m in proto.get("methods", {}).values() for s, b in m.items() if isinstance(b, dict)}
+        sizes = ", ".join(f"{s} {b.get('n_tasks')} tasks x {b.get('n_objects')} objects" for s, b in sorted(splits.items()))
+        md += [f"Protocol of the measured rows: success within {proto.get('threshold_m')} m, evaluation seeds "
+               f"{proto.get('seeds')}, horizon {proto.get('seconds_per_object')} s per object; {sizes}. "
+               f"HLC: `{proto.get('hlc_algo')}`, reward `{proto.get('macro_reward')}`, latent `{proto.get('latent_kind')}`.", ""]
+        if proto.get("skipped"):
+            md += ["Not evaluated in this run: " + "; ".join(proto["skipped"]) + ".", ""]
     for t in tables:
         md += [to_markdown(t), ""]
     if probe_lines:
