@@ -219,3 +219,28 @@ def test_skip_bad_keeps_going_and_lists_the_skipped(tmp_path):
     cfg["skip_bad"] = False
     with pytest.raises(ClipError, match="not found"):
         build_library(cfg, control_dt=1 / 30)
+
+
+def test_amass_joint_positions_are_retargeted_by_ik(tmp_path):
+    """SMPL joint positions taken from one of our own clips come back as the same hands and
+    feet: the position retargeter (shared with BVH) is exact on a skeleton like ours."""
+    src = locomotion_clip(30.0, 1.0, 0, "src")
+    q = src.qpos[::3]
+    xpos, xquat = K.forward_kinematics(q)
+    B = {n: xpos[:, i] for i, n in enumerate(H.BODY_NAMES)}
+    foot_x = {s: K.quat_rotate(xquat[:, H.BODY_NAMES.index(f"{s}_foot")], np.array([0.13, 0, 0])) for s in ("right", "left")}
+    J = np.zeros((len(q), 22, 3))
+    spots = {"pelvis": B["pelvis"], "spine3": B["torso"], "neck": B["head"], "head": B["head"] + [0, 0, 0.1]}
+    for s in ("right", "left"):
+        spots.update({f"{s}_hip": B[f"{s}_thigh"], f"{s}_knee": B[f"{s}_shin"], f"{s}_ankle": B[f"{s}_foot"],
+                      f"{s}_foot": B[f"{s}_foot"] + foot_x[s], f"{s}_shoulder": B[f"{s}_upper_arm"],
+                      f"{s}_elbow": B[f"{s}_lower_arm"], f"{s}_wrist": B[f"{s}_hand"]})
+    from lucid_cli.motion.loaders import SMPL_JOINTS
+
+    for n, p in spots.items():
+        J[:, SMPL_JOINTS.index(n)] = p
+    path = _smpl_file(tmp_path / "joints.npz", np.zeros((len(q), 66)), B["pelvis"], fps=10.0, joints=J)
+    c = load_clip(path, "locomotion", 10.0)
+    back, _ = K.forward_kinematics(c.qpos)
+    keys = list(H.KEY_BODY_IDX) + [0]
+    np.testing.assert_allclose(back[:, keys], xpos[:, keys], atol=2e-3)
