@@ -35,7 +35,7 @@ import torch
 
 from lucid_cli.errors import LucidError
 from lucid_cli.evaluation.fsm import SkillFSM
-from lucid_cli.evaluation.metrics import EpisodeRecord, mean_std, per_seed, summarize
+from lucid_cli.evaluation.metrics import EpisodeRecord, ape, completion_time, mean_std, per_seed, success_rate, summarize
 from lucid_cli.hlc.distribution import HLAction, offset_to_u
 from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
 
@@ -212,8 +212,6 @@ def split_summary(episodes: list[dict], threshold: float) -> dict:
     recs = records_of(episodes, threshold)
     n_obj = max(r.n_objects for r in recs)
     summ = summarize(recs, max_k=n_obj)
-    from lucid_cli.evaluation.metrics import ape, completion_time, success_rate
-
     out = {"n_tasks": len({r.task_id for r in recs}), "n_objects": n_obj, "episodes": len(recs)}
     for k in range(1, 6):
         if k > n_obj:
