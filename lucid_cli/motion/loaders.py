@@ -28,6 +28,7 @@ import numpy as np
 
 from lucid_cli.motion.clip import Clip, ClipError, resample_qpos
 from lucid_cli.motion.skeleton import Skeleton, euler_xyz, mat_to_quat, quat_to_mat, rot_x, rot_y, skeleton
+from lucid_cli.sim import humanoid as H
 
 Y_UP_TO_Z_UP = rot_x(np.pi / 2)  # (x, y, z) Y-up -> (x, -z, y) Z-up
 
@@ -140,8 +141,6 @@ def load_deepmimic(path: Path, skill: str = "locomotion", fps: float = 30.0) -> 
 
 
 def _hinges(joint: str, sk: Skeleton) -> slice:
-    from lucid_cli.sim import humanoid as H
-
     i = H.JOINT_NAMES.index(joint)
     start, count = H.JOINT_SLICES[i]
     return slice(start, start + count)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lucid_cli.motion.clip import Clip
-from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, rot_xyz, rot_y, rot_z, skeleton
+from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, quat_to_mat, rot_xyz, rot_y, rot_z, skeleton
 
 STAND_Z = 0.86  # m; standing pelvis height with softly bent knees
 # Footprints sit right under the hips: with the legs in the pelvis's sagittal plane a deep
@@ -80,7 +80,8 @@ class Channels:
 class Script:
     """Builds one clip phase by phase; every phase starts where the previous one ended."""
 
-    def __init__(self, fps: float, xy=(0.0, 0.0), heading=0.0, box=None, held=False, sk: Skeleton | None = None):
+    def __init__(self, fps: float, xy=(0.0, 0.0), heading=0.0, box=None, box_size=None, held=False,
+                 sk: Skeleton | None = None):
         self.sk = sk or skeleton()
         self.fps = float(fps)
         self.ch = Channels()
@@ -88,6 +89,7 @@ class Script:
         self.psi = float(heading)
         self.feet = np.stack([self._footprint(self.xy, self.psi, s) for s in (0, 1)])
         self.box = None if box is None else np.asarray(box, dtype=np.float64)
+        self.box_size = None if box_size is None else np.asarray(box_size, dtype=np.float64)
         self.held = held
         # posture in the stance frame: pelvis x, z, pelvis pitch, trunk pitch
         self.posture = np.array([0.0, STAND_Z, 0.0, 0.0])
@@ -121,7 +123,7 @@ class Script:
         """Hand targets (right, left) on the box's side faces: near the face centres, a quarter of
         the depth toward the body, slightly above the middle. `inset` < 0 waits outside."""
         size = self.box_size
-        R = _quat_mat(box7[3:])
+        R = quat_to_mat(box7[3:])
         out = []
         for sign in (-1.0, 1.0):
             local = np.array([-0.25 * size[0], sign * (0.5 * size[1] + self.sk.hand_radius - inset), 0.15 * size[2]])
@@ -290,12 +292,8 @@ class Script:
                        hands, self.hand_w, box, self.held)
         self.xy = path_xy[-1].copy()
         self.feet = feet[-1].copy()
+        # the gait's height is back at STAND_Z once the feet rest (activity -> 0)
         self.posture = np.array([0.0, STAND_Z, 0.0, self.posture[3]])
-        # the gait ends at the standing height: ease the last frames there
-        self._ease_last_height()
-
-    def _ease_last_height(self):
-        pass  # the gait's height already returns to STAND_Z at rest (activity -> 0)
 
     def move_posture(self, seconds: float, target, hands=None, hand_w=None, box_to=None, box_mode="static"):
         """Feet planted; blend the posture to `target` (x, z, pelvis pitch, trunk pitch), the
@@ -353,15 +351,7 @@ class Script:
     def start_carrying(self):
         """Fix the box in the torso frame at the current posture (after a lift)."""
         tp, tR = self.torso_pose(self.posture)
-        self.carry_rel = (tR.T @ (self.box[:3] - tp), tR.T @ _quat_mat(self.box[3:]))
-
-    @property
-    def box_size(self):
-        return self._box_size
-
-    @box_size.setter
-    def box_size(self, v):
-        self._box_size = np.asarray(v, dtype=np.float64)
+        self.carry_rel = (tR.T @ (self.box[:3] - tp), tR.T @ quat_to_mat(self.box[3:]))
 
     # -- frames -> clip --------------------------------------------------------------------
     def to_clip(self, name: str, skill: str) -> Clip:
@@ -376,12 +366,6 @@ class Script:
             clip.held = np.array(self.ch.held)
             clip.surface = self.surface
         return clip.finalize()
-
-
-def _quat_mat(q):
-    from lucid_cli.motion.skeleton import quat_to_mat
-
-    return quat_to_mat(q)
 
 
 # ---------------------------------------------------------------------------------------
@@ -590,8 +574,7 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
     k = turn / approach if turn else 0.0
     delta = np.array([np.sin(turn) / k, (1 - np.cos(turn)) / k]) if turn else np.array([approach, 0.0])
     start_xy = -(rot_z(start_psi)[:2, :2] @ delta)
-    sc = Script(fps, xy=start_xy, heading=start_psi, box=box)
-    sc.box_size = size3
+    sc = Script(fps, xy=start_xy, heading=start_psi, box=box, box_size=size3)
     sc.hold(0.4)
     sc.walk([(approach, turn)], speed)
     sc.hold(0.2)
@@ -610,8 +593,7 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
 def _carrying_script(fps, size, xy=(0.0, 0.0), psi=0.0) -> Script:
     sk = skeleton()
     size3 = np.full(3, size)
-    sc = Script(fps, xy=xy, heading=psi, held=True)
-    sc.box_size = size3
+    sc = Script(fps, xy=xy, heading=psi, box_size=size3, held=True)
     sc.carry_rel = carry_offset(sk, size3)
     tp, tR = sc.torso_pose(CARRY_POSTURE)
     sc.box = sc._carried_box(tp, tR)
@@ -658,8 +640,7 @@ def transit_clip(fps: float, size: float, surface: float, speed: float, turn: fl
     size3 = np.full(3, size)
     _, x_near = _placement(sk, size3, surface)
     box = _box7(np.array([x_near + 0.5 * size, 0.0, surface + 0.5 * size]), 0.0)
-    sc = Script(fps, box=box)
-    sc.box_size = size3
+    sc = Script(fps, box=box, box_size=size3)
     if surface > 0:
         sc.surface = {"height": float(surface), "center": [x_near - 0.04 + 0.5 * (size + 0.5), 0.0],
                       "size": [size + 0.5, size + 0.5]}
