@@ -272,3 +272,20 @@ def test_per_env_box_sizes_and_slot_overflow():
         LlcEnv(small_cfg(), [crowded])
     with pytest.raises(LucidError, match="t0: missing field 'move'"):
         LlcEnv(small_cfg(), [{k: v for k, v in make_task().items() if k != "move"}])
+
+
+def test_reference_state_init_with_an_object_moves_the_clip_onto_the_task_box():
+    def sampler(n, rng):
+        q = np.tile(H.default_qpos(), (n, 1))
+        q[:, :2] = [5.0, 5.0]
+        box = np.tile([5.4, 5.0, 0.9], (n, 1))                 # held in front of the chest
+        hist = np.zeros((n, 9, AMP_FEATURE_DIM), np.float32) + 0.5
+        return {"qpos": q, "qvel": np.zeros((n, 34)), "box_pos": box,
+                "box_quat": np.tile([1.0, 0, 0, 0], (n, 1)), "amp_history": hist}
+
+    env = LlcEnv(small_cfg(num_envs=2, rsi_fraction=1.0), [make_task()], rsi_sampler=sampler)
+    adr = env.layout.box_qpos_adr[0]
+    np.testing.assert_allclose(env._qpos[:, adr:adr + 3], [[1.5, 0.5, 0.9]] * 2)  # on the task's box xy
+    np.testing.assert_allclose(env._qpos[:, :2], [[1.1, 0.5]] * 2)              # same offset as the clip
+    assert np.allclose(env.amp_hist[:, 1:], 0.5) and not np.allclose(env.amp_hist[:, 0], 0.5)
+    assert env.obj_start_z[0] == pytest.approx(0.15)                             # lift from the rest height

@@ -283,6 +283,16 @@ class LlcEnv(VecEnv):
         self._T_goal = np.stack([s.box_goal_pos for s in self.slots])
         self._T_goal_mat = K.quat_to_mat(np.stack([s.box_goal_quat for s in self.slots]))
         self._T_nmove = np.array([s.n_move for s in self.slots])
+        self._T_box_size = np.stack([s.box_size for s in self.slots])
+        self._T_box_active = np.stack([s.box_active for s in self.slots])
+        self._T_box_q = np.concatenate([np.stack([s.box_init_pos for s in self.slots]),
+                                        np.stack([s.box_init_quat for s in self.slots])], axis=-1)
+        self._T_furn_size = np.stack([s.furn_size for s in self.slots])
+        self._T_furn_pos = np.stack([s.furn_pos for s in self.slots])
+        self._T_furn_quat = np.stack([s.furn_quat for s in self.slots])
+        self._T_robot = np.stack([s.robot_pos for s in self.slots])
+        self._T_yaw = K.heading(np.stack([s.robot_quat for s in self.slots]))
+        self._default_qpos = H.default_qpos()
 
     # ---------------------------------------------------------------- physics views
     def _bind(self) -> None:
@@ -426,35 +436,30 @@ class LlcEnv(VecEnv):
 
     def _observations(self, S: dict) -> TensorDict:
         n = len(S["root_pos"])
-        c, s = S["cos"], S["sin"]
-        c1, s1 = c[:, None], s[:, None]
+        c, s = S["cos"][:, None], S["sin"][:, None]
         root = S["root_pos"]
-
-        def hf(v, cc, ss):  # world -> heading frame (rotate by -yaw), v (..., 3)
-            x, y = v[..., 0], v[..., 1]
-            return np.stack([cc * x + ss * y, -ss * x + cc * y, v[..., 2]], axis=-1)
-
-        bmat = S["bmat"]
-        axes = np.stack([bmat[..., 0], bmat[..., 2]], axis=2)  # (n, 15, 2, 3): x and z axes
         i = np.arange(n)
         act = self.active
-        omat = S["obj_mat"]
+        omat, gmat = S["obj_mat"], self._goal_mat[i, act]
         half = self._box_size[i, act] * 0.5
         corners = S["obj_pos"][:, None] + np.einsum("nij,nkj->nki", omat, _CORNERS[None] * half[:, None])
-        gmat = self._goal_mat[i, act]
-        wp = self._waypoint() - root[:, :2]
-        obs = np.empty((n, CRITIC_DIM), np.float32)
-        obs[:, 0] = root[:, 2]
-        obs[:, 1:43] = hf(S["bpos"][:, 1:] - root[:, None], c1, s1).reshape(n, 42)
-        obs[:, 43:133] = hf(axes, c[:, None, None], s[:, None, None]).reshape(n, 90)
-        obs[:, 133:178] = hf(S["blin"], c1, s1).reshape(n, 45)
-        obs[:, 178:223] = hf(S["bang"], c1, s1).reshape(n, 45)
-        obj = np.concatenate([
-            (S["obj_pos"] - root)[:, None], np.stack([omat[..., 0], omat[..., 2]], 1),
+        # every world vector of obs[1:271], in layout order, turned into the heading frame at once
+        vecs = np.concatenate([
+            S["bpos"][:, 1:] - root[:, None],                          # 14 body positions
+            np.swapaxes(S["bmat"][..., ::2], -1, -2).reshape(n, 30, 3),  # 15 x 2 axes (x, z)
+            S["blin"], S["bang"],                                       # 15 + 15 velocities
+            (S["obj_pos"] - root)[:, None], np.swapaxes(omat[..., ::2], -1, -2),
             S["obj_lin"][:, None], S["obj_ang"][:, None], corners - root[:, None],
-            (self._goal_pos[i, act] - root)[:, None], np.stack([gmat[..., 0], gmat[..., 2]], 1),
-        ], axis=1)  # (n, 16, 3) world vectors
-        obs[:, 223:271] = hf(obj, c1, s1).reshape(n, 48)
+            (self._goal_pos[i, act] - root)[:, None], np.swapaxes(gmat[..., ::2], -1, -2),
+        ], axis=1)  # (n, 90, 3)
+        obs = np.empty((n, CRITIC_DIM), np.float32)
+        body = obs[:, 1:271].reshape(n, 90, 3)
+        body[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
+        body[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
+        body[..., 2] = vecs[..., 2]
+        obs[:, 0] = root[:, 2]
+        wp = self._waypoint() - root[:, :2]
+        c, s = c[:, 0], s[:, 0]
         obs[:, 271] = c * wp[:, 0] + s * wp[:, 1]
         obs[:, 272] = -s * wp[:, 0] + c * wp[:, 1]
         obs[:, 273:276] = self._box_size[i, act]
@@ -473,45 +478,40 @@ class LlcEnv(VecEnv):
         if cfg.task_mode == "random":
             self.task_index[ids] = self.rng.integers(len(self.tasks), size=k)
         tix = self.task_index[ids]
-        slots = [self.slots[t] for t in tix]
         self._gather_task(ids, tix)
         # reshape slots only where the task changed (mj_setConst costs ~0.2 ms per env)
         changed = self._geom_task[ids] != tix
         if changed.any():
             cids = ids[changed]
-            write_geometry(self.backend.model_field, L, cids, [s for s, c in zip(slots, changed) if c])
+            write_geometry(self.backend.model_field, L, cids, [self.slots[t] for t in tix[changed]])
             self.backend.set_const(cids)
             self._geom_task[cids] = tix[changed]
         self.backend.reset(ids)
 
         # humanoid: default pose at the task's start, facing its heading
-        qpos = np.tile(H.default_qpos(), (k, 1))
+        qpos = np.tile(self._default_qpos, (k, 1))
         qvel = np.zeros((k, H.NV))
-        robot = np.stack([s.robot_pos for s in slots])
-        yaw = K.heading(np.stack([s.robot_quat for s in slots]))
+        robot, yaw = self._T_robot[tix], self._T_yaw[tix]
         qpos[:, :2] = robot[:, :2]
         qpos[:, 3:7] = K.yaw_quat(yaw)
-        box_pos = np.stack([s.box_init_pos for s in slots])      # (k, M, 3)
-        box_quat = np.stack([s.box_init_quat for s in slots])
-        box_lin = np.zeros((k, L.n_boxes, 3))
-        box_ang = np.zeros((k, L.n_boxes, 3))
+        box_q = self._T_box_q[tix]                               # (k, M, 7) pos + wxyz
+        box_v = np.zeros((k, L.n_boxes, 6))                      # world lin, world ang
         history = None
         if self.rsi_sampler is not None and cfg.rsi_fraction > 0:
             use = np.flatnonzero(self.rng.random(k) < cfg.rsi_fraction)
             if len(use):
-                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_pos, box_quat,
-                                          box_lin, box_ang)
+                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v)
         self._qpos[ids, :H.NQ] = qpos
         self._qvel[ids, :H.NV] = qvel
         if L.n_boxes:
-            self._qpos[ids[:, None, None], self._box_qadr[None, :, :3]] = box_pos
-            self._qpos[ids[:, None, None], self._box_qadr[None, :, 3:7]] = box_quat
-            self._qvel[ids[:, None, None], self._box_vadr[None, :, :3]] = box_lin
-            rot_inv = np.swapaxes(K.quat_to_mat(box_quat), -1, -2)
-            self._qvel[ids[:, None, None], self._box_vadr[None, :, 3:]] = np.einsum("nkij,nkj->nki", rot_inv, box_ang)
+            if history is not None or box_v.any():  # free-joint angular qvel is body-frame
+                rot_inv = np.swapaxes(K.quat_to_mat(box_q[..., 3:]), -1, -2)
+                box_v[..., 3:] = np.einsum("nkij,nkj->nki", rot_inv, box_v[..., 3:])
+            self._qpos[ids[:, None, None], self._box_qadr[None]] = box_q
+            self._qvel[ids[:, None, None], self._box_vadr[None]] = box_v
         if L.n_furniture:
-            self._mocap_pos[ids[:, None], L.furn_mocap_ids] = np.stack([s.furn_pos for s in slots])
-            self._mocap_quat[ids[:, None], L.furn_mocap_ids] = np.stack([s.furn_quat for s in slots])
+            self._mocap_pos[ids[:, None], L.furn_mocap_ids] = self._T_furn_pos[tix]
+            self._mocap_quat[ids[:, None], L.furn_mocap_ids] = self._T_furn_quat[tix]
         self._hinge_ctrl[ids] = qpos[:, 7:]  # PD targets hold the initial pose
         self.backend.forward(ids)
 
@@ -524,7 +524,7 @@ class LlcEnv(VecEnv):
         self._prev_pos[ids] = 0.0
         self._has_prev[ids] = False
         # lift is measured from the task's resting height (an RSI box may start in the hands)
-        self.obj_start_z[ids] = [sl.box_init_pos[0, 2] if L.n_boxes else 0.0 for sl in slots]
+        self.obj_start_z[ids] = self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0
         # AMP history restarts from the initial state (or the sampler's reference history)
         fresh = self._read(ids)
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
@@ -554,11 +554,11 @@ class LlcEnv(VecEnv):
         self._goal_pos[ids] = self._T_goal[tix]
         self._goal_mat[ids] = self._T_goal_mat[tix]
         self._n_move[ids] = self._T_nmove[tix]
-        self._box_size[ids] = np.stack([self.slots[t].box_size for t in tix])
-        self._box_active[ids] = np.stack([self.slots[t].box_active for t in tix])
-        self._furn_size[ids] = np.stack([self.slots[t].furn_size for t in tix])
+        self._box_size[ids] = self._T_box_size[tix]
+        self._box_active[ids] = self._T_box_active[tix]
+        self._furn_size[ids] = self._T_furn_size[tix]
 
-    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_pos, box_quat, box_lin, box_ang):
+    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).
 
         The sampler's states are in its clip frame. With an object state, the clip is
@@ -571,7 +571,7 @@ class LlcEnv(VecEnv):
         has_box = "box_pos" in sample and self.layout.n_boxes > 0
         if has_box:
             bp = np.asarray(sample["box_pos"], float).reshape(-1, 3)
-            shift = box_pos[use, 0, :2] - bp[:, :2]
+            shift = box_q[use, 0, :2] - bp[:, :2]
             turn = np.zeros(len(use))
         else:
             turn = yaw[use] - K.heading(q[:, 3:7])
@@ -585,14 +585,14 @@ class LlcEnv(VecEnv):
         v[:, :3] = K.quat_rotate(spin, v[:, :3])  # angular qvel is body-frame: unchanged
         qpos[use], qvel[use] = q, v
         if has_box:
-            box_pos[use, 0] = np.asarray(sample["box_pos"], float).reshape(-1, 3) + \
-                np.concatenate([shift, np.zeros((len(use), 1))], axis=1)
+            box_q[use, 0, :3] = bp
+            box_q[use, 0, :2] += shift
             if "box_quat" in sample:
-                box_quat[use, 0] = np.asarray(sample["box_quat"], float).reshape(-1, 4)
+                box_q[use, 0, 3:] = np.asarray(sample["box_quat"], float).reshape(-1, 4)
             if "box_linvel" in sample:
-                box_lin[use, 0] = np.asarray(sample["box_linvel"], float).reshape(-1, 3)
+                box_v[use, 0, :3] = np.asarray(sample["box_linvel"], float).reshape(-1, 3)
             if "box_angvel" in sample:
-                box_ang[use, 0] = np.asarray(sample["box_angvel"], float).reshape(-1, 3)
+                box_v[use, 0, 3:] = np.asarray(sample["box_angvel"], float).reshape(-1, 3)
         if "amp_history" in sample and self.cfg.amp_history > 1:
             hist = np.asarray(sample["amp_history"], np.float32)
             return use, hist.reshape(len(use), -1, AMP_FEATURE_DIM)
