@@ -386,7 +386,6 @@ class LlcEnv(VecEnv):
              (act < self._n_move) & ~self.placed[i, act]
         just = ok.copy()
         self.placed[i[ok], act[ok]] = True
-        prev_obj = obj.copy()
         # guidance: follow `pre` with the feet, then (once lifted) `post` with the object
         npre, nlast = self._npre[i, act], self._nlast[i, act]
         wp = self._paths[i, act, self.wp_index] + self.offset
@@ -397,6 +396,9 @@ class LlcEnv(VecEnv):
         at_last_pre = self.wp_index == npre - 1
         adv = self.gate & (self.wp_index < nlast) & np.where(at_last_pre, lifted, near)
         self.wp_index = self.wp_index + adv
+        # the retreat term then moves the humanoid away from the object just placed
+        self._prev_pos[ok] = obj[ok]
+        self._has_prev |= ok
         # next subtask: the first unplaced object in `move` order
         nxt = ok & (act + 1 < self._n_move)
         if nxt.any():
@@ -404,10 +406,9 @@ class LlcEnv(VecEnv):
             self.wp_index = np.where(nxt, 0, self.wp_index)
             j = np.flatnonzero(nxt)
             self.obj_start_z[j] = self._qpos[j, self.layout.box_qpos_adr[self.active[j]] + 2]
-            self._prev_pos[j] = prev_obj[j]
-            self._has_prev[j] = True
             # observations, rewards and the macro state follow the new active object
             self._refresh_active(S, j)
+            lifted = lifted & ~nxt  # the next object starts at rest
         return {"lifted": lifted, "just_placed": just, "in_post": self.wp_index >= self._npre[i, self.active],
                 "placed_active": self.placed[i, self.active]}
 
