@@ -1,10 +1,12 @@
 """The macro-dynamics world model after N_WM single-step regression updates."""
 
-from lucid_cli.pipeline import not_built
-
 NAME = "wm_pretrain"
 VERSION = 1
 DEPENDS = ["prefill"]
 CONFIG = ["wm"]
 
-run = not_built(NAME, "issue 6: macro level")
+
+def run(ctx):
+    from lucid_cli.macro.stages import run_wm_pretrain
+
+    return run_wm_pretrain(ctx)

@@ -21,6 +21,14 @@ def _rmse(err: torch.Tensor) -> list[float]:
     return err.pow(2).mean(0).sqrt().tolist()
 
 
+def _rmse_se(err: torch.Tensor) -> list[float]:
+    """Standard error of each dimension's RMSE (delta method: se(MSE) / (2 RMSE))."""
+    sq = err.pow(2)
+    n = max(sq.shape[0], 1)
+    rmse = sq.mean(0).sqrt().clamp(min=1e-12)
+    return (sq.std(0, unbiased=n > 1) / n**0.5 / (2 * rmse)).tolist()
+
+
 @torch.no_grad()
 def one_step_metrics(wm: WorldModel, held: MacroBuffer) -> dict:
     b = held.tensors()
@@ -28,6 +36,7 @@ def one_step_metrics(wm: WorldModel, held: MacroBuffer) -> dict:
     out: dict = {
         "n": len(held),
         "rmse_per_dim": _rmse(p["s_c"] - b["s_c_next"]),
+        "rmse_se_per_dim": _rmse_se(p["s_c"] - b["s_c_next"]),
         "persistence_rmse_per_dim": _rmse(b["s_c"] - b["s_c_next"]),
     }
     out["rmse"] = float((p["s_c"] - b["s_c_next"]).pow(2).mean().sqrt())
