@@ -14,7 +14,8 @@ Observation groups (TensorDict, float32), all vectors in the root's heading fram
     [223, 226) active object centre - root
     [226, 232) active object orientation tan-norm (x and z axes)
     [232, 235) active object linear velocity      [235, 238) angular velocity
-    [238, 262) active object's 8 corners - root (corner k = signs ((k>>2)&1, (k>>1)&1, k&1))
+    [238, 262) active object's 8 corners - root (corner k has sign -1 or +1 where bit 2, 1, 0 of
+               k is 0 or 1, along the box x, y, z)
     [262, 265) goal centre - root                 [265, 271) goal orientation tan-norm
     [271, 273) guidance waypoint (offset applied) - root, xy
   latent (latent_dim): the skill latent z, set with set_latent (zeros by default)

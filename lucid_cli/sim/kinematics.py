@@ -169,14 +169,10 @@ def joint_tan_norm(hinges: np.ndarray) -> np.ndarray:
     ca, sa = cs[..., _T_HINGE], sn[..., _T_HINGE]
     cb, sb = cs[..., _T_HINGE + 1], sn[..., _T_HINGE + 1]
     cc, sc = cs[..., _T_HINGE + 2], sn[..., _T_HINGE + 2]
-    t = out[..., _T_JOINT, :]
-    t[..., 0] = cb * cc
-    t[..., 1] = ca * sc + sa * sb * cc
-    t[..., 2] = sa * sc - ca * sb * cc
-    t[..., 3] = sb
-    t[..., 4] = -sa * cb
-    t[..., 5] = ca * cb
-    out[..., _T_JOINT, :] = t
+    sa_sb = sa * sb
+    ca_sb = ca * sb
+    out[..., _T_JOINT, :] = np.stack([cb * cc, ca * sc + sa_sb * cc, sa * sc - ca_sb * cc,
+                                      sb, -sa * cb, ca * cb], axis=-1)
     c1, s1 = cs[..., _S_HINGE], sn[..., _S_HINGE]
     z = np.zeros_like(c1)
     out[..., _S_JOINT, :] = np.stack([c1, z, -s1, s1, z, c1], axis=-1)
