@@ -17,6 +17,8 @@ nothing more (and imagination stops there).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -40,8 +42,9 @@ def humanoid_layout(max_boxes: int) -> MacroLayout:
 class HumanoidMacroEnv:
     """MacroEnv over an LlcEnv (lucid_cli.sim.env) and a FrozenLLC (lucid_cli.llc.export)."""
 
-    def __init__(self, env, llc, k_steps: int, seed: int = 0):
+    def __init__(self, env, llc, k_steps: int, seed: int = 0, goal_distances: bool = False):
         self.env, self.llc, self.k = env, llc, int(k_steps)
+        self.goal_distances = goal_distances  # report info["obj_goal_dist"] (evaluation)
         self.num_envs = env.num_envs
         self.n_skills = llc.n_skills
         self.offset_max = float(env.cfg.guidance_offset_max)
@@ -65,6 +68,13 @@ class HumanoidMacroEnv:
 
         return oracle_skill(**skill_inputs(self.env), thresholds=self.thresholds)
 
+    def _goal_dist(self) -> torch.Tensor:
+        """(B, M) object-to-goal distance (m) of every task object in move order; NaN for unused slots."""
+        st = self.env.state()
+        d = np.linalg.norm(st["box_pos"] - st["goal_pos"], axis=-1)
+        d[np.arange(d.shape[1])[None, :] >= st["n_move"][:, None]] = np.nan
+        return torch.from_numpy(d.astype(np.float32))
+
     def _latent(self, skill: torch.Tensor) -> torch.Tensor:
         eps = torch.randn(self.num_envs, self.llc.latent_dim - self.llc.n_skills, generator=self.g)
         return self.llc.command_latent(skill.long().cpu(), eps)
@@ -77,6 +87,8 @@ class HumanoidMacroEnv:
         self.env.set_latent(z)
         last_c, last_f = self._state()
         s_c_next, s_f_next = last_c.clone(), last_f.clone()
+        last_d = self._goal_dist() if self.goal_distances else None
+        dist = last_d.clone() if last_d is not None else None
         ended = torch.zeros(n, dtype=torch.bool)
         cont = torch.ones(n)
         for _ in range(self.k):
@@ -87,27 +99,57 @@ class HumanoidMacroEnv:
             new = done & ~ended
             if new.any():
                 s_c_next[new], s_f_next[new] = last_c[new], last_f[new]
+                if dist is not None:
+                    dist[new] = last_d[new]
                 cont[new & extras["terminated"].bool()] = 0.0
                 ended |= new
             last_c, last_f = self._state()
+            if dist is not None:
+                last_d = self._goal_dist()
             if ended.all():
                 break
         live = ~ended
         s_c_next[live], s_f_next[live] = last_c[live], last_f[live]
         task = self.layout.task_flag
         success = ended & (s_f_next[:, task] > 0.5)
-        subtasks = s_f_next[:, list(self.layout.subtask_flags)].sum(-1).long()
-        return MacroStep(s_c_next, s_f_next, cont, ended, success, last_c, last_f, {"subtasks": subtasks})
+        info = {"subtasks": s_f_next[:, list(self.layout.subtask_flags)].sum(-1).long()}
+        if dist is not None:
+            dist[live] = last_d[live]
+            info["obj_goal_dist"] = dist
+        return MacroStep(s_c_next, s_f_next, cont, ended, success, last_c, last_f, info)
 
 
-def build_macro_env(sim_cfg: dict, k_steps: int, tasks: list[dict], llc, num_envs: int, seed: int, threads: int = 0) -> HumanoidMacroEnv:
-    """An LlcEnv of `num_envs` humanoid scenes on `tasks` (drawn at random per reset) and the frozen LLC."""
-    from lucid_cli.llc.export import obs_layout
+def build_macro_env(sim_cfg: dict, k_steps: int, tasks: list, llc, num_envs: int, seed: int, threads: int = 0,
+                    task_mode: str = "random", episode_steps: int | None = None, goal_distances: bool = False) -> HumanoidMacroEnv:
+    """An LlcEnv of `num_envs` humanoid scenes on `tasks` and the frozen LLC (its obs layout checked).
+
+    task_mode "random": each reset draws a task; "fixed": env i always plays tasks[i % len(tasks)].
+    """
+    from lucid_cli.llc.export import check_layout, obs_layout
     from lucid_cli.sim.env import EnvConfig, LlcEnv
 
-    env_cfg = EnvConfig.from_config(sim_cfg, num_envs=num_envs, threads=threads, latent_dim=llc.latent_dim, seed=seed)
+    tasks = [t.to_dict() if hasattr(t, "to_dict") else t for t in tasks]
+    over = {"episode_steps": int(episode_steps)} if episode_steps else {}
+    env_cfg = EnvConfig.from_config(sim_cfg, num_envs=num_envs, threads=threads, latent_dim=llc.latent_dim, seed=seed,
+                                    task_mode=task_mode, **over)
     env = LlcEnv(env_cfg, tasks, device="cpu")
-    from lucid_cli.llc.export import check_layout
-
     check_layout(llc.interface, obs_layout(env))
-    return HumanoidMacroEnv(env, llc, k_steps, seed=seed)
+    return HumanoidMacroEnv(env, llc, k_steps, seed=seed, goal_distances=goal_distances)
+
+
+EVAL_SECONDS_PER_OBJECT = 15.0  # reference/tasks.md: horizon budget per object
+
+
+def make_macro_env(tasks: list, llc_dir, sim: dict, macro: dict, seed: int, threads: int = 0, episode_steps: int | None = None) -> HumanoidMacroEnv:
+    """The evaluation view: env i plays tasks[i], reports info["obj_goal_dist"], and its LLC-env
+    time limit is long enough for the evaluation horizon (15 s per object unless given)."""
+    from lucid_cli.llc.export import load_llc
+
+    tasks = [t.to_dict() if hasattr(t, "to_dict") else t for t in tasks]
+    if episode_steps is None:
+        n_max = max(len(t["move"]) for t in tasks)
+        rate = 1.0 / (float(sim["timestep"]) * int(sim["substeps"]))
+        episode_steps = max(int(sim["episode_steps"]), int(math.ceil(EVAL_SECONDS_PER_OBJECT * n_max * rate)) + int(macro["k_steps"]))
+    llc = load_llc(llc_dir)
+    return build_macro_env(sim, int(macro["k_steps"]), tasks, llc, len(tasks), seed, threads, task_mode="fixed",
+                           episode_steps=episode_steps, goal_distances=True)
