@@ -1,0 +1,233 @@
+"""The MuJoCo Warp backend against the cpu backend (mujoco.batch) on one scene model.
+
+Runs on warp's CPU device. The first warp step compiles kernels (about 1-2 minutes on 2 cores,
+then cached in ~/.cache/warp), so everything shares one module-scoped run.
+
+Tolerances: warp integrates in float32, the cpu backend in float64. Over the 30 control steps
+x 4 substeps here (1 s of a humanoid standing under small random PD targets beside a box
+dropped onto the floor) the measured gap grows from ~3e-7 to ~2e-4 m in qpos and ~3e-3 in
+qvel: float32 rounding fed through contacts and a Newton solve stopped at a tolerance. The
+asserts allow 10x that (QPOS_TOL, QVEL_TOL), far below the 0.1 m that separates two box sizes.
+"""
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is not installed (pip install "
+                    "'lucid-mujoco[warp]'); the warp backend tests need it")
+
+from lucid_cli.errors import LucidError  # noqa: E402
+from lucid_cli.sim import humanoid as H  # noqa: E402
+from lucid_cli.sim.backends import CpuBackend, make_backend  # noqa: E402
+from lucid_cli.sim.scene import build_scene, task_slots, write_geometry  # noqa: E402
+from lucid_cli.sim.warp_backend import WarpBackend  # noqa: E402
+
+QPOS_TOL = 2e-3   # m / rad, measured 1.7e-4 after 120 physics steps
+QVEL_TOL = 3e-2   # m/s / rad/s, measured 3.4e-3
+N_WORLDS, CONTROL_STEPS, SUBSTEPS = 4, 30, 4
+SIZES = [0.3, 0.5, 0.3, 0.5]  # box side per world: worlds 0/2 and 1/3 share a size
+N_BOXES, N_FURNITURE = 2, 2   # the env tests' small scene, so the env test reuses the kernels
+
+
+def box_task(side: float, tid: str = "t") -> dict:
+    """One box dropped 5 cm onto the floor in front of the humanoid, a table beside it."""
+    return {"id": tid, "robot": {"init_pos": [0.0, 0.0, 0.0]},
+            "objects": {"a": {"shape": "box", "size": [side] * 3,
+                              "init_pos": [0.8, 0.0, side / 2 + 0.05],
+                              "goal_pos": [2.0, 0.0, side / 2]},
+                        "table": {"shape": "box", "size": [0.8, 0.8, 0.5], "fixed": True,
+                                  "init_pos": [-1.0, 1.0, 0.25]}},
+            "move": ["a"], "plan": {"a": {"pre": [[0.5, 0.0]], "post": [[2.0, 0.0]]}}}
+
+
+def setup_worlds(backend, layout, sizes) -> None:
+    """Shape every world for its box size and put it in the standing start state."""
+    ids = np.arange(backend.nsim)
+    slots = [task_slots(box_task(s), layout.n_boxes, layout.n_furniture) for s in sizes]
+    write_geometry(backend.model_field, layout, ids, slots)
+    backend.set_const(ids)
+    backend.reset(ids)
+    qpos, qvel = backend.bind("qpos"), backend.bind("qvel")
+    qpos[:, :H.NQ] = H.default_qpos()
+    qvel[:] = 0.0
+    for k, s in enumerate(slots):
+        for i, adr in enumerate(layout.box_qpos_adr):
+            qpos[k, adr:adr + 3] = s.box_init_pos[i]
+            qpos[k, adr + 3:adr + 7] = s.box_init_quat[i]
+        backend.bind("mocap_pos")[k, layout.furn_mocap_ids] = s.furn_pos
+        backend.bind("mocap_quat")[k, layout.furn_mocap_ids] = s.furn_quat
+    backend.bind("ctrl")[:, :H.NUM_HINGES] = H.default_qpos()[7:]
+    backend.forward(ids)
+
+
+def controls(n_steps: int, n: int, seed: int = 0) -> list[np.ndarray]:
+    """PD targets: the standing pose plus small uniform noise (the humanoid stays up)."""
+    rng = np.random.default_rng(seed)
+    base = H.target_to_action(H.default_qpos()[7:])
+    return [H.action_to_target(np.clip(base + 0.1 * rng.uniform(-1, 1, (n, 28)), -1, 1))
+            for _ in range(n_steps)]
+
+
+def rollout(backend, ctrls) -> dict:
+    ctrl = backend.bind("ctrl")
+    qpos, qvel, diverged = [], [], []
+    for c in ctrls:
+        ctrl[:, :H.NUM_HINGES] = c
+        diverged.append(backend.step(SUBSTEPS).copy())
+        qpos.append(backend.bind("qpos").astype(np.float64))
+        qvel.append(backend.bind("qvel").astype(np.float64))
+    return {"qpos": np.stack(qpos), "qvel": np.stack(qvel), "diverged": np.stack(diverged),
+            "xpos": backend.bind("xpos").astype(np.float64),
+            "sensordata": backend.bind("sensordata").astype(np.float64)}
+
+
+@pytest.fixture(scope="module")
+def runs():
+    import warp as wp
+
+    wp.config.quiet = True
+    model, layout = build_scene(N_BOXES, N_FURNITURE)
+    ctrls = controls(CONTROL_STEPS, N_WORLDS)
+    cpu = CpuBackend(model, N_WORLDS, nthread=1)
+    warp = WarpBackend(model, N_WORLDS, device="cpu")
+    for b in (cpu, warp):
+        setup_worlds(b, layout, SIZES)
+    start = {"cpu_xpos": cpu.bind("xpos").copy(), "warp_xpos": warp.bind("xpos").astype(float)}
+    return {"model": model, "layout": layout, "cpu": cpu, "warp": warp, "ctrls": ctrls,
+            "start": start, "cpu_run": rollout(cpu, ctrls), "warp_run": rollout(warp, ctrls)}
+
+
+def test_same_start_state_after_setup(runs):
+    # positions computed by both forward passes from the same written state agree to float32
+    assert np.abs(runs["start"]["cpu_xpos"] - runs["start"]["warp_xpos"]).max() < 1e-5
+
+
+def test_trajectories_match_cpu_backend(runs):
+    c, w = runs["cpu_run"], runs["warp_run"]
+    assert not c["diverged"].any() and not w["diverged"].any()
+    dq = np.abs(c["qpos"] - w["qpos"]).max()
+    dv = np.abs(c["qvel"] - w["qvel"]).max()
+    print(f"warp vs cpu after {CONTROL_STEPS}x{SUBSTEPS} steps: |qpos| {dq:.2e}, |qvel| {dv:.2e}")
+    assert dq < QPOS_TOL and dv < QVEL_TOL
+    # the step leaves derived fields at the new state on both (positions, contact sensors)
+    assert np.abs(c["xpos"] - w["xpos"]).max() < QPOS_TOL
+    assert np.array_equal(c["sensordata"], w["sensordata"])
+    # the humanoid really moved and stayed up, so the comparison is not of a frozen state
+    root_z = w["qpos"][-1, :, 2]
+    assert (root_z > 0.6).all()
+    assert np.abs(w["qpos"][-1, :, 7:35] - w["qpos"][0, :, 7:35]).max() > 0.01
+
+
+def test_per_world_box_sizes_take_effect(runs):
+    layout = runs["layout"]
+    z = layout.box_qpos_adr[0] + 2
+    for run in (runs["cpu_run"], runs["warp_run"]):
+        rest = run["qpos"][-1, :, z]
+        # each dropped box came to rest on its own half size: 0.15 m or 0.25 m
+        assert np.abs(rest - np.array(SIZES) / 2).max() < 2e-3
+    # and world k on warp follows world k on cpu, not a world with the other size
+    w, c = runs["warp_run"]["qpos"][-1], runs["cpu_run"]["qpos"][-1]
+    for k in range(N_WORLDS):
+        other = (k + 1) % N_WORLDS
+        assert np.abs(w[k] - c[k]).max() < QPOS_TOL < np.abs(w[k, z] - c[other, z])
+
+
+def test_set_const_matches_cpu_backend(runs):
+    cpu, warp = runs["cpu"], runs["warp"]
+    for name in ("body_subtreemass", "dof_invweight0", "body_invweight0", "geom_rbound"):
+        ref = cpu.model_field(name)
+        assert np.allclose(warp.model_field(name), ref, rtol=1e-5, atol=1e-6), name
+    # the heavier box (side 0.5) weighs 12.5 kg in world 1, 2.7 kg in world 0 (100 kg/m^3)
+    box = runs["layout"].box_body_ids[0]
+    assert np.allclose(warp.model_field("body_subtreemass")[:2, box], [2.7, 12.5], rtol=1e-5)
+
+
+def test_graph_replay_matches_eager_launches(runs):
+    model, layout = runs["model"], runs["layout"]
+    out = []
+    for graph in (True, False):
+        b = WarpBackend(model, N_WORLDS, device="cpu", graph=graph)
+        setup_worlds(b, layout, SIZES)
+        out.append(rollout(b, runs["ctrls"][:2]))
+    assert np.array_equal(out[0]["qpos"], out[1]["qpos"])
+    assert np.array_equal(out[0]["qvel"], out[1]["qvel"])
+
+
+def test_views_share_memory(runs):
+    warp = runs["warp"]
+    qpos = warp.bind("qpos")
+    t = warp.torch_view("qpos")
+    assert t.dtype == torch.float32 and t.shape == qpos.shape
+    old = float(qpos[0, 0])
+    qpos[0, 0] = 12.5
+    assert float(t[0, 0]) == 12.5 and float(warp.d.qpos.numpy()[0, 0]) == 12.5
+    qpos[0, 0] = old
+    # mujoco.batch's layouts; outputs are read-only
+    assert warp.bind("xmat").shape == (N_WORLDS, runs["model"].nbody, 9)
+    assert warp.model_field("geom_aabb").shape == (N_WORLDS, runs["model"].ngeom, 6)
+    with pytest.raises(ValueError):
+        warp.bind("xpos")[0, 0, 0] = 1.0
+
+
+def test_reset_with_mask_resets_only_those_worlds(runs):
+    warp, model = runs["warp"], runs["model"]
+    before = warp.bind("qpos").copy()
+    warp.reset(np.array([1, 3]))
+    qpos, qvel, ctrl = warp.bind("qpos"), warp.bind("qvel"), warp.bind("ctrl")
+    assert np.allclose(qpos[[1, 3]], model.qpos0.astype(np.float32))
+    assert not qvel[[1, 3]].any() and not ctrl[[1, 3]].any()
+    assert np.array_equal(qpos[[0, 2]], before[[0, 2]])
+    assert np.abs(before[[1, 3]] - model.qpos0).max() > 0.1  # they had moved away
+
+
+def test_divergence_is_flagged_and_that_world_reset(runs):
+    warp, model = runs["warp"], runs["model"]
+    warp.bind("qvel")[2, 0] = np.nan
+    warp.forward()
+    diverged = warp.step(1)
+    assert diverged.tolist() == [False, False, True, False]
+    assert np.allclose(warp.bind("qpos")[2], model.qpos0.astype(np.float32))
+    assert np.isfinite(warp.bind("qpos")).all() and np.isfinite(warp.bind("qvel")).all()
+    assert not warp.step(1).any()
+
+
+def test_unsupported_per_world_values_are_refused(runs):
+    warp, layout = runs["warp"], runs["layout"]
+    with pytest.raises(LucidError, match="per-world"):
+        warp.model_field("geom_type")
+    contype = warp.model_field("geom_contype")
+    contype[0, layout.floor_geom_id] |= 4  # a collision bit the compiled model lacks
+    with pytest.raises(LucidError, match="geom_contype"):
+        warp.set_const(np.array([0]))
+    contype[0, layout.floor_geom_id] = runs["model"].geom_contype[layout.floor_geom_id]
+
+
+def test_make_backend_builds_warp(runs):
+    b = make_backend("warp", runs["model"], N_WORLDS)
+    assert isinstance(b, WarpBackend) and b.bind("qpos").shape == (N_WORLDS, runs["model"].nq)
+
+
+def test_env_observations_match_cpu_backend(runs):
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+
+    tasks = [box_task(0.3, "a"), box_task(0.5, "b")]
+    envs = [LlcEnv(EnvConfig(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
+                             max_furniture=N_FURNITURE, task_mode="fixed", latent_dim=8),
+                   tasks) for kind in ("cpu", "warp")]
+    assert isinstance(envs[1].backend, WarpBackend)
+    obs = [e.get_observations()["critic"] for e in envs]
+    assert torch.allclose(obs[0], obs[1], atol=1e-4)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        a = torch.from_numpy(rng.uniform(-0.2, 0.2, (N_WORLDS, 28)).astype(np.float32))
+        out = [e.step(a) for e in envs]
+        (o0, r0, d0, _), (o1, r1, d1, _) = out
+        assert torch.equal(d0, d1)
+        # velocities (body and object, heading frame) carry the qvel-sized gap
+        assert torch.allclose(o0["critic"], o1["critic"], atol=QVEL_TOL)
+        assert torch.allclose(r0, r1, atol=1e-3)
