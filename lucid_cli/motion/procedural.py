@@ -17,12 +17,15 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
-from lucid_cli.motion.clip import Clip
+from lucid_cli.errors import ConfigError
+from lucid_cli.motion.clip import Clip, slerp
 from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, quat_to_mat, rot_xyz, rot_y, rot_z, skeleton
 
 STAND_Z = 0.86  # m; standing pelvis height with softly bent knees
+BOX_DENSITY = 100.0  # kg/m^3 of the movable boxes (sim.box_density, TokenHSI)
 # Footprints sit right under the hips: with the legs in the pelvis's sagittal plane a deep
 # crouch passes hip flexion 90 deg (the x-y-z gimbal point) without the x and z hinges spinning.
 FOOT_HALF_WIDTH = 0.0849  # m; = the hip joints' lateral offset in the MJCF
@@ -314,7 +317,7 @@ class Script:
             tp1, tR1 = self.torso_pose(p1)
             rel0 = tR0.T @ (self.box[:3] - tp0)
             rel1 = tR1.T @ (box_to[:3] - tp1)
-            level = box_to[3:]
+            q_from, q_to = self.box[3:].copy(), box_to[3:]
         for i in range(1, n + 1):
             u = float(minjerk(i / n))
             post = p0 + u * (p1 - p0)
@@ -323,7 +326,8 @@ class Script:
             tp, tR = self.torso_pose(post)
             if box_mode == "transfer":
                 rel = rel0 + u * (rel1 - rel0)
-                self.box = np.concatenate([tp + tR @ rel, level])
+                pos = self._clear_of_shins(tp + tR @ rel, post)
+                self.box = np.concatenate([pos, slerp(q_from[None], q_to[None], np.array([u]))[0]])
             elif box_mode == "carried":
                 self.box = self._carried_box(tp, tR)
             if self.held:
@@ -335,6 +339,32 @@ class Script:
             root = origin + Rz @ np.array([post[0], 0.0, post[1]])
             self._push(root[:2], self.psi, root[2], post[2], [0.0, post[3], 0.0], self.feet, [0.0, 0.0],
                        self.hand_targets, self.hand_w, self.box, self.held)
+
+    def _knee(self, posture) -> np.ndarray:
+        """Knee (x, z) in the stance frame of a posture with the feet flat (planar two-link)."""
+        L1, L2 = self.sk.legs["right"].upper, self.sk.legs["right"].lower
+        P = np.array([posture[0], posture[1]])
+        u = np.array([0.0, self.sk.sole_offset]) - P
+        d = np.linalg.norm(u)
+        alpha = np.arccos(np.clip((L1 ** 2 + d ** 2 - L2 ** 2) / (2 * L1 * d), -1, 1))
+        e = u / d
+        t = np.array([np.cos(alpha) * e[0] - np.sin(alpha) * e[1], np.sin(alpha) * e[0] + np.cos(alpha) * e[1]])
+        return P + L1 * t
+
+    def _clear_of_shins(self, pos, posture):
+        """Push a box that moves low in front of the legs forward until its near face clears
+        the shins (capsule radius + 2 cm) at the height of its top: rising from a crouch, the
+        knees travel forward under a box the torso-frame path would draw in."""
+        origin, Rz = self._stance_origin(), self._stance_R()
+        local = Rz.T @ (pos - origin)
+        kx, kz = self._knee(posture)
+        half = 0.5 * self.box_size
+        top = min(local[2] + half[2], kz)
+        if local[2] - half[2] < kz + 0.06:  # the box reaches down to the knees
+            ankle_z = self.sk.sole_offset
+            shin_x = kx * (top - ankle_z) / max(kz - ankle_z, 1e-6)
+            local[0] = max(local[0], shin_x + 0.07 + half[0])
+        return origin + Rz @ local
 
     def grasp(self, seconds: float):
         """Press both hands from just outside the side faces onto them; the box is held after."""
@@ -427,11 +457,12 @@ def solve_frames(ch: Channels, sk: Skeleton) -> np.ndarray:
 # Posture search: pelvis x, z, pelvis pitch, trunk pitch for hands on a low box
 # ---------------------------------------------------------------------------------------
 def reach_posture(sk: Skeleton, hand_x: float, hand_y: float, hand_z: float, box_x: tuple, box_top: float,
-                  surface_x: float | None = None, surface_top: float = 0.0):
+                  surface_x: float | None = None, surface_top: float = 0.0, load: float = 0.0):
     """Best planar posture (x, z, pelvis pitch, trunk pitch) in the stance frame that puts both
     hands at (hand_x, +-hand_y, hand_z) with every joint in range, the trunk, head and knees
     clear of the box (x range `box_x`, top `box_top`) and of a support surface in front of
-    `surface_x`, and the centre of mass over the feet. None if nothing fits."""
+    `surface_x`, and the centre of mass (with `load` kg at the box centre) roughly over the
+    feet; candidates come best first, for _pick_posture to check on the MJCF. None if nothing fits."""
     L1, L2 = sk.legs["right"].upper, sk.legs["right"].lower
     A1, A2 = sk.arms["right"].upper, sk.arms["right"].lower
     sole = sk.sole_offset
@@ -488,21 +519,22 @@ def reach_posture(sk: Skeleton, hand_x: float, hand_y: float, hand_z: float, box
     m_p, m_t, m_a, m_th, m_sh, m_f = 10.0, 15.9, 6.0, 9.0, 6.0, 2.0
     Px, _ = along(X, Z, 0, 0.1, PP)
     Cx, _ = along(Tx, Tz, 0, 0.2, PT)
-    com = (m_p * Px + m_t * Cx + m_a * 0.5 * (Sx + hand_x) + m_th * 0.5 * (X + Kx) + m_sh * 0.5 * Kx + m_f * 0.045)
-    com /= (m_p + m_t + m_a + m_th + m_sh + m_f)
-    ok &= (com > -0.02) & (com < 0.11)
+    box_cx = 0.5 * (box_x[0] + box_x[1])
+    com = (m_p * Px + m_t * Cx + m_a * 0.5 * (Sx + hand_x) + m_th * 0.5 * (X + Kx) + m_sh * 0.5 * Kx + m_f * 0.045
+           + load * box_cx)
+    com /= (m_p + m_t + m_a + m_th + m_sh + m_f + load)
+    ok &= (com > -0.06) & (com < 0.14)  # loose: the MJCF check in _pick_posture decides
     if not np.any(ok):
         return None
     cost = PA ** 2 + 1.5 * PP ** 2 + 0.4 * knee ** 2 + 30 * (com - 0.045) ** 2
     cost = np.where(ok, cost, np.inf)
-    order = np.argsort(cost)[:20]
+    order = np.argsort(cost)[:300]
     return [np.array([X[i], Z[i], PP[i], PA[i]]) for i in order if np.isfinite(cost[i])]
 
 
 # ---------------------------------------------------------------------------------------
 # The five skills
 # ---------------------------------------------------------------------------------------
-CARRY_POSTURE = np.array([0.0, STAND_Z, 0.0, 0.0])
 STAND_POSTURE = np.array([0.0, STAND_Z, 0.0, 0.0])
 
 
@@ -518,31 +550,90 @@ def _placement_cached(size: tuple, surface: float):
     return _placement_search(skeleton(), np.array(size), surface)
 
 
+@functools.lru_cache(maxsize=64)
+def _carry_posture_cached(size: tuple) -> np.ndarray:
+    return carry_posture(skeleton(), np.array(size), Script(30.0, box_size=np.array(size)))
+
+
+def _carry_posture(size: np.ndarray) -> np.ndarray:
+    return _carry_posture_cached(tuple(float(v) for v in size)).copy()
+
+
 def _placement(sk: Skeleton, size: np.ndarray, surface: float):
-    cands, x_near = _placement_cached(tuple(float(v) for v in size), float(surface))
-    return [c.copy() for c in cands], x_near
+    post, x_near = _placement_cached(tuple(float(v) for v in size), float(surface))
+    return post.copy(), x_near
 
 
 def _placement_search(sk: Skeleton, size: np.ndarray, surface: float):
     """Where to stand and how to crouch to hold a box resting at `surface` height in front:
-    returns (posture, x_near) with x_near the box's near face ahead of the ankles."""
+    (posture, x_near) with x_near the box's near face ahead of the ankles. Of the stances
+    whose posture is balanced with the box in the hands (checked on the MJCF), the one with
+    the most upright posture wins."""
+    mass = BOX_DENSITY * float(np.prod(size))
+    probe = Script(30.0, box_size=size)  # a stance at the origin facing +x
     best = None
     for x_near in (0.22, 0.28, 0.34, 0.40):
         hand = np.array([x_near + 0.25 * size[0], 0.5 * size[1] + sk.hand_radius, surface + 0.65 * size[2]])
         cands = reach_posture(sk, hand[0], hand[1], hand[2], (x_near, x_near + size[0]), surface + size[2],
-                              surface_x=(x_near - 0.04) if surface > 0 else None, surface_top=surface)
+                              surface_x=(x_near - 0.04) if surface > 0 else None, surface_top=surface, load=mass)
         if not cands:
             continue
-        cost = abs(cands[0][3]) + 1.5 * abs(cands[0][2]) + 0.5 * (STAND_Z - cands[0][1])
+        box7 = _box7(np.array([x_near + 0.5 * size[0], 0.0, surface + 0.5 * size[2]]), 0.0)
+        post = _pick_posture(sk, cands, probe, box7, mass)
+        out = max(max(SUPPORT_X[0] - cx, 0.0, cx - SUPPORT_X[1])
+                  for cx in (stance_com_x(sk, probe, post, box7, m_) for m_ in (0.0, mass)))
+        cost = (round(out, 3), abs(post[3]) + 1.5 * abs(post[2]) + 0.5 * (STAND_Z - post[1]))
         if best is None or cost < best[0]:
-            best = (cost, cands, x_near)
+            best = (cost, post, x_near)
     if best is None:
-        raise ValueError(f"no crouch reaches a {size[0]:.2f} m box at {surface:.2f} m")
+        raise ConfigError(f"motion: no balanced crouch reaches a {size[0]:.2f} m box resting at {surface:.2f} m; "
+                          f"keep motion.box_sizes and motion.surface_heights within reach (0.2-0.6 m, 0-0.8 m)")
     return best[1], best[2]
 
 
-def _pick_posture(sk, cands, script: Script, box7):
-    """The first candidate whose full 3-D IK reaches both contacts within limits."""
+# support polygon of the planted feet in the stance frame (x forward from the ankles): heel to
+# toe of the foot box, less a margin, is where the centre of mass may lie when standing still
+SUPPORT_X = (-0.0435 + 0.02, 0.1335 - 0.02)
+
+
+def stance_com_x(sk: Skeleton, script: Script, posture, box7=None, box_mass: float = 0.0) -> float:
+    """Forward offset (m, stance frame) of the centre of mass of the MJCF in `posture` with both
+    hands on box7 (when given, its mass included), feet on the script's footprints."""
+    m = sk.model
+    d = _com_data(m)
+    origin, Rz = script._stance_origin(), script._stance_R()
+    root = origin + Rz @ np.array([posture[0], 0.0, posture[1]])
+    R_root = Rz @ rot_y(posture[2])
+    h = np.zeros(28)
+    h[sk.abdomen] = [0.0, posture[3], 0.0]
+    for i, side in enumerate(("right", "left")):
+        x, y, z, yaw = script.feet[i]
+        sk.solve_leg(side, root, R_root, np.array([x, y, z]), rot_z(yaw), h)
+    tp, tR = sk.torso_frame(root, R_root, h[sk.abdomen])
+    if box7 is not None:
+        for i, side in enumerate(("right", "left")):
+            sgn = -1.0 if side == "right" else 1.0
+            pole = tR @ np.array([1.0, -0.6 * sgn, 0.0])
+            sk.solve_arm(side, tp, tR, script.contacts_world(box7)[i], pole / np.linalg.norm(pole), h)
+    d.qpos[:] = Skeleton.qpos(root, R_root, h)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    total = float(np.sum(m.body_mass))
+    com = d.subtree_com[1].copy()
+    if box7 is not None and box_mass > 0:
+        com = (total * com + box_mass * box7[:3]) / (total + box_mass)
+    return float((Rz.T @ (com - origin))[0])
+
+
+@functools.cache
+def _com_data(m):
+    return mujoco.MjData(m)
+
+
+def _pick_posture(sk, cands, script: Script, box7, box_mass: float = 0.0):
+    """The first candidate whose full 3-D IK reaches both contacts within limits and whose
+    centre of mass, box included, lies over the feet (else the least unbalanced one)."""
+    best, best_out = cands[0], np.inf
     for post in cands:
         tp, tR = script.torso_pose(post)
         h = np.zeros(28)
@@ -556,8 +647,30 @@ def _pick_posture(sk, cands, script: Script, box7):
         arms = np.r_[sk.arms["right"].root_hinges.start:sk.arms["left"].mid_hinge + 1]
         lo, hi = sk.ranges[arms, 0], sk.ranges[arms, 1]
         if err < 1e-6 and np.all(h[arms] >= lo) and np.all(h[arms] <= hi):
+            # balanced both before the box leaves its support and once it is in the hands
+            out = 0.0
+            for mass in {0.0, box_mass}:
+                cx = stance_com_x(sk, script, post, box7, mass)
+                out = max(out, SUPPORT_X[0] - cx, cx - SUPPORT_X[1])
+            if out == 0.0:
+                return post
+            if out < best_out:
+                best, best_out = post, out
+    return best
+
+
+def carry_posture(sk: Skeleton, size: np.ndarray, script: Script) -> np.ndarray:
+    """Standing with the box at the chest: the trunk leans back just enough to keep the centre
+    of mass, box included, over the feet (people lean back under a heavy box)."""
+    mass = BOX_DENSITY * float(np.prod(size))
+    off_p, off_R = carry_offset(sk, size)
+    for lean in np.radians(np.arange(0.0, -21.0, -2.0)):
+        post = np.array([0.0, STAND_Z, 0.0, lean])
+        tp, tR = script.torso_pose(post)
+        box = np.concatenate([tp + tR @ off_p, mat_to_quat(tR @ off_R)])
+        if stance_com_x(sk, script, post, box, mass) <= SUPPORT_X[1]:
             return post
-    return cands[0]
+    return post
 
 
 def _box7(center, psi):
@@ -568,7 +681,7 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
     """Walk to a box on the floor, crouch, press both hands on its side faces, lift to carry."""
     sk = skeleton()
     size3 = np.full(3, size)
-    cands, x_near = _placement(sk, size3, 0.0)
+    post, x_near = _placement(sk, size3, 0.0)
     box = _box7(np.array([x_near + 0.5 * size, 0.0, 0.5 * size]), 0.0)
     start_psi = -turn
     k = turn / approach if turn else 0.0
@@ -578,13 +691,13 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
     sc.hold(0.4)
     sc.walk([(approach, turn)], speed)
     sc.hold(0.2)
-    post = _pick_posture(sk, cands, sc, box)
     sc.move_posture(1.3, post, hands=sc.contacts_world(box, inset=-CONTACT_IN), hand_w=1.0)
     sc.grasp(0.35)
     off_p, off_R = carry_offset(sk, size3)
-    tp, tR = sc.torso_pose(CARRY_POSTURE)
+    carry = _carry_posture(size3)
+    tp, tR = sc.torso_pose(carry)
     carry_box = np.concatenate([tp + tR @ off_p, mat_to_quat(tR @ off_R)])
-    sc.move_posture(1.4, CARRY_POSTURE, box_to=carry_box, box_mode="transfer")
+    sc.move_posture(1.4, carry, box_to=carry_box, box_mode="transfer")
     sc.start_carrying()
     sc.hold(0.4)
     return sc.to_clip(name, "fetch")
@@ -595,7 +708,8 @@ def _carrying_script(fps, size, xy=(0.0, 0.0), psi=0.0) -> Script:
     size3 = np.full(3, size)
     sc = Script(fps, xy=xy, heading=psi, box_size=size3, held=True)
     sc.carry_rel = carry_offset(sk, size3)
-    tp, tR = sc.torso_pose(CARRY_POSTURE)
+    sc.posture = _carry_posture(size3)
+    tp, tR = sc.torso_pose(sc.posture)
     sc.box = sc._carried_box(tp, tR)
     sc.hand_w = 1.0
     return sc
@@ -614,7 +728,7 @@ def release_clip(fps: float, size: float, surface: float, speed: float, name: st
     """Carry the box a few steps, lower it onto the floor or a surface, let go, stand up."""
     sk = skeleton()
     size3 = np.full(3, size)
-    cands, x_near = _placement(sk, size3, surface)
+    post, x_near = _placement(sk, size3, surface)
     sc = _carrying_script(fps, size)
     sc.hold(0.3)
     sc.walk([(1.0, 0.0)], speed)
@@ -625,7 +739,6 @@ def release_clip(fps: float, size: float, surface: float, speed: float, name: st
     if surface > 0:
         centre = origin + (x_near - 0.04 + 0.5 * (size + 0.5)) * fwd
         sc.surface = {"height": float(surface), "center": centre[:2].tolist(), "size": [size + 0.5, size + 0.5]}
-    post = _pick_posture(sk, cands, sc, place)
     sc.move_posture(1.4, post, box_to=place, box_mode="transfer")
     sc.box = place
     sc.let_go(0.35)

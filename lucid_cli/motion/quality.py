@@ -7,6 +7,8 @@
 - joint limits: hinge samples outside the MJCF ranges, and the worst excess.
 - hand-to-box gap: while the clip says the box is held, |distance from each hand sphere's
   surface to the box surface|.
+- balance: in quasi-static frames (both feet flat, root under 0.2 m/s) how far the centre of
+  mass, a held box included, projects outside the feet's support polygon.
 - body-box penetration: the deepest overlap of any other humanoid geom with the box or the
   support surface (MuJoCo's collision detection on the MJCF plus the two boxes).
 """
@@ -23,9 +25,10 @@ from lucid_cli.motion.skeleton import humanoid_model, quat_to_mat
 from lucid_cli.sim import humanoid as H
 
 CONTACT_HEIGHT = 0.01  # m; a foot corner this close to the floor is in contact
+BOX_DENSITY = 100.0  # kg/m^3, the movable boxes' density (sim.box_density, TokenHSI)
 # Bounds the procedural clips are held to (issue 4): tests assert them, the stage reports them.
 BOUNDS = {"foot_skate_max": 0.05, "penetration_max": 0.01, "limit_violations": 0, "hand_gap_max": 0.01,
-          "body_box_penetration_max": 0.01}
+          "body_box_penetration_max": 0.01, "com_outside_support_max": 0.005}
 
 _CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
 
@@ -83,6 +86,38 @@ def _body_box_penetration(clip: Clip) -> float:
     return worst
 
 
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
+    pts = sorted(map(tuple, np.round(points, 9)))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (p[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0]) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def _outside(poly: np.ndarray, p: np.ndarray) -> float:
+    """How far (m) point p lies outside the convex counter-clockwise polygon (0 inside)."""
+    if len(poly) < 3:
+        return float(np.min(np.linalg.norm(poly - p, axis=1))) if len(poly) else np.inf
+    edges = list(zip(poly, np.roll(poly, -1, axis=0)))
+    if all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= 0 for a, b in edges):
+        return 0.0
+    dist = []
+    for a, b in edges:
+        e = b - a
+        u = np.clip(np.dot(p - a, e) / max(np.dot(e, e), 1e-12), 0.0, 1.0)
+        dist.append(np.linalg.norm(p - (a + u * e)))
+    return float(min(dist))
+
+
 def clip_quality(clip: Clip) -> dict:
     """Quality metrics of one clip (floats, SI units; counts as ints)."""
     m = humanoid_model()
@@ -93,9 +128,12 @@ def clip_quality(clip: Clip) -> dict:
     corners = np.zeros((T, 2, 8, 3))
     hand_pos = np.zeros((T, 2, 3))
     lowest = np.inf
+    com = np.zeros((T, 3))
     for t in range(T):
         d.qpos[:] = clip.qpos[t]
         mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        com[t] = d.subtree_com[1]
         lowest = min(lowest, float(np.min(lowest_points(m, d))))
         for i, g in enumerate(feet):
             R = d.geom_xmat[g].reshape(3, 3)
@@ -106,6 +144,19 @@ def clip_quality(clip: Clip) -> dict:
     contact = (corners[:-1, ..., 2] < CONTACT_HEIGHT) & (corners[1:, ..., 2] < CONTACT_HEIGHT)
     speed = np.linalg.norm(corners[1:, ..., :2] - corners[:-1, ..., :2], axis=-1) * clip.fps
     skate = speed[contact]
+    # quasi-static balance: with both feet down and the root slow, the centre of mass (with a
+    # held box, 100 kg/m^3) projects inside the feet's support polygon
+    total = float(np.sum(m.body_mass))
+    box_mass = BOX_DENSITY * float(np.prod(clip.box_size)) if clip.has_box else 0.0
+    outside = []
+    for t in range(T - 1):
+        down = contact[min(t, T - 2)]
+        if down[0].sum() < 3 or down[1].sum() < 3 or np.linalg.norm(clip.qvel[t, :2]) > 0.2:
+            continue
+        c = com[t, :2]
+        if clip.has_box and clip.held[t]:
+            c = (total * c + box_mass * clip.box_pos[t, :2]) / (total + box_mass)
+        outside.append(_outside(_hull(corners[t][down].reshape(-1, 3)[:, :2]), c))
     ranges = m.jnt_range[1:]
     hinges = clip.qpos[:, 7:]
     excess = np.maximum(ranges[:, 0] - hinges, 0) + np.maximum(hinges - ranges[:, 1], 0)
@@ -116,6 +167,7 @@ def clip_quality(clip: Clip) -> dict:
         "foot_skate_max": float(skate.max()) if skate.size else 0.0,
         "foot_contact_frac": float(contact.any(axis=-1).mean()),
         "penetration_max": float(max(0.0, -lowest)),
+        "com_outside_support_max": float(max(outside)) if outside else 0.0,
         "limit_violations": int(np.sum(excess > 1e-6)),
         "limit_excess_max_deg": float(np.degrees(excess.max())),
         "root_height_mean": float(clip.qpos[:, 2].mean()),
