@@ -1,7 +1,7 @@
 """The reference motion library: per-skill clips on the 28-DoF humanoid and AMP windows."""
 
 NAME = "motion"
-VERSION = 1
+VERSION = 2  # 2: balanced lifts with the box mass, body-box clearance
 DEPENDS: list[str] = []
 CONFIG = ["motion", "sim.timestep", "sim.substeps", "sim.amp_history"]
 SEEDED = False
