@@ -55,7 +55,7 @@ def _raw_batch(env: LlcEnv, nthread: int):
     return b, b.state.copy()
 
 
-def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, rounds: int = 3,
+def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, rounds: int = 10,
               sim: dict | None = None, seed: int = 0) -> dict:
     """Control steps/s of the full env and of raw mujoco.batch for each env count.
 
