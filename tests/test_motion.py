@@ -72,11 +72,12 @@ def test_procedural_clips_are_physically_plausible(lib):
     bad = lib.clips[0]
     broken = type(bad)(name="broken", skill="locomotion", fps=30.0, qpos=bad.qpos.copy())
     broken.qpos[:, 2] -= 0.05
+    broken.qpos[:, 0] += 0.01 * np.arange(broken.num_frames)  # the whole body drifts: feet slide 0.3 m/s
     broken.qpos[:, 7 + H.HINGE_NAMES.index("right_knee")] = -0.3
     from lucid_cli.motion.quality import clip_quality
 
     q = clip_quality(broken.finalize())
-    assert q["penetration_max"] > 0.04 and q["limit_violations"] > 0
+    assert q["penetration_max"] > 0.04 and q["limit_violations"] > 0 and q["foot_skate_max"] > 0.25
     carry = next(c for c in lib.clips if c.skill == "transport")
     into_chest = type(carry)(name="into_chest", skill="transport", fps=30.0, qpos=carry.qpos.copy(),
                              box_pos=carry.box_pos.copy(), box_quat=carry.box_quat, box_size=carry.box_size, held=carry.held)
