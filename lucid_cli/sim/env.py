@@ -31,8 +31,11 @@ initial state. Quaternions are (w, x, y, z).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field, fields
 from typing import Callable
+
+import mujoco
 
 import numpy as np
 import torch
@@ -64,6 +67,17 @@ OBS_LAYOUT = {
 _CORNERS = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], float) * 2 - 1
 _MAX_QVEL = 1e3       # rad/s or m/s; beyond this a state counts as diverged
 _MAX_ROOT_XY = 200.0  # m; a humanoid this far out has left any room: diverged
+_log = logging.getLogger("lucid_cli.sim")
+
+
+def _route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to logging instead of stdout and ./MUJOCO_LOG.TXT.
+
+    Divergences are expected under exploration, detected per env and counted in extras; a
+    handler someone else installed is left alone.
+    """
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(lambda msg: _log.debug("MuJoCo: %s", msg))
 
 
 @dataclass
@@ -132,6 +146,7 @@ class LlcEnv(VecEnv):
         self.reward_weights = R.check_weights(cfg.reward_weights)
         self.reward_params = R.RewardParams(**cfg.reward_params)
 
+        _route_mujoco_warnings()
         self.model, self.layout = build_scene(cfg.max_boxes, cfg.max_furniture,
                                               timestep=cfg.timestep, integrator=cfg.integrator,
                                               self_collision=cfg.self_collision)
