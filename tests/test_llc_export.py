@@ -60,7 +60,8 @@ def test_unstructured_export_carries_a_seeded_unit_codebook(tmp_path):
     cfg = _cfg(1)
     cfg["llc"]["latent"]["kind"] = "unstructured"
     train_stage("llc_carry", cfg, _env, demo_windows(300), None, tmp_path / "w", tmp_path / "o")
-    export_llc(tmp_path / "o" / "policy.pt", tmp_path / "e", cfg["llc"]["latent"], seed=5)
+    metrics = export_llc(tmp_path / "o" / "policy.pt", tmp_path / "e", cfg["llc"]["latent"], seed=5)
+    assert metrics["max_abs_diff_onnx"] < 1e-5  # ASE's style MLP on z is inside the export too
     llc = load_llc(tmp_path / "e")
     book = torch.tensor(llc.interface["codebook"])
     assert book.shape == (5, LATENT) and torch.allclose(book.norm(dim=-1), torch.ones(5), atol=1e-6)

@@ -8,6 +8,7 @@ The exported actor takes two inputs, `obs` (B, obs_size): the env's `policy` gro
 
 from __future__ import annotations
 
+import copy
 import json
 import warnings
 from dataclasses import dataclass
@@ -72,14 +73,12 @@ class FrozenActor(nn.Module):
         self.register_buffer("mean", norm._mean.detach().clone().squeeze(0))
         self.register_buffer("std", norm._std.detach().clone().squeeze(0))
         self.eps = float(norm.eps)
-        mlp = nn.Sequential(*[m for m in model.mlp])
-        import copy
-
-        self.mlp = copy.deepcopy(mlp)
+        self.latent_embed = copy.deepcopy(model.latent_embed)
+        self.mlp = copy.deepcopy(nn.Sequential(*[m for m in model.mlp]))
 
     def forward(self, obs: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         x = (obs - self.mean) / (self.std + self.eps)
-        return self.mlp(torch.cat([x, latent], dim=-1))
+        return self.mlp(torch.cat([x, self.latent_embed(latent)], dim=-1))
 
 
 def rebuild_actor(checkpoint: dict) -> LatentMLPModel:
@@ -90,6 +89,7 @@ def rebuild_actor(checkpoint: dict) -> LatentMLPModel:
     model = LatentMLPModel(
         obs, {"actor": ["policy", "latent"]}, "actor", int(meta["num_actions"]),
         hidden_dims=list(meta["policy"]["actor_hidden"]), activation="relu", obs_normalization=True,
+        latent_embed_hidden=meta.get("latent_embed_hidden"),
         distribution_cfg={"class_name": "rsl_rl.modules:GaussianDistribution",
                           "init_std": float(meta["policy"]["action_std"]), "learn_std": False},
     )

@@ -2,17 +2,37 @@
 
 rsl-rl's MLPModel normalises the whole concatenated input; ASE never normalises z (it lies on
 the unit sphere and its anchors must stay exact). This subclass normalises the other groups and
-appends the latent groups raw. Input layout: [normalised non-latent groups..., raw latent groups...].
+appends the latent groups raw (or, for ASE's unstructured latent, through a style MLP).
+Input layout: [normalised non-latent groups..., latent groups...].
 """
 
 from __future__ import annotations
 
 import torch
+import torch.nn as nn
 from rsl_rl.models import MLPModel
 from rsl_rl.modules import EmpiricalNormalization
 from tensordict import TensorDict
 
 LATENT_GROUP = "latent"
+
+
+class StyleEmbedding(nn.Module):
+    """ASE's actor path for z: an MLP to a tanh style code of z's width (used for the
+    unstructured latent; the structured latent goes in as it is)."""
+
+    def __init__(self, dim: int, hidden: list[int]) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        last = dim
+        for h in hidden:
+            layers += [nn.Linear(last, h), nn.ReLU()]
+            last = h
+        layers += [nn.Linear(last, dim), nn.Tanh()]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.net(z)
 
 
 class LatentMLPModel(MLPModel):
@@ -23,6 +43,7 @@ class LatentMLPModel(MLPModel):
         obs_set: str,
         output_dim: int,
         latent_groups: tuple[str, ...] | list[str] = (LATENT_GROUP,),
+        latent_embed_hidden: list[int] | None = None,
         **kwargs,
     ) -> None:
         super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
@@ -34,13 +55,15 @@ class LatentMLPModel(MLPModel):
         self.latent_dim = sum(obs[g].shape[-1] for g in self.latent_groups)
         if self.obs_normalization:
             self.obs_normalizer = EmpiricalNormalization(self.state_dim)
+        # identity for the structured latent; ASE's style MLP when hidden sizes are given
+        self.latent_embed = StyleEmbedding(self.latent_dim, list(latent_embed_hidden)) if latent_embed_hidden else nn.Identity()
 
     def _state(self, obs: TensorDict) -> torch.Tensor:
         return torch.cat([obs[g] for g in self.state_groups], dim=-1)
 
     def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
-        parts = [self.obs_normalizer(self._state(obs))] + [obs[g] for g in self.latent_groups]
-        return torch.cat(parts, dim=-1)
+        z = torch.cat([obs[g] for g in self.latent_groups], dim=-1)
+        return torch.cat([self.obs_normalizer(self._state(obs)), self.latent_embed(z)], dim=-1)
 
     def update_normalization(self, obs: TensorDict) -> None:
         if self.obs_normalization:
@@ -48,5 +71,5 @@ class LatentMLPModel(MLPModel):
 
     def forward_split(self, state: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
         """Deterministic output for pre-concatenated state (raw) and latent tensors (export path)."""
-        out = self.mlp(torch.cat([self.obs_normalizer(state), latent], dim=-1))
+        out = self.mlp(torch.cat([self.obs_normalizer(state), self.latent_embed(latent)], dim=-1))
         return self.distribution.deterministic_output(out) if self.distribution is not None else out

@@ -46,6 +46,13 @@ CHECKPOINT_RE = re.compile(r"model_(\d+)\.pt$")
 KEEP_CHECKPOINTS = 3
 
 
+def latent_embed_hidden(llc: dict) -> list[int] | None:
+    """ASE's style-MLP sizes for the unstructured latent (none for the structured one)."""
+    if llc["latent"]["kind"] != "unstructured":
+        return None
+    return list(llc["policy"].get("latent_embed_hidden", [512, 256]))  # ASE
+
+
 # --- config -> rsl-rl train_cfg -------------------------------------------------------------
 def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "critic") -> dict:
     """The rsl-rl runner config for the `llc` config section."""
@@ -88,6 +95,7 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
         "actor": {
             **model,
             "hidden_dims": list(pol["actor_hidden"]),
+            "latent_embed_hidden": latent_embed_hidden(llc),
             "distribution_cfg": {
                 "class_name": "rsl_rl.modules:GaussianDistribution",
                 "init_std": float(pol["action_std"]),
@@ -276,6 +284,7 @@ def train_stage(
         "amp_obs_dim": amp_obs_dim,
         "latent": llc["latent"],
         "policy": llc["policy"],
+        "latent_embed_hidden": latent_embed_hidden(llc),
         "num_actions": int(tracked.num_actions),
         "control_rate_hz": _control_rate(cfg),
         "iterations": int(policy["iter"]) + 1,
