@@ -23,6 +23,7 @@ def _pin(wm: WorldModel, delta_bias, flag_bias, cont_bias):
     with torch.no_grad():
         for head, b in ((wm.f_head, delta_bias), (wm.g_head, flag_bias)):
             head.weight.zero_(); head.bias.copy_(torch.tensor(b))
+        wm.flag_skip.zero_()
         last = wm.h_net[-1]
         last.weight.zero_(); last.bias.fill_(cont_bias)
         for norm in (wm.in_norm, wm.delta_norm):

@@ -15,6 +15,6 @@ llc:
   rearrange: {iterations: 40}
   chain: {iterations: 40}
 prefill: {transitions: 4000, num_envs: 32}
-wm: {hidden: [128, 128], pretrain_updates: 1000, batch_size: 256}
-hlc: {iterations: 60, num_envs: 32, batch_size: 64, hidden: [128, 128], bc_decay_iters: 30}
+wm: {hidden: [128, 128], pretrain_updates: 1000, batch_size: 256, learning_rate: 3.0e-4}
+hlc: {iterations: 60, num_envs: 32, batch_size: 64, seq_len: 16, hidden: [128, 128], bc_decay_iters: 30, collect_steps: 2, actor_lr: 3.0e-4, critic_lr: 3.0e-4, mf_rollout: 8}
 evaluate: {seeds: [0, 1, 2], recordings_per_split: 2}

@@ -17,7 +17,8 @@ llc:
   carry: {iterations: 2}
   rearrange: {iterations: 2}
   chain: {iterations: 2}
-prefill: {transitions: 64, num_envs: 4}
+macro: {k_steps: 10}
+prefill: {transitions: 32, num_envs: 4}
 wm: {hidden: [32, 32], pretrain_updates: 20, batch_size: 32}
-hlc: {iterations: 2, num_envs: 4, batch_size: 8, hidden: [32, 32], bc_decay_iters: 2}
+hlc: {iterations: 2, num_envs: 4, batch_size: 8, seq_len: 4, hidden: [32, 32], bc_decay_iters: 2, mf_rollout: 2, checkpoint_every: 1}
 evaluate: {seeds: [0], recordings_per_split: 1, probe_envs: 10, probe_steps: 2, probe_approach: 4, probe_trees: 20, probe_tsne_iters: 250}

@@ -36,7 +36,7 @@ def one_step_metrics(wm: WorldModel, held: MacroBuffer) -> dict:
     out: dict = {
         "n": len(held),
         "rmse_per_dim": _rmse(p["s_c"] - b["s_c_next"]),
-        "rmse_se_per_dim": _rmse_se(p["s_c"] - b["s_c_next"]),
+        "se_per_dim": _rmse_se(p["s_c"] - b["s_c_next"]),
         "persistence_rmse_per_dim": _rmse(b["s_c"] - b["s_c_next"]),
     }
     out["rmse"] = float((p["s_c"] - b["s_c_next"]).pow(2).mean().sqrt())

@@ -8,7 +8,9 @@ f and g share one MLP trunk over (s^H, a^H); h is a separate MLP over s^H only, 
 writes it. Continuous inputs are normalized by running mean/std, and f predicts the residual in
 units of the residuals' own running mean/std (algorithms.md: "normalize continuous inputs and
 residual targets by running statistics"). Flags enter as 0/1, the action as
-[onehot(skill); offset / offset_max; gate].
+[onehot(skill); offset / offset_max; gate]. g carries a learnable per-flag skip term
+w * (2 s^f_t - 1) (w starts at 3, i.e. p = 0.95 of "unchanged"): flags rarely flip within one
+macro step, so the model starts from persistence and learns the flips.
 """
 
 from __future__ import annotations
@@ -82,6 +84,7 @@ class WorldModel(nn.Module):
         self.trunk_act = nn.Sequential(nn.LayerNorm(self.hidden[-1]), nn.SiLU())
         self.f_head = nn.Linear(self.hidden[-1], self.d_c)  # normalized residual of s^c
         self.g_head = nn.Linear(self.hidden[-1], self.d_f)  # flag logits
+        self.flag_skip = nn.Parameter(torch.full((self.d_f,), 3.0))  # persistence prior of g
         self.h_net = mlp(self.d_c + self.d_f, self.hidden, 1)  # continuation logit, state only
         self.in_norm = RunningNorm(self.d_c)
         self.delta_norm = RunningNorm(self.d_c)
@@ -97,7 +100,8 @@ class WorldModel(nn.Module):
         """Raw outputs: normalized residual (B, d_c), flag logits (B, d_f), continuation logit (B,)."""
         x = self._state(s_c, s_f)
         z = self.trunk_act(self.trunk(torch.cat([x, a_enc], dim=-1)))
-        return self.f_head(z), self.g_head(z), self.h_net(x).squeeze(-1)
+        flag_logits = self.g_head(z) + self.flag_skip * (2 * s_f - 1)
+        return self.f_head(z), flag_logits, self.h_net(x).squeeze(-1)
 
     def continuation(self, s_c: torch.Tensor, s_f: torch.Tensor) -> torch.Tensor:
         """zeta_t = sigmoid(h(s_t)) in [0, 1]."""
