@@ -68,6 +68,13 @@ def test_simulated_features_equal_kinematic_features():
     world = data.qvel[3:6] @ data.xmat[1].reshape(3, 3).T
     yaw = K.heading(data.qpos[3:7])
     np.testing.assert_allclose(sim[o:o + n], K.to_heading_frame(world, yaw), atol=1e-5)
+    # root orientation and key bodies, computed the long way
+    o, n = AMP_LAYOUT["root_rot"]
+    np.testing.assert_allclose(sim[o:o + n], K.tan_norm(K.remove_heading(data.qpos[3:7])), atol=1e-6)
+    o, n = AMP_LAYOUT["key_pos"]
+    np.testing.assert_allclose(sim[o:o + n].reshape(4, 3),
+                               K.to_heading_frame(key_sim - data.qpos[:3], yaw), atol=1e-6)
+    assert sim[0] == np.float32(data.qpos[2])
 
 
 def test_features_invariant_to_heading_and_horizontal_shift():

@@ -48,19 +48,24 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
       hinge_pos, hinge_vel (..., 28); key_pos (..., 4, 3) KEY_BODIES world positions.
     """
     yaw = K.heading(root_quat)
-    # tan-norm of the heading-removed root rotation = the root's x and z axes turned by -yaw
-    axes = K.tan_norm(root_quat)
-    root_rot = np.concatenate([K.to_heading_frame(axes[..., :3], yaw),
-                               K.to_heading_frame(axes[..., 3:], yaw)], axis=-1)
-    key_rel = K.to_heading_frame(key_pos - root_pos[..., None, :], yaw[..., None])
-    lin = K.to_heading_frame(root_lin_vel, yaw)
-    ang = K.to_heading_frame(root_ang_vel, yaw)
-    joints = K.joint_tan_norm(hinge_pos)  # (..., 12, 6), exact composition of the hinges
     lead = root_pos.shape[:-1]
-    return np.concatenate([
-        root_pos[..., 2:3], root_rot, lin, ang,
-        joints.reshape(*lead, 72), hinge_vel, key_rel.reshape(*lead, 12),
-    ], axis=-1).astype(np.float32)
+    # the vectors to turn into the heading frame, turned at once: the root's x and z axes
+    # (= tan-norm of the heading-removed root rotation), its velocities, the key bodies
+    vecs = np.concatenate([
+        K.tan_norm(root_quat).reshape(*lead, 2, 3), root_lin_vel[..., None, :],
+        root_ang_vel[..., None, :], key_pos - root_pos[..., None, :]], axis=-2)  # (..., 8, 3)
+    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
+    out = np.empty((*lead, AMP_FEATURE_DIM), np.float32)
+    turned = np.empty(vecs.shape)
+    turned[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
+    turned[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
+    turned[..., 2] = vecs[..., 2]
+    out[..., 0] = root_pos[..., 2]
+    out[..., 1:13] = turned[..., :4, :].reshape(*lead, 12)   # root rot 6, lin vel 3, ang vel 3
+    out[..., 13:85] = K.joint_tan_norm(hinge_pos).reshape(*lead, 72)  # exact hinge composition
+    out[..., 85:113] = hinge_vel
+    out[..., 113:125] = turned[..., 4:, :].reshape(*lead, 12)
+    return out
 
 
 def amp_features_from_state(qpos: np.ndarray, qvel: np.ndarray, key_pos: np.ndarray) -> np.ndarray:

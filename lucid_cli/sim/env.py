@@ -339,7 +339,10 @@ class LlcEnv(VecEnv):
         bmat = self._xmat[sel, self._body_sl].reshape(n, H.NUM_BODIES, 3, 3)
         cv = self._cvel[sel, self._body_sl]
         bang = cv[..., :3]
-        blin = cv[..., 3:] + np.cross(bang, bpos - self._com[sel, 1][:, None])
+        r = bpos - self._com[sel, 1][:, None]  # velocity at the body origin: v_com + w x r
+        blin = cv[..., 3:] + np.stack([bang[..., 1] * r[..., 2] - bang[..., 2] * r[..., 1],
+                                       bang[..., 2] * r[..., 0] - bang[..., 0] * r[..., 2],
+                                       bang[..., 0] * r[..., 1] - bang[..., 1] * r[..., 0]], -1)
         L = self.layout
         M = L.n_boxes
         act = self.active[sel]
@@ -362,7 +365,8 @@ class LlcEnv(VecEnv):
             "box_pos": box_pos,
             "contact": self._sensor[sel][:, L.fall_sensor_adr],
             "power": np.abs(self._force[sel] * qvel[:, 6:34]).sum(axis=1),
-            "finite": np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1),
+            # NaN propagates through the sum, so one isfinite covers both arrays
+            "finite": np.isfinite(qpos.sum(axis=1) + qvel.sum(axis=1)),
             "qvel_max": np.abs(qvel).max(axis=1),
         }
 
