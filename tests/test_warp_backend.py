@@ -88,9 +88,6 @@ def rollout(backend, ctrls) -> dict:
 
 @pytest.fixture(scope="module")
 def runs():
-    import warp as wp
-
-    wp.config.quiet = True
     model, layout = build_scene(N_BOXES, N_FURNITURE)
     ctrls = controls(CONTROL_STEPS, N_WORLDS)
     cpu = CpuBackend(model, N_WORLDS, nthread=1)

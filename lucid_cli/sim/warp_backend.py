@@ -68,7 +68,7 @@ def _import_warp():
     except ImportError as exc:
         raise LucidError("sim.backend=warp needs MuJoCo Warp: install the extra with "
                          "pip install 'lucid-mujoco[warp]', or set sim.backend=cpu") from exc
-    wp.config.quiet = True  # no line per compiled kernel module in the CLI's output
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no line per kernel module
     return wp, mjw
 
 
