@@ -299,6 +299,8 @@ class WarpBackend(Backend):
         """(diverged, overflowed) per world, in one device-to-host transfer."""
         wp = self._wp
         d = self.d
+        if self._cuda:  # torch reads on its own stream: let warp's launches finish first
+            wp.synchronize_device(self.device)
 
         def bad_rows(arr):
             t = wp.to_torch(arr)
