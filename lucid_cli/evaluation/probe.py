@@ -102,55 +102,60 @@ def probe_record(interface: str, names: list[str], features: np.ndarray, command
     }
 
 
-def drive_commands(env, n_commands: int, command_steps: int, approach_steps: int, exclude: tuple[str, ...] = ("time_frac",)) -> dict:
+def drive_commands(env, n_commands: int, command_steps: int, approach_steps: int, exclude: tuple[str, ...] = ("time_frac",),
+                   require_reachable: bool = True) -> dict:
     """Collect probe data from a batched macro env (lucid_cli/macro/collect.py MacroEnv).
 
     Every env first follows the oracle until its `near` flag says the object is reachable
-    (at most `approach_steps` macro steps; envs that never get there are dropped), then holds
-    command c = env index mod N for `command_steps` macro steps, guidance offset 0, gate open.
-    Features are the same for every interface: mean, std and net change of each continuous
-    s^c dimension over the command window (minus `exclude`). Lifting is the `lifted` flag.
-    Returns {"features" (n, 3 D), "commands" (n,), "lifting" (n, command_steps)}.
+    (at most `approach_steps` macro steps; envs that never get there are dropped; with
+    `require_reachable` False every env starts from its reset state), then holds command
+    c = env index mod N for `command_steps` macro steps, guidance offset 0, gate open. An episode
+    that ends inside the window (a fall) keeps its last state for the rest of it: falling is
+    part of what the command did. Features are the same for every interface: mean, std and net
+    change of each continuous s^c dimension over the window (minus `exclude`). Lifting is the
+    `lifted` flag. Returns {"features" (n, 3 D), "commands" (n,), "lifting" (n, command_steps),
+    "ended" (n,) bool}.
     """
     import torch
 
     lay = env.layout
     flags = list(lay.flag_names)
-    near = flags.index("near") if "near" in flags else None
+    near = flags.index("near") if ("near" in flags and require_reachable) else None
     lifted = next((flags.index(n) for n in ("lifted", "held") if n in flags), None)
     keep_dims = [i for i, n in enumerate(lay.cont_names) if n not in exclude]
     b = env.num_envs
     cmd = torch.arange(b) % n_commands
     s_c, s_f, _ = env.reset()
-    started = torch.zeros(b, dtype=torch.bool) if near is not None else torch.ones(b, dtype=torch.bool)
-    if near is not None:
-        started |= s_f[:, near] > 0.5
-    alive = torch.ones(b, dtype=torch.bool)
-    traj = [[] for _ in range(b)]
-    lift = [[] for _ in range(b)]
+    started = (s_f[:, near] > 0.5) if near is not None else torch.ones(b, dtype=torch.bool)
+    ended = np.zeros(b, bool)
+    traj: list[list[np.ndarray]] = [[] for _ in range(b)]
+    lift: list[list[bool]] = [[] for _ in range(b)]
     zero = torch.zeros(b, 2)
     for _ in range(approach_steps + command_steps):
-        if all(len(traj[i]) > command_steps or not alive[i] for i in range(b)):
+        if all(len(traj[i]) > command_steps for i in range(b) if started[i]) and bool(started.all()):
             break
         skill = torch.where(started, cmd, env.oracle().long())
         out = env.step(skill, zero, torch.ones(b))
-        for i in range(b):
-            if not alive[i]:
+        for i in np.nonzero(started.numpy())[0]:
+            if len(traj[i]) > command_steps:
                 continue
-            if started[i]:
-                if not traj[i]:
-                    traj[i].append(s_c[i, keep_dims].numpy())
-                if len(traj[i]) <= command_steps:
-                    traj[i].append(out.s_c_next[i, keep_dims].numpy())
-                    lift[i].append(bool(out.s_f_next[i, lifted] > 0.5) if lifted is not None else False)
-            if out.done[i] and len(traj[i]) <= command_steps:
-                alive[i] = False  # fell or timed out before the window closed: dropped
+            if not traj[i]:
+                traj[i].append(s_c[i, keep_dims].numpy())
+            if ended[i]:  # the episode ended inside the window: hold its last state
+                traj[i].append(traj[i][-1])
+                lift[i].append(False)
+                continue
+            traj[i].append(out.s_c_next[i, keep_dims].numpy())
+            lift[i].append(bool(out.s_f_next[i, lifted] > 0.5) if lifted is not None else False)
+            ended[i] = bool(out.done[i])
         if near is not None:
-            started |= (out.s_f[:, near] > 0.5) & alive
+            started |= out.s_f[:, near] > 0.5
         s_c, s_f = out.s_c, out.s_f
-    keep = [i for i in range(b) if alive[i] and len(traj[i]) == command_steps + 1]
+    keep = [i for i in range(b) if len(traj[i]) == command_steps + 1]
     if not keep:
-        return {"features": np.zeros((0, 3 * len(keep_dims))), "commands": np.zeros(0, int), "lifting": np.zeros((0, command_steps), bool)}
+        return {"features": np.zeros((0, 3 * len(keep_dims))), "commands": np.zeros(0, int),
+                "lifting": np.zeros((0, command_steps), bool), "ended": np.zeros(0, bool)}
     seqs = np.stack([np.stack(traj[i]) for i in keep])  # (n, W + 1, D)
     feats = np.concatenate([seqs.mean(1), seqs.std(1), seqs[:, -1] - seqs[:, 0]], axis=1)
-    return {"features": feats, "commands": cmd[keep].numpy(), "lifting": np.array([lift[i] for i in keep], bool)}
+    return {"features": feats, "commands": cmd[keep].numpy(), "lifting": np.array([lift[i] for i in keep], bool),
+            "ended": ended[keep]}

@@ -30,9 +30,10 @@ def default_env_factory(ctx) -> Callable:
                             "which is not built yet (issue 6: macro level)") from None
     llc_dir = ctx.inputs["llc_export"].path
     sim, macro = ctx.cfg["sim"], ctx.cfg["macro"]
+    threads = int(ctx.cfg.get("run", {}).get("threads", 0))
 
     def make(tasks, seed):
-        return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed))
+        return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed), threads=threads)
 
     return make
 
@@ -107,6 +108,12 @@ def run_probe(make_env: Callable, tasks: list, ev: dict, kind: str, seed: int) -
     env = make_env([tasks[0]] * n_env, seed)
     torch.manual_seed(seed)
     data = drive_commands(env, env.n_skills, int(ev["probe_steps"]), int(ev["probe_approach"]))
+    reachable = True
+    if len(data["commands"]) == 0 or np.bincount(data["commands"], minlength=env.n_skills).min() < 2:
+        # the LLC rarely reaches the object (an early or small run): probe from the reset states instead, and say so
+        env = make_env([tasks[0]] * n_env, seed)
+        data = drive_commands(env, env.n_skills, int(ev["probe_steps"]), 0, require_reachable=False)
+        reachable = False
     names = [f"command_{c}" for c in range(env.n_skills)]
     if kind == "structured":
         from lucid_cli.llc.latent import SKILLS
@@ -116,5 +123,8 @@ def run_probe(make_env: Callable, tasks: list, ev: dict, kind: str, seed: int) -
     if counts.min() < 2:  # cannot cross-validate: say so in the artifact instead of failing the stage
         return {"interface": kind, "commands": names, "balanced_accuracy": None, "n_states": int(len(data["commands"])),
                 "error": f"too few reachable states per command ({counts.tolist()}); raise evaluate.probe_envs or evaluate.probe_approach"}
-    return probe_record(kind, names, data["features"], data["commands"], data["lifting"], seed,
-                        n_trees=int(ev["probe_trees"]), tsne_iters=int(ev["probe_tsne_iters"]))
+    rec = probe_record(kind, names, data["features"], data["commands"], data["lifting"], seed,
+                       n_trees=int(ev["probe_trees"]), tsne_iters=int(ev["probe_tsne_iters"]))
+    rec["reachable_starts"] = reachable
+    rec["ended_in_window"] = int(data["ended"].sum())
+    return rec

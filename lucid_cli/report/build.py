@@ -285,6 +285,9 @@ def fig6(c: _Collector, out: Path) -> tuple[Path | None, list[str]]:
             c.notes.append(f"Fig. 6 · {v} interface: probe not computed ({p.get('error', 'no value')})")
         elif p is not None:
             probes[v] = p
+            if p.get("reachable_starts") is False:
+                c.notes.append(f"Fig. 6 · {v} interface: the LLC reached the object in too few episodes, so commands were "
+                               f"applied from reset states (not from reachable ones)")
             c.cite(f"Fig. 6 · {v} interface", f"latent/{v}", "probe.json")
     if not probes:
         return None, []
@@ -374,5 +377,5 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     written.append(readme)
     if c.missing:
         console.print("[yellow]missing inputs[/]: " + "; ".join(f"{m['role']} (`{m['command']}`)" for m in c.missing.values()))
-    console.print(f"[bold]report[/] written to {out} ({len(written)} files)")
+    console.print(f"[bold]report[/]: {len(written)} files")
     return written

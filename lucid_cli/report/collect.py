@@ -64,7 +64,10 @@ def report_command(
     root = store_root or os.environ.get("LUCID_STORE", "artifacts")
     stages = os.environ.get("LUCID_STAGES", "stages")
     inputs = collect_inputs(profile, root, overrides=overrides, seed=seed, stages=stages)
-    return build_report(inputs, Path(out_dir), console=console)
+    console = console or Console()
+    files = build_report(inputs, Path(out_dir), console=console)
+    console.print(f"[bold green]report[/] written to {Path(out_dir).resolve()}/README.md")
+    return files
 
 
 def inputs_from_artifacts(profile: str, artifacts: dict) -> dict:
