@@ -289,3 +289,21 @@ def test_reference_state_init_with_an_object_moves_the_clip_onto_the_task_box():
     np.testing.assert_allclose(env._qpos[:, :2], [[1.1, 0.5]] * 2)              # same offset as the clip
     assert np.allclose(env.amp_hist[:, 1:], 0.5) and not np.allclose(env.amp_hist[:, 0], 0.5)
     assert env.obj_start_z[0] == pytest.approx(0.15)                             # lift from the rest height
+
+
+def test_bench_sim_reports_env_and_raw_rates():
+    from lucid_cli.bench.sim import bench_sim
+
+    out = bench_sim(envs_list=(4,), steps=4, rounds=2, threads=1)
+    (row,) = out["results"]
+    assert row["envs"] == 4 and row["env_steps_per_s"] > 0 and row["raw_steps_per_s"] > 0
+    assert row["ratio"] == pytest.approx(row["env_steps_per_s"] / row["raw_steps_per_s"])
+
+
+def test_nan_actions_are_neutralised():
+    env = LlcEnv(small_cfg(num_envs=2), [make_task()])
+    a = torch.zeros(2, 28)
+    a[0, 3] = float("nan")
+    obs, rew, done, extras = env.step(a)
+    assert torch.isfinite(obs["critic"]).all() and not extras["diverged"].any()
+    assert np.isfinite(env._ctrl).all()

@@ -204,6 +204,7 @@ class LlcEnv(VecEnv):
 
     def step(self, actions: torch.Tensor):
         a = np.asarray(actions.detach().cpu(), dtype=np.float64)
+        np.nan_to_num(a, copy=False, nan=0.0)  # a NaN action must not reach the PD targets
         np.clip(a, -1.0, 1.0, out=a)
         self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         failed = self.backend.step(self.cfg.substeps)
