@@ -162,7 +162,10 @@ def _need(task: dict, key: str, where: str):
 
 def task_slots(task: dict, n_boxes: int, n_furniture: int,
                box_density: float = 100.0) -> TaskSlots:
-    """Read a task spec (reference/tasks.md JSON form) into slot arrays; refuse overflow."""
+    """Read a task spec (reference/tasks.md JSON form, or an object with to_dict() such as
+    lucid_cli.sim.tasks.TaskSpec) into slot arrays; refuse overflow."""
+    if not isinstance(task, dict) and hasattr(task, "to_dict"):
+        task = task.to_dict()
     tid = str(task.get("id", "?"))
     objects = _need(task, "objects", "")
     move = list(_need(task, "move", ""))
