@@ -96,6 +96,8 @@ def train_hlc(
         if advance is not None and start:
             advance(start, "resumed")
 
+    if start == 0 and len(buffer):
+        agent.observe(torch.as_tensor(buffer.data["s_c"]))  # input statistics from the prefilled buffer
     first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
     collector = Collector(env, reward_fn, first_episode=first_episode)
     iterations = int(hlc["iterations"])

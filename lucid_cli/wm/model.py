@@ -122,7 +122,14 @@ class WorldModel(nn.Module):
 
     @classmethod
     def load(cls, path, map_location="cpu") -> "WorldModel":
+        from lucid_cli.errors import ArtifactError
+
         ckpt = torch.load(path, map_location=map_location, weights_only=True)
         wm = cls(**ckpt["spec"])
-        wm.load_state_dict(ckpt["state_dict"])
+        try:
+            wm.load_state_dict(ckpt["state_dict"])
+        except RuntimeError as e:
+            first = str(e).splitlines()[1].strip() if len(str(e).splitlines()) > 1 else str(e)
+            raise ArtifactError(f"world model {path} does not fit this version's WorldModel ({first}); "
+                                "rebuild it with `lucid run --stage wm_pretrain --force`") from None
         return wm
