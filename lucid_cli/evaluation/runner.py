@@ -142,7 +142,8 @@ class FSMPolicy:
 def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: int, threshold: float,
                  seconds_per_object: float, on_decision: Callable | None = None,
                  on_step: Callable | None = None) -> list[dict]:
-    """One episode per env (env i plays task i) until it ends or its horizon runs out.
+    """One episode per env (env i plays task i) until it ends (fall, env time limit, every object
+    placed) or its horizon (seconds_per_object x objects) runs out.
 
     Returns per-episode dicts: task, seed, n_objects, final_error [m], placement_time [s | None],
     skills [[t_s, skill] at each change], duration_s, fell. on_step(t_s, action, live) runs after
@@ -174,6 +175,9 @@ def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: i
         dist = torch.as_tensor(dist).numpy()
         sf_next = out.s_f_next.numpy()
         done = out.done.numpy().astype(bool)
+        # every object placed: the episode is complete (its Time is the completion time)
+        task_done = (sf_next[:, env.layout.task_flag] > 0.5) if env.layout.task_flag is not None else \
+            np.array([all(sf_next[i, flags[k]] > 0.5 for k in range(min(n_objects[i], len(flags)))) for i in range(b)])
         for i in np.nonzero(live)[0]:
             n = n_objects[i]
             sk = int(action.skill[i])
@@ -185,7 +189,7 @@ def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: i
             for k in range(min(n, len(flags))):
                 if placed_at[i][k] is None and sf_next[i, flags[k]] > 0.5:
                     placed_at[i][k] = round(t * dt, 4)
-            if done[i] or t >= horizon[i]:
+            if done[i] or t >= horizon[i] or task_done[i]:
                 live[i] = False
                 duration[i] = t * dt
                 fell[i] = bool(out.cont[i] < 0.5)
