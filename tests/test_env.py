@@ -307,3 +307,31 @@ def test_nan_actions_are_neutralised():
     obs, rew, done, extras = env.step(a)
     assert torch.isfinite(obs["critic"]).all() and not extras["diverged"].any()
     assert np.isfinite(env._ctrl).all()
+
+
+
+def test_slot_shapes_reach_the_bvh_nodes_of_the_slot_bodies():
+    """Mid-phase collision reads bvh_aabb by BVH node: a big box must get its own bound, and
+    the humanoid's nodes must keep theirs (a body-id index once overwrote the legs' nodes)."""
+    from lucid_cli.sim.backends import CpuBackend
+    from lucid_cli.sim.scene import TaskSlots, build_scene, write_geometry
+
+    model, layout = build_scene(2, 2)
+    be = CpuBackend(model, 1, nthread=1)
+    before = be.model_field("bvh_aabb").copy()
+    big = np.array([[0.6, 0.5, 0.4], [0.3, 0.3, 0.3]])
+    slots = TaskSlots(
+        task_id="t", n_move=2, box_active=np.ones(2, bool), box_size=big, box_mass=np.ones(2),
+        box_init_pos=np.zeros((2, 3)), box_init_quat=np.tile([1.0, 0, 0, 0], (2, 1)),
+        box_goal_pos=np.zeros((2, 3)), box_goal_quat=np.tile([1.0, 0, 0, 0], (2, 1)),
+        furn_active=np.ones(2, bool), furn_size=np.full((2, 3), 1.0), furn_pos=np.zeros((2, 3)),
+        furn_quat=np.tile([1.0, 0, 0, 0], (2, 1)), robot_pos=np.zeros(3), robot_quat=np.array([1.0, 0, 0, 0]),
+        plan_pre=[], plan_post=[],
+    )
+    write_geometry(be.model_field, layout, np.array([0]), [slots])
+    after = be.model_field("bvh_aabb")
+    np.testing.assert_allclose(after[0, layout.box_bvh_adr, 3:], big / 2)
+    np.testing.assert_allclose(after[0, layout.furn_bvh_adr, 3:], 0.5)
+    humanoid_nodes = np.concatenate([np.arange(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
+                                     for b in layout.body_ids if model.body_bvhnum[b]])
+    np.testing.assert_array_equal(after[0, humanoid_nodes], before[0, humanoid_nodes])

@@ -61,6 +61,8 @@ class SceneLayout:
     furn_body_ids: np.ndarray     # (F,)
     furn_geom_ids: np.ndarray     # (F,)
     furn_mocap_ids: np.ndarray    # (F,)
+    box_bvh_adr: np.ndarray       # (M,) BVH root node of each box slot body (bvh_aabb rows are nodes, not bodies)
+    furn_bvh_adr: np.ndarray      # (F,)
     fall_sensor_adr: np.ndarray   # (len(FALL_BODIES),) sensordata index of each contact sensor
     fall_body_idx: np.ndarray     # (len(FALL_BODIES),) index into BODY_NAMES
     floor_geom_id: int
@@ -122,6 +124,9 @@ def build_scene(n_boxes: int, n_furniture: int, *, timestep: float = 1.0 / 120.0
                                dtype=int),
         furn_mocap_ids=np.array([model.body_mocapid[model.body(f"furniture{j}").id]
                                  for j in range(n_furniture)], dtype=int),
+        box_bvh_adr=np.array([model.body_bvhadr[model.body(f"box{i}").id] for i in range(n_boxes)], dtype=int),
+        furn_bvh_adr=np.array([model.body_bvhadr[model.body(f"furniture{j}").id]
+                               for j in range(n_furniture)], dtype=int),
         fall_sensor_adr=np.array([model.sensor(f"contact_{b}").adr[0] for b in FALL_BODIES]),
         fall_body_idx=np.array([H.BODY_NAMES.index(b) for b in FALL_BODIES]),
         floor_geom_id=model.geom("floor").id,
@@ -276,8 +281,8 @@ def write_geometry(model_fields, layout: SceneLayout, ids: np.ndarray,
     fact = np.stack([s.furn_active for s in slots])
     bmass = np.stack([s.box_mass for s in slots])
     rows = ids[:, None]
-    for gids, bids, half, active in ((layout.box_geom_ids, layout.box_body_ids, bsize, bact),
-                                     (layout.furn_geom_ids, layout.furn_body_ids, fsize, fact)):
+    for gids, nodes, half, active in ((layout.box_geom_ids, layout.box_bvh_adr, bsize, bact),
+                                      (layout.furn_geom_ids, layout.furn_bvh_adr, fsize, fact)):
         if len(gids) == 0:
             continue
         size[rows, gids] = half
@@ -285,8 +290,8 @@ def write_geometry(model_fields, layout: SceneLayout, ids: np.ndarray,
         aabb[rows, gids, :3] = 0.0
         aabb[rows, gids, 3:] = half
         # one geom per slot body: its BVH root is that geom's box
-        bvh[rows, bids, :3] = 0.0
-        bvh[rows, bids, 3:] = half
+        bvh[rows, nodes, :3] = 0.0
+        bvh[rows, nodes, 3:] = half
         contype[rows, gids] = np.where(active, WORLD_CONTYPE, 0)
         conaff[rows, gids] = np.where(active, WORLD_CONAFFINITY, 0)
     if layout.n_boxes:
