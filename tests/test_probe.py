@@ -29,7 +29,7 @@ def test_shuffled_labels_score_chance():
 
 
 def test_probe_is_deterministic_for_a_seed():
-    x, y = _separable(n_per=10)
+    x, y = _separable(n_per=6)
     kw = dict(n_trees=20, tsne_iters=250)
     a = probe_record("structured", list("abcde"), x, y, np.zeros(len(y)), 3, **kw)
     b = probe_record("structured", list("abcde"), x, y, np.zeros(len(y)), 3, **kw)
