@@ -166,8 +166,8 @@ hlc:
   iterations: 1000
   num_envs: 8192              # paper
   imagine_horizon: 12         # Q (paper)
-  batch_size: 64              # start states per imagination batch (paper)
-  seq_len: 32                 # paper
+  batch_size: 64              # paper; an imagination batch starts from batch_size x seq_len real states
+  seq_len: 32                 # paper (the WM is not recurrent, so the start states are drawn uniformly from the buffer)
   gamma: 0.997                # DreamerV3 1 - 1/333
   lambda_ret: 0.95
   entropy_coef: 3.0e-4        # eta_H (DreamerV3)

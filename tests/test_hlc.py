@@ -97,7 +97,7 @@ def test_actor_loss_moves_the_log_prob_with_the_advantage_sign(sign):
         opt.zero_grad(); loss.backward(); opt.step()
     after = actor(s_c, s_f).log_prob_parts(a)
     for part in ("skill", "offset", "gate"):  # REINFORCE moves every component
-        assert sign * float((after[part] - before[part]).mean()) > 0, part
+        assert sign * float((after[part] - before[part]).detach().mean()) > 0, part
 
 
 def test_tanh_offset_stays_in_bounds_and_log_prob_is_a_density():
