@@ -47,27 +47,27 @@ def real_lambda_returns(reward, cont, done, v_next, gamma: float, lam: float) ->
 
 
 class PPOTrainer:
-    def __init__(self, agent, cfg: PPOConfig):
-        self.agent, self.cfg = agent, cfg
+    def __init__(self, agent, cfg: PPOConfig, device: str = "cpu"):
+        self.agent, self.cfg, self.device = agent, cfg, device
 
     def iterate(self, collector, beta: float) -> tuple[dict, dict]:
         c, ag = self.cfg, self.agent
         chunks, acts, logps, rewards = [], [], [], []
         for _ in range(c.mf_rollout):
-            s_c, s_f = collector.s_c, collector.s_f
+            s_c, s_f = collector.s_c.to(self.device), collector.s_f.to(self.device)
             with torch.no_grad():
                 dist = ag.actor(s_c, s_f)
                 a = dist.sample()
                 logps.append(dist.log_prob(a))
             rows, r, out = collector.step(a)
-            ag.observe(rows["s_c"])
+            ag.observe(rows["s_c"].to(self.device))
             chunks.append(rows)
             acts.append(a)
             rewards.append(r)
         T = len(chunks)
-        st = {k: torch.stack([ch[k] for ch in chunks]) for k in chunks[0]}  # (T, B, ...)
+        st = {k: torch.stack([ch[k].to(self.device) for ch in chunks]) for k in chunks[0]}  # (T, B, ...)
         action = HLAction(*(torch.stack([getattr(a, f) for a in acts]) for f in ("skill", "u", "offset", "gate")))
-        reward, old_logp = torch.stack(rewards), torch.stack(logps)
+        reward, old_logp = torch.stack(rewards).to(self.device), torch.stack(logps)
         success_end = (st["done"] > 0.5) & (st["cont"] > 0.5) & self._task_done(collector, st)
         cont = st["cont"] * (~success_end).float()
         with torch.no_grad():
@@ -83,9 +83,9 @@ class PPOTrainer:
         n = S_c.shape[0]
         mb = max(1, n // c.mf_minibatches)
         m: dict = {}
-        ones = torch.ones(mb)
+        ones = torch.ones(mb, device=self.device)
         for _ in range(c.mf_epochs):
-            perm = torch.randperm(n)
+            perm = torch.randperm(n, device=self.device)
             for i in range(0, n - mb + 1, mb):
                 idx = perm[i:i + mb]
                 closs, cm = critic_loss(ag.critic, ag.slow, S_c[idx], S_f[idx], RET[idx], ones[: len(idx)], ag.cfg.slow_critic_weight)

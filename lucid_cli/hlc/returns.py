@@ -70,7 +70,7 @@ class ReturnScale:
 
     def update(self, returns: torch.Tensor) -> float:
         flat = returns.detach().reshape(-1).float()
-        q = torch.quantile(flat, torch.tensor([self.low, self.high], dtype=flat.dtype))
+        q = torch.quantile(flat, torch.tensor([self.low, self.high], dtype=flat.dtype, device=flat.device))
         self.p_low = self.decay * self.p_low + (1 - self.decay) * float(q[0])
         self.p_high = self.decay * self.p_high + (1 - self.decay) * float(q[1])
         return self.scale

@@ -74,30 +74,32 @@ def train_hlc(
     rng = np.random.default_rng(seed)
     cfg = ACConfig.from_config(hlc)
     agent = ActorCritic(env.layout.d_c, env.layout.d_f, env.n_skills, env.offset_max, cfg)
+    for net in (agent.actor, agent.critic, agent.slow, wm):
+        net.to(device)  # in place: the optimizers keep their parameters
     trainer = WMTrainer(wm, wm_cfg.get("learning_rate", 1e-4), wm_cfg.get("grad_clip", 1000.0), wm_cfg.get("lambda_flags", 1.0), wm_cfg.get("lambda_cont", 1.0))
     buffer.capacity = int(hlc.get("buffer_capacity", buffer.capacity))
     mf = None
     if algo == "mf":
         from lucid_cli.hlc.mf import PPOConfig, PPOTrainer
 
-        mf = PPOTrainer(agent, PPOConfig.from_config(hlc))
+        mf = PPOTrainer(agent, PPOConfig.from_config(hlc), device)
 
     history: list[dict] = []
     start = 0
     ckpt = _ckpt_path(work_dir) if work_dir is not None else None
     if ckpt is not None and ckpt.exists():
-        sd = torch.load(ckpt, map_location="cpu", weights_only=False)
+        sd = torch.load(ckpt, map_location=device, weights_only=False)
         agent.load_state_dict(sd["agent"])
         trainer.load_state_dict(sd["wm_trainer"])
         buffer = MacroBuffer.load(work_dir / "buffer.npz", capacity=buffer.capacity)
         rng.bit_generator.state = sd["rng"]
-        torch.set_rng_state(sd["torch_rng"])
+        torch.set_rng_state(sd["torch_rng"].cpu())
         history, start = sd["history"], int(sd["iteration"])
         if advance is not None and start:
             advance(start, "resumed")
 
     if start == 0 and len(buffer):
-        agent.observe(torch.as_tensor(buffer.data["s_c"]))  # input statistics from the prefilled buffer
+        agent.observe(torch.as_tensor(buffer.data["s_c"], device=device))  # input statistics from the prefilled buffer
     first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
     collector = Collector(env, reward_fn, first_episode=first_episode)
     iterations = int(hlc["iterations"])
@@ -115,7 +117,7 @@ def train_hlc(
         if algo == "wm":
             rows, cstats = collector.collect(policy, collect_steps)
             buffer.add(rows)
-            agent.observe(rows["s_c"])
+            agent.observe(rows["s_c"].to(device))
             for _ in range(int(hlc.get("wm_updates", 1))):
                 m.update(trainer.update(buffer.sample(int(wm_cfg.get("batch_size", 1024)), rng, device=device, fields=WM_FIELDS)))
             for _ in range(int(hlc.get("updates_per_iter", 1))):

@@ -71,9 +71,11 @@ class Collector:
         self.ep_return = torch.zeros(n)
         self.finished: list[dict] = []  # the last `window` finished episodes
 
-    def step(self, action: HLAction) -> tuple[dict, torch.Tensor, MacroStep]:
-        """One macro step for every env: (buffer rows, reward (B,), the raw MacroStep)."""
-        oracle = self.env.oracle()
+    def step(self, action: HLAction, oracle: torch.Tensor | None = None) -> tuple[dict, torch.Tensor, MacroStep]:
+        """One macro step for every env: (buffer rows, reward (B,), the raw MacroStep).
+        `oracle`: psi's labels of the current states, if the caller already has them."""
+        oracle = self.env.oracle() if oracle is None else oracle
+        action = HLAction(*(getattr(action, f).detach().cpu() for f in ("skill", "u", "offset", "gate")))
         s_c, s_f = self.s_c, self.s_f
         out = self.env.step(action.skill, action.offset, action.gate)
         r = self.reward_fn(s_c, s_f, action, out.s_c_next, out.s_f_next)
@@ -103,8 +105,9 @@ class Collector:
         """`steps` macro steps per env with `policy(s_c, s_f, oracle) -> HLAction`; rows concatenated."""
         chunks, rewards = [], []
         for _ in range(steps):
-            action = policy(self.s_c, self.s_f, self.env.oracle())
-            rows, r, _ = self.step(action)
+            oracle = self.env.oracle()
+            action = policy(self.s_c, self.s_f, oracle)
+            rows, r, _ = self.step(action, oracle)
             chunks.append(rows)
             rewards.append(r)
         rows = {k: torch.cat([c[k] for c in chunks]) for k in chunks[0]}

@@ -126,7 +126,8 @@ def run_wm_pretrain(ctx) -> dict:
     if len(train) == 0:
         raise LucidError("wm_pretrain: the prefill buffer has no training transitions; raise prefill.transitions")
     torch.manual_seed(ctx.seed)
-    wm = WorldModel(buf.d_c, buf.d_f, meta["n_skills"], meta["offset_max"], list(w["hidden"]))
+    device = _device(ctx.cfg)
+    wm = WorldModel(buf.d_c, buf.d_f, meta["n_skills"], meta["offset_max"], list(w["hidden"])).to(device)
     trainer = WMTrainer(wm, float(w["learning_rate"]), float(w["grad_clip"]), float(w["lambda_flags"]), float(w["lambda_cont"]))
     rng = np.random.default_rng(ctx.seed)
     updates, bs = int(w["pretrain_updates"]), int(w["batch_size"])
@@ -136,13 +137,14 @@ def run_wm_pretrain(ctx) -> dict:
 
     with ctx.progress(updates, "WM updates") as advance:
         for i in range(updates):
-            terms = trainer.update(train.sample(bs, rng, fields=WM_FIELDS))
+            terms = trainer.update(train.sample(bs, rng, device=device, fields=WM_FIELDS))
             if tb is not None and i % 10 == 0:
                 for k, v in terms.items():
                     tb.add_scalar(k, v, i)
             advance(1, f"loss {terms['wm/loss']:.4f}")
     if tb is not None:
         tb.close()
+    wm.cpu()  # evaluation and the artifact are on the CPU
     wm.save(ctx.out / "wm.pt")
     horizon = int(w.get("eval_horizon", 12))
     ev = evaluate_wm(wm, held if len(held) else train, horizon)
@@ -201,8 +203,8 @@ def run_hlc_train(ctx) -> dict:
     if tb is not None:
         tb.close()
     wall = time.perf_counter() - t0
-    res.agent.actor.save(ctx.out / "actor.pt")
-    res.wm.save(ctx.out / "wm.pt")
+    res.agent.actor.cpu().save(ctx.out / "actor.pt")
+    res.wm.cpu().save(ctx.out / "wm.pt")
     torch.save(res.agent.state_dict(), ctx.out / "agent.pt")
     save_history(res.history, ctx.out / "history.jsonl")
     (ctx.out / "layout.json").write_text(json.dumps(meta, indent=1))

@@ -47,7 +47,7 @@ class RunningNorm(nn.Module):
 
     @torch.no_grad()
     def update(self, x: torch.Tensor) -> None:
-        x = x.reshape(-1, x.shape[-1]).to(self.mean.dtype)
+        x = x.reshape(-1, x.shape[-1]).to(self.mean)
         n = x.shape[0]
         if n == 0:
             return
