@@ -98,12 +98,16 @@ def test_report_reads_what_the_runner_writes(tmp_path):
 
 def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
     from lucid_cli.sim.env import EnvConfig, LlcEnv
-    from test_env import make_task
+
+    scene = {"id": "t0", "room": "warehouse", "split": "id",
+             "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
+             "objects": {"a": {"shape": "box", "size": [0.3, 0.3, 0.3], "init_pos": [1.5, 0.5, 0.15], "goal_pos": [3.0, 2.0, 0.15]}},
+             "move": ["a"], "plan": {"a": {"pre": [[1.2, 0.4]], "post": [[3.0, 2.0]]}}}
 
     class WithLlc(ChainEvalEnv):
         def __init__(self, tasks, seed):
             super().__init__(tasks, seed)
-            self.llc_env = LlcEnv(EnvConfig(num_envs=len(tasks), task_mode="fixed"), [make_task()])
+            self.llc_env = LlcEnv(EnvConfig(num_envs=len(tasks), task_mode="fixed"), [scene])
 
     proto = EvalProtocol(seeds=(0,), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",),
                          recordings_per_split=1)
