@@ -1,0 +1,120 @@
+"""The three macro-level stage bodies end to end on a stand-in frozen LLC (no LLC training):
+prefill writes the buffer and an MCAP log whose counts match it, wm_pretrain beats the
+persistence baseline and passes the buffer on, hlc_train trains, checkpoints and resumes."""
+
+import json
+import warnings
+from contextlib import contextmanager
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from lucid_cli.config import load_config
+from lucid_cli.hlc.actor_critic import Actor
+from lucid_cli.llc.export import INTERFACE_VERSION, obs_layout
+from lucid_cli.macro.stages import run_hlc_train, run_prefill, run_wm_pretrain
+from lucid_cli.sim.env import EnvConfig, LlcEnv
+from lucid_cli.wm import FIELDS, MacroBuffer, WorldModel, read_mcap_counts
+
+TASK = {
+    "id": "s0", "room": "warehouse", "split": "id",
+    "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
+    "objects": {
+        "a": {"shape": "box", "size": [0.3, 0.3, 0.3], "density": 100, "init_pos": [1.2, 0.0, 0.15], "goal_pos": [2.5, 1.0, 0.15]},
+        "b": {"shape": "box", "size": [0.3, 0.3, 0.3], "init_pos": [-1.0, 1.0, 0.15], "goal_pos": [-1.0, 2.5, 0.15]},
+    },
+    "move": ["a", "b"],
+    "plan": {"a": {"pre": [[0.8, 0.0]], "post": [[2.5, 1.0]]}, "b": {"pre": [[-0.6, 0.8]], "post": [[-1.0, 2.5]]}},
+}
+
+
+class _Slump(nn.Module):
+    """Stand-in LLC: PD targets pulled toward one side, so humanoids fall and episodes end."""
+
+    def forward(self, obs: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        return torch.full_like(obs[:, :28], -0.8) + 0.0 * latent[:, :1]
+
+
+class _Art:
+    def __init__(self, path: Path):
+        self.path, self.key, self.manifest = Path(path), "0" * 64, {}
+
+    def file(self, name: str) -> Path:
+        return self.path / name
+
+
+@contextmanager
+def _progress(total, desc):
+    yield lambda n=1, info="": None
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture
+def upstream(tmp_path):
+    cfg = load_config("smoke")
+    cfg["sim"].update(max_boxes=2, max_furniture=1, episode_steps=40)
+    cfg["run"].update(threads=1, progress=False)
+    cfg["macro"]["k_steps"] = 10
+    tasks = tmp_path / "tasks"
+    (tasks / "id").mkdir(parents=True)
+    (tasks / "id" / "s0.json").write_text(json.dumps(TASK))
+    llc = tmp_path / "llc"
+    llc.mkdir()
+    dim = int(cfg["llc"]["latent"]["dim"])
+    env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=1, threads=1, latent_dim=dim), [TASK])
+    lay = obs_layout(env)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.jit.script(_Slump()).save(str(llc / "llc.ts"))
+    (llc / "interface.json").write_text(json.dumps({
+        "version": INTERFACE_VERSION, "files": {"torchscript": "llc.ts"},
+        "obs": {"group": "policy", "size": lay["groups"]["policy"], "fields": lay["policy_fields"]},
+        "latent": {"kind": "structured", "dim": dim, "n_skills": 5, "sigma_z": 0.1}, "skills": ["l", "f", "t", "r", "x"], "oracle": None,
+    }))
+    return cfg, {"tasks": _Art(tasks), "llc_export": _Art(llc)}
+
+
+def _ctx(tmp_path, name, cfg, inputs):
+    out, work = tmp_path / name / "out", tmp_path / name / "work"
+    out.mkdir(parents=True, exist_ok=True)
+    work.mkdir(parents=True, exist_ok=True)
+    return SimpleNamespace(cfg=cfg, inputs=inputs, out=out, work=work, seed=0, progress=_progress)
+
+
+def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
+    cfg, inputs = upstream
+    cfg["prefill"].update(transitions=120, num_envs=4)
+    pre = run_prefill(_ctx(tmp_path, "prefill", cfg, inputs))
+    out = tmp_path / "prefill" / "out"
+    buf = MacroBuffer.load(out / "buffer.npz")
+    assert pre["transitions"] == len(buf) == 120 and pre["episodes_finished"] > 2
+    assert read_mcap_counts(out / "transitions.mcap") == {f"/macro/{k}": len(buf) for k in FIELDS}
+    assert set(np.unique(buf.data["oracle"])) <= set(range(5))
+
+    cfg["wm"].update(pretrain_updates=150, batch_size=64, learning_rate=1e-3, holdout=0.25)
+    wm_m = run_wm_pretrain(_ctx(tmp_path, "wm", cfg, {"prefill": _Art(out)}))
+    assert wm_m["beats_persistence"] and wm_m["one_step_rmse"] < wm_m["persistence_rmse"]
+    ev = json.loads((tmp_path / "wm" / "out" / "eval.json").read_text())
+    assert len(ev["one_step"]["rmse_per_dim"]) == len(ev["dims"]) == 19
+
+    cfg["hlc"].update(iterations=3, checkpoint_every=1)
+    ctx = _ctx(tmp_path, "hlc", cfg, {**inputs, "wm_pretrain": _Art(tmp_path / "wm" / "out")})
+    m = run_hlc_train(ctx)
+    assert m["iterations"] == 3 and m["buffer_size"] == 120 + 3 * cfg["hlc"]["num_envs"]
+    Actor.load(ctx.out / "actor.pt")
+    WorldModel.load(ctx.out / "wm.pt")
+    assert len((ctx.out / "history.jsonl").read_text().splitlines()) == 3
+    cfg["hlc"]["iterations"] = 4  # a rerun on the same work folder resumes where it stopped
+    again = run_hlc_train(ctx)
+    assert again["resumed_from"] == 3 and again["iterations"] == 4
