@@ -83,6 +83,11 @@ class ActorCritic:
         self.critic.norm.update(s_c)
 
     def _step(self, opt, params, loss, clip) -> float:
+        if not torch.isfinite(loss):
+            from lucid_cli.errors import LucidError
+
+            raise LucidError("HLC actor or critic loss became NaN/inf; lower hlc.actor_lr / hlc.critic_lr "
+                             "(the last checkpoint in the stage's work folder is kept)")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         g = float(torch.nn.utils.clip_grad_norm_(params, clip))
