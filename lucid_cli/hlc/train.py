@@ -138,11 +138,14 @@ def train_hlc(
         if advance is not None:
             advance(1, f"SR {m.get('real/success', 0):.2f} R {m.get('real/return', 0):.2f} beta {beta:.2f}")
         if ckpt is not None and ((k + 1) % every == 0 or k + 1 == iterations):
-            buffer.save(work_dir / "buffer.npz")
+            # write both under temporary names, then rename: a crash never leaves a half checkpoint
+            buffer.save(work_dir / "buffer.tmp.npz")
             torch.save({
                 "agent": agent.state_dict(), "wm_trainer": trainer.state_dict(), "rng": rng.bit_generator.state,
                 "torch_rng": torch.get_rng_state(), "history": history, "iteration": k + 1,
-            }, ckpt)
+            }, work_dir / "hlc_train.tmp.pt")
+            (work_dir / "buffer.tmp.npz").replace(work_dir / "buffer.npz")
+            (work_dir / "hlc_train.tmp.pt").replace(ckpt)
     return TrainResult(agent, wm, buffer, history, start)
 
 
