@@ -118,3 +118,8 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     cfg["hlc"]["iterations"] = 4  # a rerun on the same work folder resumes where it stopped
     again = run_hlc_train(ctx)
     assert again["resumed_from"] == 3 and again["iterations"] == 4
+
+    cfg["hlc"].update(algo="mf", iterations=2, mf_rollout=2)  # the MF ablation on the same upstream
+    cfg["macro"]["reward"] = "sparse"
+    mf = run_hlc_train(_ctx(tmp_path, "hlc_mf", cfg, {**inputs, "wm_pretrain": _Art(tmp_path / "wm" / "out")}))
+    assert mf["algo"] == "mf" and mf["iterations"] == 2 and mf["wm_loss"] is None
