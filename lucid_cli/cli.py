@@ -249,11 +249,59 @@ def bench_sim(
     _print_bench("lucid bench sim (control steps/s)", res["results"], as_json, res)
 
 
-for _name, _issue in (("train", "issue 5: low-level controller"), ("wm", "issue 6: macro level"), ("hlc", "issue 6: macro level")):
-    def _cmd(as_json: bool = typer.Option(False, "--json"), _n=_name, _i=_issue):
-        _not_built(f"lucid bench {_n}", _i)
-    _cmd.__doc__ = f"{_name} throughput ({_issue})."
-    bench_app.command(_name)(_cmd)
+@bench_app.command("train")
+def bench_train(
+    profile: str = typer.Option("cpu", "--profile", "-p", help="the profile whose LLC sizes are timed"),
+    iterations: int = typer.Option(3, help="AMP-PPO iterations to time"),
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """LLC training samples/s, collection and update apart, and the physics/policy/update shares."""
+    from lucid_cli.bench.train import bench_train as bench
+    from lucid_cli.config import load_config
+
+    try:
+        res = bench(load_config(profile), iterations=iterations)
+    except LucidError as e:
+        _fail(e)
+    _print_bench(f"lucid bench train (profile {profile})", res["results"], as_json, res)
+
+
+@bench_app.command("wm")
+def bench_wm(
+    size: List[str] = typer.Option(["cpu", "paper"], "--size", help="profiles whose WM sizes are timed (repeatable)"),
+    updates: int = typer.Option(30, help="timed updates per size"),
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """World-model updates/s at the given profiles' sizes."""
+    from lucid_cli.bench.wm import bench_wm as bench
+
+    try:
+        res = bench(sizes=tuple(size), updates=updates)
+    except LucidError as e:
+        _fail(e)
+    _print_bench("lucid bench wm", res["results"], as_json, res)
+
+
+@bench_app.command("hlc")
+def bench_hlc(
+    size: List[str] = typer.Option(["cpu", "paper"], "--size", help="profiles whose HLC sizes are timed (repeatable)"),
+    iters: int = typer.Option(5, help="timed imagination updates per size"),
+    real: bool = typer.Option(True, "--real/--no-real", help="also time real macro steps through a frozen LLC"),
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """Imagined transitions/s, and real macro transitions/s through the frozen LLC."""
+    from lucid_cli.bench.hlc import bench_hlc as bench
+
+    try:
+        res = bench(sizes=tuple(size), iters=iters, real=real)
+    except LucidError as e:
+        _fail(e)
+    if as_json:
+        print(json.dumps(res, indent=2))
+        return
+    _print_bench("lucid bench hlc: imagination", res["imagined"], False)
+    if res.get("real"):
+        _print_bench("lucid bench hlc: real macro steps through the frozen LLC", res["real"], False)
 
 
 def main() -> None:  # pragma: no cover - console entry point
