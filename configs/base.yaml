@@ -200,6 +200,7 @@ evaluate:
   fsm_reset: true             # FSM baseline: teleport the humanoid to a favourable pose at each handoff (paper's adapters)
   splits: [id, ood, ext]      # task splits to evaluate (ext = the 2..5-object extension set, Fig. 4)
   recordings_per_split: 2     # episodes per split written as rerun recordings, colored by skill
+  frames_per_episode: 8       # Fig. 3 filmstrips: frames kept per room type (first lucid ID episode; needs EGL; 0 = none)
   probe_envs: 100             # Fig. 6: envs driven per interface, commands assigned round robin
   probe_steps: 6              # Fig. 6: macro steps each command is held, from a reachable state
   probe_approach: 15          # Fig. 6: oracle macro steps allowed to reach the object before a state is dropped

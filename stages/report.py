@@ -14,7 +14,7 @@ def run(ctx):
     from lucid_cli.report import build_report
     from lucid_cli.report.collect import inputs_from_artifacts
 
-    inputs = inputs_from_artifacts(ctx.profile, ctx.inputs)
+    inputs = inputs_from_artifacts(ctx.profile, ctx.inputs, filmstrip_frames=int(ctx.cfg["report"]["filmstrip_frames"]))
     files = build_report(inputs, ctx.out, console=ctx.console)
     prov = json.loads((ctx.out / "provenance.json").read_text())
     return {"files": len(files), "numbers_traced": len(prov["numbers"]), "missing_inputs": len(prov["missing"])}

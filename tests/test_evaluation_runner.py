@@ -3,6 +3,7 @@
 import json
 from types import SimpleNamespace
 
+import pytest
 import torch
 from rich.console import Console
 
@@ -110,7 +111,21 @@ def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
             self.llc_env = LlcEnv(EnvConfig(num_envs=len(tasks), task_mode="fixed"), [scene])
 
     proto = EvalProtocol(seeds=(0,), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",),
-                         recordings_per_split=1)
+                         recordings_per_split=1, frames_per_episode=3)
     evaluate_methods(WithLlc, {"oracle": OraclePolicy}, {"id": _tasks(2)}, proto, tmp_path)
     recs = sorted(p.name for p in (tmp_path / "recordings").glob("*.rrd"))
     assert recs == ["oracle_id_t0.rrd"] and (tmp_path / "recordings" / recs[0]).stat().st_size > 1000
+
+    from lucid_cli.evaluation.frames import FrameRenderer
+
+    if FrameRenderer.open(WithLlc(_tasks(1), 0).llc_env) is None:
+        pytest.skip("no offscreen GL (EGL) on this machine: filmstrip frames are not made")
+    frames = json.loads((tmp_path / "frames.json").read_text())["frames"]
+    assert list(frames) == ["scene"] and len(frames["scene"]) == 3  # one room type (the test tasks name none)
+    assert all((tmp_path / rel).is_file() for rel, _, _ in frames["scene"])
+    from lucid_cli.report import build_report
+
+    out = tmp_path / "rep"
+    build_report({"profile": "smoke", "artifacts": {"evaluate": {"stage": "evaluate", "key": "k" * 64, "path": str(tmp_path)}}},
+                 out, console=Console(quiet=True))
+    assert (out / "filmstrip_scene.png").is_file()

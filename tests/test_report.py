@@ -129,7 +129,7 @@ def test_report_stage_body_builds_from_its_upstream_artifacts(tmp_path):
         files = {p.name: {} for p in (FIX / folder).iterdir()}
         return Artifact(name, name[0] * 64, FIX / folder, {"files": files})
 
-    ctx = SimpleNamespace(profile="smoke", out=tmp_path, console=Console(quiet=True),
+    ctx = SimpleNamespace(profile="smoke", out=tmp_path, console=Console(quiet=True), cfg={"report": {"filmstrip_frames": 4}},
                           inputs={"evaluate": art("evaluate", "evaluate_main"), "wm_pretrain": art("wm_pretrain", "wm_pretrain")})
     metrics = stage.run(ctx)
     assert metrics["missing_inputs"] >= 1 and metrics["numbers_traced"] > 0

@@ -19,7 +19,8 @@ evaluation seed. What the runner needs from the env beyond MacroEnv:
   and results.json records ``handoff_reset: false``.
 
 Outputs (written by `evaluate_methods`): episodes.jsonl, results.json (format in
-lucid_cli/report/build.py) and decisions.mcap (one JSON message per macro decision).
+lucid_cli/report/build.py), decisions.mcap (one JSON message per macro decision),
+recordings/*.rrd and, where offscreen rendering works, frames/ + frames.json (filmstrips).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ import torch
 
 from lucid_cli.errors import LucidError
 from lucid_cli.evaluation.fsm import SkillFSM
+from lucid_cli.evaluation.frames import FilmstripRecorder
 from lucid_cli.evaluation.metrics import EpisodeRecord, ape, completion_time, mean_std, per_seed, success_rate, summarize
 from lucid_cli.hlc.distribution import HLAction, offset_to_u
 from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
@@ -52,11 +54,13 @@ class EvalProtocol:
     k_steps: int
     methods: tuple[str, ...]
     recordings_per_split: int = 0
+    frames_per_episode: int = 0
 
     @classmethod
     def from_config(cls, evaluate: dict, macro: dict) -> "EvalProtocol":
         return cls(tuple(int(s) for s in evaluate["seeds"]), float(evaluate["threshold"]), float(evaluate["seconds_per_object"]),
-                   int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate.get("recordings_per_split", 0)))
+                   int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate.get("recordings_per_split", 0)),
+                   int(evaluate.get("frames_per_episode", 0)))
 
 
 class Policy(Protocol):
@@ -345,6 +349,7 @@ def evaluate_methods(
     methods: dict[str, dict] = {}
     log = DecisionLog(out_dir / "decisions.mcap")
     episode = 0
+    frames: dict[str, list] = {}
     try:
         with open(out_dir / "episodes.jsonl", "w") as ep_file:
             for method, make_policy in policy_factories.items():
@@ -364,9 +369,17 @@ def evaluate_methods(
                         first = seed == protocol.seeds[0] and method == next(iter(policy_factories))
                         rec = EpisodeRecorder(env, tasks, protocol.recordings_per_split if first else 0,
                                               f"{method}_{split}", out_dir / "recordings")
+                        strip = FilmstripRecorder(env, tasks, protocol.frames_per_episode if first and split == "id" else 0, out_dir)
+
+                        def on_step(t, action, live, rec=rec, strip=strip):
+                            rec(t, action, live)
+                            strip(t, action, live)
+
                         got = run_episodes(env, policy, task_ids, n_objects, seed, protocol.threshold, protocol.seconds_per_object,
-                                           on_decision=log.logger(method, split, seed, task_ids, episode), on_step=rec)
+                                           on_decision=log.logger(method, split, seed, task_ids, episode), on_step=on_step)
                         rec.write()
+                        if strip.available:
+                            frames.update(strip.write())
                         episode += len(got)
                         for e in got:
                             ep_file.write(json.dumps({"method": method, "split": split, **e}, sort_keys=True) + "\n")
@@ -379,4 +392,6 @@ def evaluate_methods(
     results = {"format": 1, "threshold_m": protocol.threshold, "seeds": list(protocol.seeds),
                "seconds_per_object": protocol.seconds_per_object, **(meta or {}), "methods": methods}
     (out_dir / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    if frames:
+        (out_dir / "frames.json").write_text(json.dumps({"frames": frames}, indent=1, sort_keys=True) + "\n")
     return results

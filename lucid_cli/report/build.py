@@ -7,7 +7,8 @@ Inputs
     {"profile": "demo",
      "artifacts": {ROLE: {"stage": "evaluate", "key": "<sha256>", "path": "<dir>" | None,
                           "ablations": ["mf_sparse"], "command": "lucid ablate wm --profile demo"}},
-     "frames": {ROOM: [["<png>", SKILL_INDEX], ...]}          # optional, filmstrips only}
+     "frames": {ROOM: [["<png>", SKILL_INDEX], ...]},   # optional; default: evaluate's frames.json
+     "filmstrip_frames": 6}                              # optional; frames per filmstrip
 
 ROLE is one of ROLES below. A role whose path is None (or whose file is absent) is listed as
 missing with its `command`; everything else is still written.
@@ -37,7 +38,11 @@ evaluate/<key>/probe.json (Fig. 6; lucid_cli/evaluation/probe.py)::
      "balanced_accuracy": float, "fold_scores": [float], "chance": float,
      "lift_fraction": {name: float}, "n_states": int}
 
-wm_pretrain/<key>/wm_eval.json (Fig. 5)::
+evaluate/<key>/frames.json (Fig. 3, only where offscreen rendering worked)::
+
+    {"frames": {ROOM: [["frames/<task>/<k>.png", skill, t_s], ...]}}
+
+wm_pretrain/<key>/wm_eval.json (Fig. 5; eval.json in lucid_cli/wm/eval.py's form is read too)::
 
     {"one_step": {"dims": [name], "rmse": [float], "se": [float], "persistence": [float]},
      "open_loop": {"horizons": [1..H], "rmse": [float], "persistence": [float]},
@@ -301,12 +306,24 @@ def fig6(c: _Collector, out: Path) -> tuple[Path | None, list[str]]:
     return figures.fig6_latent(probes, paper.FIG6, out / "fig6_latent.png"), lines
 
 
-def filmstrips(frames: dict, out: Path) -> list[Path]:
+def _evaluate_frames(c: _Collector) -> dict:
+    """{room: [[png, skill], ...]} from the evaluate artifact's frames.json (absolute paths)."""
+    data = c.json("evaluate", "frames.json", "Fig. 3 filmstrips", record=False)
+    if not data:
+        return {}
+    root = Path(c.refs["evaluate"]["path"])
+    c.cite("Fig. 3 · filmstrips", "evaluate", "frames.json + frames/")
+    return {room: [[str(root / rel), skill] for rel, skill, *_ in items] for room, items in data["frames"].items()}
+
+
+def filmstrips(frames: dict, out: Path, per_strip: int) -> list[Path]:
     import matplotlib.image as mpimg
 
     written = []
     for room in sorted(frames):
-        strip = [(mpimg.imread(str(p)), int(skill)) for p, skill in frames[room]]
+        items = frames[room]
+        pick = sorted(set(np.linspace(0, len(items) - 1, min(per_strip, len(items))).round().astype(int).tolist())) if items else []
+        strip = [(mpimg.imread(str(items[k][0])), int(items[k][1])) for k in pick]
         if strip:
             written.append(figures.filmstrip(room, strip, out / f"filmstrip_{room}.png"))
     return written
@@ -334,7 +351,8 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     f6, probe_lines = fig6(c, out)
     if f6:
         figs.append(("Fig. 6: latent controllability", f6))
-    figs += [("Fig. 3: filmstrip", p) for p in filmstrips(inputs.get("frames") or {}, out)]
+    frames = inputs.get("frames") or _evaluate_frames(c)
+    figs += [("Fig. 3: filmstrip", p) for p in filmstrips(frames, out, int(inputs.get("filmstrip_frames", 6)))]
     written += [p for _, p in figs]
 
     prov = out / "provenance.json"

@@ -49,7 +49,8 @@ def collect_inputs(
         path = str(store.load(stage, key).path) if key and store.has(stage, key) else None
         artifacts[role] = {"stage": stage, "key": key, "path": path, "ablations": overlays,
                            "command": default_command(role, profile)}
-    return {"profile": profile, "artifacts": artifacts}
+    main = load_config(profile, overrides=overrides, seed=seed, config_dir=config_dir)
+    return {"profile": profile, "artifacts": artifacts, "filmstrip_frames": int(main.get("report", {}).get("filmstrip_frames", 6))}
 
 
 def report_command(
@@ -70,7 +71,7 @@ def report_command(
     return files
 
 
-def inputs_from_artifacts(profile: str, artifacts: dict) -> dict:
+def inputs_from_artifacts(profile: str, artifacts: dict, filmstrip_frames: int = 6) -> dict:
     """The `inputs` of build_report for the report stage: only its own upstream artifacts
     (evaluate, wm_pretrain), each also filling the ablation role its config is (so a default
     run fills wm/<algo>_<reward> and latent/<kind>); the other variants are listed as missing."""
@@ -87,4 +88,4 @@ def inputs_from_artifacts(profile: str, artifacts: dict) -> dict:
             refs[f"wm/{algo}_{reward}"] = dict(refs["evaluate"])
         if kind and algo == "wm":
             refs[f"latent/{kind}"] = dict(refs["evaluate"])
-    return {"profile": profile, "artifacts": refs}
+    return {"profile": profile, "artifacts": refs, "filmstrip_frames": int(filmstrip_frames)}
