@@ -113,8 +113,9 @@ class FilmstripRecorder:
             if not live[i]:
                 continue
             if action is not None and room in self.pending:  # the skill decided from the previous frame
-                self.frames[room].append((self.pending.pop(room), int(action.skill[i]), round(t, 4)))
-            self.pending[room] = self.renderer.render(i)
+                img, t_img = self.pending.pop(room)
+                self.frames[room].append((img, int(action.skill[i]), round(t_img, 4)))
+            self.pending[room] = (self.renderer.render(i), t)
 
     def __call__(self, t, action, live) -> None:
         if self.renderer is not None:

@@ -352,7 +352,9 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     if f6:
         figs.append(("Fig. 6: latent controllability", f6))
     frames = inputs.get("frames") or _evaluate_frames(c)
-    figs += [("Fig. 3: filmstrip", p) for p in filmstrips(frames, out, int(inputs.get("filmstrip_frames", 6)))]
+    figs += [(f"Fig. 3: filmstrip, {p.stem[len('filmstrip_'):]} (frame color = commanded skill: locomotion blue, fetch yellow, "
+              f"transport green, release red, transit purple)", p)
+             for p in filmstrips(frames, out, int(inputs.get("filmstrip_frames", 6)))]
     written += [p for _, p in figs]
 
     prov = out / "provenance.json"
