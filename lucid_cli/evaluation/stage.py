@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from lucid_cli.errors import LucidError, NotBuiltError
+from lucid_cli.evaluation.handoff import HandoffTeleport
 from lucid_cli.evaluation.probe import drive_commands, probe_record
 from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, HLCPolicy, OraclePolicy, evaluate_methods
 
@@ -76,8 +77,12 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
         elif m == "mf":
             skipped.append("mf (this config's HLC is the world-model one; `lucid ablate wm` trains the MF-HLC)")
         elif m == "fsm":
-            factories[m] = lambda env, tasks: FSMPolicy(env, tasks, dwell=proto.fsm_dwell, k_steps=proto.k_steps,
-                                                        reset_at_handoff=bool(ev["fsm_reset"]))
+            def fsm(env, tasks):
+                reset = bool(ev["fsm_reset"]) and HandoffTeleport.supported(env)
+                return FSMPolicy(HandoffTeleport(env, tasks) if reset else env, tasks, dwell=proto.fsm_dwell,
+                                 k_steps=proto.k_steps, reset_at_handoff=reset)
+
+            factories[m] = fsm
         elif m == "oracle":
             factories[m] = OraclePolicy
         else:
