@@ -98,6 +98,8 @@ llc:
     critic_hidden: [1024, 1024, 512]
     disc_hidden: [1024, 512]          # AMP
     action_std: 0.055                 # fixed Gaussian std, exp(-2.9) (ASE)
+    init_action: default_pose         # fresh actor's mean action: default_pose (PD targets of the env's standing pose) | zero (ASE; knees at mid-range)
+    latent_embed_hidden: [512, 256]   # ASE's style MLP on z, unstructured latent only (ASE)
   ppo:
     learning_rate: 2.0e-5     # Adam, constant (ASE)
     num_steps_per_env: 32     # horizon per iteration (ASE)
@@ -121,6 +123,9 @@ llc:
     weight_decay: 1.0e-4
     replay_size: 200000
     demo_batch: 4096
+    encoder_reward_weight: 0.5  # ASE encoder reward max(<q, z>, 0) weight, unstructured latent only (ASE)
+    encoder_loss_weight: 5.0    # ASE encoder loss weight (ASE)
+    diversity_weight: 0.01      # ASE diversity loss weight (ASE)
   carry:                      # curriculum stage 1 (paper): approach, contact, lift
     iterations: 2000
     reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}   # names of lucid_cli/sim/rewards.py terms

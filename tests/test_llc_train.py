@@ -20,6 +20,7 @@ def _cfg(iterations=3, **ppo):
     for stage in ("carry", "rearrange", "chain"):
         cfg["llc"][stage]["iterations"] = iterations
     cfg["llc"]["ppo"].update({"save_interval": 1, **ppo})
+    cfg["llc"]["policy"]["init_action"] = "zero"
     cfg["run"]["progress"] = False
     return cfg
 
@@ -108,3 +109,19 @@ def test_unstructured_latent_trains_with_encoder_and_diversity(tmp_path):
     history = json.loads((tmp_path / "o" / "history.json").read_text())
     assert "encoder" in history[-1]["losses"] and "diversity" in history[-1]["losses"]
     assert metrics["iterations"] == 2
+
+
+def test_default_pose_init_starts_the_actor_at_the_given_action(tmp_path):
+    cfg = _cfg(1, learning_rate=0.0)
+    cfg["llc"]["policy"]["init_action"] = "default_pose"
+    hold = torch.tensor([0.3, -0.6])
+    train_stage("llc_carry", cfg, _env, demo_windows(300), None, tmp_path / "w", tmp_path / "o", default_action=hold)
+    from lucid_cli.llc.export import rebuild_actor
+
+    actor = rebuild_actor(torch.load(tmp_path / "o" / "policy.pt", weights_only=False))
+    obs, z = torch.randn(16, 4), torch.nn.functional.normalize(torch.randn(16, LATENT), dim=-1)
+    with torch.no_grad():
+        actions = actor.forward_split(obs, z)
+    assert (actions - hold).abs().max() < 0.05
+    with pytest.raises(LucidError, match="init_action"):
+        train_stage("llc_carry", cfg, _env, demo_windows(300), None, tmp_path / "w2", tmp_path / "o2")

@@ -8,7 +8,7 @@ tasks:
 motion:
   clips_per_skill: 2
 llc:
-  policy: {actor_hidden: [128, 128], critic_hidden: [128, 128], disc_hidden: [128]}
+  policy: {actor_hidden: [128, 128], critic_hidden: [128, 128], disc_hidden: [128], latent_embed_hidden: [64]}
   ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 3.0e-4, save_interval: 5}
   amp: {replay_size: 20000, demo_batch: 256}
   carry: {iterations: 60}

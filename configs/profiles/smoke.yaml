@@ -11,7 +11,7 @@ motion:
   box_sizes: [0.4]
   surface_heights: [0.0]
 llc:
-  policy: {actor_hidden: [32, 32], critic_hidden: [32, 32], disc_hidden: [32]}
+  policy: {actor_hidden: [32, 32], critic_hidden: [32, 32], disc_hidden: [32], latent_embed_hidden: [16]}
   ppo: {num_envs: 8, num_steps_per_env: 8, num_mini_batches: 1, num_learning_epochs: 1, learning_rate: 1.0e-4}
   amp: {replay_size: 2000, demo_batch: 64}
   carry: {iterations: 2}

@@ -74,6 +74,16 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
     return demo, rsi
 
 
+def default_pose_action():
+    """The action whose PD targets are the humanoid's default standing pose."""
+    import torch
+
+    from lucid_cli.sim import humanoid as H
+
+    hinges = H.default_qpos()[7:]
+    return torch.as_tensor((hinges - H.pd_offset()) / H.pd_scale(), dtype=torch.float32)
+
+
 def run_curriculum_stage(ctx, stage_name: str) -> dict:
     from lucid_cli.sim.env import EnvConfig, LlcEnv
 
@@ -95,7 +105,8 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     previous = PREVIOUS[stage_name]
     warm = ctx.inputs[previous].file("policy.pt") if previous else None
     cfg = {**cfg, "seed": ctx.seed}
-    metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress)
+    metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress,
+                          default_action=default_pose_action())
     if previous:
         metrics["warm_start"] = f"{previous}/{ctx.inputs[previous].key[:12]}"
     return metrics

@@ -90,6 +90,9 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "replay_size": int(amp["replay_size"]),
             "demo_batch": int(amp["demo_batch"]),
             "latent_kind": lat["kind"],
+            "encoder_reward_weight": float(amp.get("encoder_reward_weight", 0.5)),
+            "encoder_weight": float(amp.get("encoder_loss_weight", 5.0)),
+            "diversity_weight": float(amp.get("diversity_weight", 0.01)),
             "seed": int(seed),
         },
         "actor": {
@@ -205,8 +208,12 @@ def train_stage(
     work_dir: Path,
     out_dir: Path,
     progress: Progress | None = None,
+    default_action: torch.Tensor | None = None,
 ) -> dict:
-    """Train one curriculum stage; returns the metrics for the manifest."""
+    """Train one curriculum stage; returns the metrics for the manifest.
+
+    `default_action` (num_actions,): the action that holds the env's default pose; with
+    `llc.policy.init_action: default_pose` a fresh actor starts with it as its mean output."""
     if stage_name not in STAGE_KEYS:
         raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
     llc = cfg["llc"]
@@ -255,6 +262,10 @@ def train_stage(
         loaded = torch.load(warm_start, weights_only=False, map_location=device)
         runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
         warm_started = str(warm_start)
+    elif resumed_from is None and llc["policy"].get("init_action", "zero") == "default_pose":
+        if default_action is None:
+            raise LucidError(f"{stage_name}: llc.policy.init_action is default_pose but the env gave no default action")
+        init_action_mean(runner.alg.actor, default_action)
     runner.alg.iteration = runner.current_learning_iteration
     remaining = total_iterations - runner.current_learning_iteration
 
@@ -306,6 +317,16 @@ def train_stage(
         }
     )
     return metrics
+
+
+def init_action_mean(actor, action: torch.Tensor) -> None:
+    """Start a fresh actor near a given mean action: the output layer's bias is set to it and its
+    weights shrunk, so the first policy holds that action (e.g. the standing pose) instead of
+    the PD offsets (knees at mid-range, which folds the humanoid)."""
+    last = [m for m in actor.mlp if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.mul_(0.01)
+        last.bias.copy_(torch.as_tensor(action, dtype=last.bias.dtype).reshape(-1))
 
 
 def _control_rate(cfg: dict) -> float | None:
