@@ -121,7 +121,9 @@ def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
     if FrameRenderer.open(WithLlc(_tasks(1), 0).llc_env) is None:
         pytest.skip("no offscreen GL (EGL) on this machine: filmstrip frames are not made")
     frames = json.loads((tmp_path / "frames.json").read_text())["frames"]
-    assert list(frames) == ["scene"] and len(frames["scene"]) == 3  # one room type (the test tasks name none)
+    assert list(frames) == ["scene"]  # one room type (the test tasks name none)
+    # rendered every horizon/(2 x 3) steps, at most 3 kept, the first from the start state
+    assert 1 < len(frames["scene"]) <= 3 and frames["scene"][0][2] == 0.0
     assert all((tmp_path / rel).is_file() for rel, _, _ in frames["scene"])
     from lucid_cli.report import build_report
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-WIDTH, HEIGHT = 320, 240
+WIDTH, HEIGHT = 256, 192
 PER_ENV_FIELDS = ("geom_size", "geom_rbound", "geom_aabb")  # what write_geometry changes that drawing needs
 
 
@@ -89,7 +89,7 @@ class FilmstripRecorder:
     `on_step(t, action, live)` is the runner's hook; `write()` returns the frames.json entries
     {room: [[png path relative to out_dir, skill, t_s], ...]}."""
 
-    def __init__(self, env, tasks, per_episode: int, out_dir: Path):
+    def __init__(self, env, tasks, per_episode: int, out_dir: Path, horizon_steps: int = 0):
         from lucid_cli.evaluation.runner import _llc_env
 
         inner = _llc_env(env) if per_episode > 0 else None
@@ -100,7 +100,10 @@ class FilmstripRecorder:
             rooms.setdefault(getattr(t, "room", "scene"), i)
         self.envs = rooms if self.renderer is not None else {}
         self.frames: dict[str, list] = {room: [] for room in self.envs}
-        self.pending: dict[str, np.ndarray] = {}
+        self.pending: dict[str, tuple] = {}
+        # rendering is the costly part (software EGL): about two candidates per kept frame over the horizon
+        self.stride = max(1, int(horizon_steps) // max(1, 2 * self.per_episode))
+        self.step = 0
         if self.renderer is not None:
             self._grab(None, np.ones(env.num_envs, bool), 0.0)
 
@@ -115,7 +118,9 @@ class FilmstripRecorder:
             if action is not None and room in self.pending:  # the skill decided from the previous frame
                 img, t_img = self.pending.pop(room)
                 self.frames[room].append((img, int(action.skill[i]), round(t_img, 4)))
-            self.pending[room] = (self.renderer.render(i), t)
+            if self.step % self.stride == 0:
+                self.pending[room] = (self.renderer.render(i), t)
+        self.step += 1
 
     def __call__(self, t, action, live) -> None:
         if self.renderer is not None:

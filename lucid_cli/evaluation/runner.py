@@ -369,7 +369,8 @@ def evaluate_methods(
                         first = seed == protocol.seeds[0] and method == next(iter(policy_factories))
                         rec = EpisodeRecorder(env, tasks, protocol.recordings_per_split if first else 0,
                                               f"{method}_{split}", out_dir / "recordings")
-                        strip = FilmstripRecorder(env, tasks, protocol.frames_per_episode if first and split == "id" else 0, out_dir)
+                        strip = FilmstripRecorder(env, tasks, protocol.frames_per_episode if first and split == "id" else 0, out_dir,
+                                                  horizon_steps=int(math.ceil(protocol.seconds_per_object * max(n_objects) / env.macro_dt)))
 
                         def on_step(t, action, live, rec=rec, strip=strip):
                             rec(t, action, live)
