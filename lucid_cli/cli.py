@@ -172,31 +172,43 @@ def clean(dry_run: bool = typer.Option(False, "--dry-run", help="only list what 
     console.print(f"{len(paths)} path(s) {'to remove' if dry_run else 'removed'}")
 
 
-def _not_built(what: str, issue: str):
-    _fail(LucidError(f"{what} is not built yet ({issue})"))
-
-
 @app.command()
-def report(profile: str = ProfileOpt):
+def report(
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    out: Path = typer.Option(Path("report"), "--out", help="folder the report is written to"),
+):
     """Regenerate every paper table and figure from the artifacts (never trains)."""
-    _not_built("lucid report", "issue 7: evaluation and report")
+    from lucid_cli.report import report_command
+
+    try:
+        report_command(profile=profile, out_dir=out, store_root=_store_root(), overrides=set_, seed=seed, console=console)
+    except LucidError as e:
+        _fail(e)
 
 
 @app.command()
-def ablate(which: str = typer.Argument(..., help="wm | latent"), profile: str = ProfileOpt):
+def ablate(
+    which: str = typer.Argument(..., help="wm | latent"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+):
     """Paper ablations: `wm` (MF vs WM HLC, sparse and dense) or `latent` (structured vs unstructured)."""
-    if which not in ("wm", "latent"):
-        _fail(LucidError(f"unknown ablation {which!r}; choose wm or latent"))
-    _not_built(f"lucid ablate {which}", "issue 7: evaluation and report")
+    from lucid_cli.evaluation.ablation import ablate_command
+
+    try:
+        ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed, console=console)
+    except LucidError as e:
+        _fail(e)
 
 
 @app.command()
 def view(path: Path = typer.Argument(..., help="a .rrd recording")):
     """Open a rollout recording in the rerun viewer."""
-    try:
-        from lucid_cli.recording import open_recording
-    except ImportError:
-        _not_built("lucid view", "issue 3: recording")
+    from lucid_cli.recording import open_recording
+
     try:
         open_recording(path)
     except LucidError as e:
@@ -238,10 +250,8 @@ def bench_sim(
     as_json: bool = typer.Option(False, "--json"),
 ):
     """Full env control steps/s vs raw mujoco.batch physics on the same model, as a ratio."""
-    try:
-        from lucid_cli.bench.sim import bench_sim as bench
-    except ImportError:
-        _not_built("lucid bench sim", "issue 3: simulation")
+    from lucid_cli.bench.sim import bench_sim as bench
+
     try:
         res = bench(envs_list=tuple(envs), steps=steps)
     except LucidError as e:
