@@ -52,7 +52,7 @@ tasks:
   n_ext: 20                   # extension tasks of 5-object chains (SR_1..SR_5 from prefixes)
   objects_per_task: 2         # standard benchmark chains (paper)
   ext_objects: 5              # objects per extension chain (paper Fig. 4)
-  rooms: [warehouse, kitchen, bedroom, living_room]
+  rooms: [warehouse, kitchen, bedroom, living_room]  # room types of the paper's HITR-derived layouts
   room_size: 12.0             # m; square room side (HumanVLA's 12 m x 12 m grid)
   grid_cell: 0.2              # m; A* occupancy grid resolution (HumanVLA)
   body_radius: 0.35           # m; obstacle dilation for planning
@@ -152,37 +152,37 @@ macro:
 prefill:
   transitions: 100000         # real macro transitions from pi_rand
   oracle_mix: 0.3             # probability a macro action takes the oracle's skill (coverage)
-  num_envs: 256
+  num_envs: 256               # parallel envs collecting prefill transitions
   mcap: true                  # also write the transitions as an MCAP log (one channel per field, JSON schema; Foxglove)
 
 wm:
   hidden: [512, 512, 512]     # residual MLP (paper: plain MLP over compact state)
   learning_rate: 1.0e-4       # DreamerV3
-  grad_clip: 1000.0
+  grad_clip: 1000.0           # global grad-norm clip of the WM (DreamerV3)
   lambda_flags: 1.0           # lambda_f of Eq. 5
   lambda_cont: 1.0            # lambda_zeta of Eq. 5
   pretrain_updates: 5000      # N_WM
-  batch_size: 1024
+  batch_size: 1024            # transitions per WM update
   holdout: 0.1                # share of the buffer's episodes held out for one-step and open-loop errors
   eval_horizon: 12            # open-loop error horizons 1..H from real action sequences (paper Fig. 5: 12)
 
 hlc:
   algo: wm                    # wm (LUCID, Algorithm 1) | mf (model-free PPO baseline)
-  iterations: 1000
+  iterations: 1000            # Algorithm 1 iterations (collect, WM update, imagine, AC update)
   num_envs: 8192              # paper
   imagine_horizon: 12         # Q (paper)
   batch_size: 64              # paper; an imagination batch starts from batch_size x seq_len real states
   seq_len: 32                 # paper (the WM is not recurrent, so the start states are drawn uniformly from the buffer)
   gamma: 0.997                # DreamerV3 1 - 1/333
-  lambda_ret: 0.95
+  lambda_ret: 0.95            # lambda of the return trace (paper Eq. 6; DreamerV3)
   entropy_coef: 3.0e-4        # eta_H (DreamerV3)
-  actor_lr: 3.0e-5
-  critic_lr: 3.0e-5
+  actor_lr: 3.0e-5            # Adam, eps 1e-5, clip 100 (DreamerV3 2023)
+  critic_lr: 3.0e-5           # Adam, eps 1e-5, clip 100 (DreamerV3 2023)
   critic_bins: 255            # two-hot bins on [-20, 20] in symlog space (DreamerV3)
-  slow_critic_rate: 0.02
+  slow_critic_rate: 0.02      # EMA rate of the slow critic per update (DreamerV3)
   bc_start: 1.0               # beta_BC at iteration 0 (oracle warm start)
   bc_decay_iters: 200         # beta_BC anneals linearly to 0 over these iterations
-  hidden: [512, 512]
+  hidden: [512, 512]          # actor and critic MLP widths (Linear-LayerNorm-SiLU)
   collect_steps: 1            # real macro steps per env per iteration with the current HLC (Algorithm 1 l. 12)
   wm_updates: 1               # world-model updates per iteration (Algorithm 1 l. 14)
   updates_per_iter: 1         # imagination batches (critic + actor updates) per iteration (l. 15-18)
