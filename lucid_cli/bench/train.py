@@ -9,6 +9,7 @@ the policy (actor + critic forward) and the style reward / bookkeeping of AMP-PP
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -57,7 +58,7 @@ def _demo_source(cfg: dict, folder: Path, seed: int):
 def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dict:
     """Time `iterations` AMP-PPO iterations at the sizes of `cfg` (a resolved config)."""
     from lucid_cli.llc import amp_ppo
-    from lucid_cli.llc.stages import load_training_tasks
+    from lucid_cli.llc.stages import default_pose_action, load_training_tasks
     from lucid_cli.llc.train import STAGE_KEYS, train_stage
     from lucid_cli.sim.env import EnvConfig, LlcEnv
     from lucid_cli.sim.tasks import build_splits
@@ -91,7 +92,8 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
             _patched(cls, "update", timer.wrap("update", cls.update)), \
             _patched(cls, "compute_returns", timer.wrap("returns", cls.compute_returns)):
         t0 = time.perf_counter()
-        metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out")
+        metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out",
+                              default_action=default_pose_action())
         wall = time.perf_counter() - t0
     if not envs:
         raise LucidError("bench train: the env was never built")
@@ -124,5 +126,5 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         "share_skill_glue": glue / total,
         "share_update": update / total,
     }
-    return {"results": [row], "wall_s": wall,
+    return {"results": [row], "wall_s": wall, "torch_threads": int(os.environ.get("LUCID_TORCH_THREADS", "1")),
             "actor_hidden": llc["policy"]["actor_hidden"], "disc_hidden": llc["policy"]["disc_hidden"]}
