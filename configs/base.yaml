@@ -10,6 +10,7 @@ run:                          # untracked knobs: never part of an artifact key
   progress: true              # show rich progress bars
   threads: 0                  # mujoco.batch worker threads (0 = one per core); results are bit-identical at any count
   device: cpu                 # torch device for learners: cpu | cuda
+  torch_threads: 1            # torch intra-op threads in stage bodies (0 = torch's default); 1 is 5-20x faster for small nets on 2 shared cores
 
 sim:
   backend: cpu                # cpu = mujoco.batch threads; warp = MuJoCo Warp (GPU, or slowly on CPU)

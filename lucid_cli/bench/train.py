@@ -9,7 +9,6 @@ the policy (actor + critic forward) and the style reward / bookkeeping of AMP-PP
 from __future__ import annotations
 
 import contextlib
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import torch
 
 from lucid_cli.errors import LucidError
+from lucid_cli.threads import torch_threads
 
 
 class _Timer:
@@ -92,8 +92,9 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
             _patched(cls, "update", timer.wrap("update", cls.update)), \
             _patched(cls, "compute_returns", timer.wrap("returns", cls.compute_returns)):
         t0 = time.perf_counter()
-        metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out",
-                              default_action=default_pose_action())
+        with torch_threads(cfg["run"]["torch_threads"]):  # as the engine runs stage bodies
+            metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out",
+                                  default_action=default_pose_action())
         wall = time.perf_counter() - t0
     if not envs:
         raise LucidError("bench train: the env was never built")
@@ -126,5 +127,5 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         "share_skill_glue": glue / total,
         "share_update": update / total,
     }
-    return {"results": [row], "wall_s": wall, "torch_threads": int(os.environ.get("LUCID_TORCH_THREADS", "1")),
+    return {"results": [row], "wall_s": wall, "torch_threads": int(cfg["run"]["torch_threads"]),
             "actor_hidden": llc["policy"]["actor_hidden"], "disc_hidden": llc["policy"]["disc_hidden"]}

@@ -55,18 +55,8 @@ def _upstream_config(art, section: str, key: str, default):
 
 
 def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict | None = None) -> dict:
-    """The stage body; make_env / actor / splits are injectable for tests (default: from ctx)."""
-    # inference here is tiny batches through small nets: one torch thread is ~20x faster than
-    # several on a loaded 2-core machine (measured: 0.33 vs 8 ms per LLC call); physics keeps its own threads
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        return _run_evaluate(ctx, make_env, actor, splits)
-    finally:
-        torch.set_num_threads(threads)
-
-
-def _run_evaluate(ctx, make_env, actor, splits) -> dict:
+    """The stage body; make_env / actor / splits are injectable for tests (default: from ctx).
+    Torch's thread count is the engine's (run.torch_threads)."""
     ev, macro, sim = ctx.cfg["evaluate"], ctx.cfg["macro"], ctx.cfg["sim"]
     proto = EvalProtocol.from_config(ev, macro)
     make_env = make_env or default_env_factory(ctx)

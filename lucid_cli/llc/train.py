@@ -214,23 +214,8 @@ def train_stage(
 
     `default_action` (num_actions,): the action that holds the env's default pose; with
     `llc.policy.init_action: default_pose` a fresh actor starts with it as its mean output."""
-    with _learner_threads(cfg.get("run", {}).get("device", "cpu")):
-        return _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir, progress,
-                            default_action)
-
-
-@contextlib.contextmanager
-def _learner_threads(device: str) -> Iterator[None]:
-    """One torch thread for a CPU learner unless LUCID_TORCH_THREADS says otherwise: with the
-    cores shared by the physics threads (and other jobs), OpenMP's spin-waiting made
-    `lucid bench train` 5x slower at 2 threads than at 1 on the 2-core machine."""
-    before = torch.get_num_threads()
-    if device == "cpu":
-        torch.set_num_threads(int(os.environ.get("LUCID_TORCH_THREADS", "1")))
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
+    return _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir, progress,
+                        default_action)
 
 
 def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir, progress,

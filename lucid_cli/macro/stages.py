@@ -27,12 +27,6 @@ def _threads(cfg: dict) -> int:
     return int(cfg.get("run", {}).get("threads", 0))
 
 
-def _torch_threads(cfg: dict) -> None:
-    """run.threads > 0 also caps torch's intra-op threads (small nets on shared cores contend)."""
-    if _threads(cfg) > 0:
-        torch.set_num_threads(_threads(cfg))
-
-
 def _device(cfg: dict) -> str:
     dev = cfg.get("run", {}).get("device", "cpu")
     return dev if dev == "cpu" or torch.cuda.is_available() else "cpu"
@@ -68,7 +62,6 @@ def _tb(ctx):
 def run_prefill(ctx) -> dict:
     from lucid_cli.wm.buffer import MacroBuffer, write_mcap
 
-    _torch_threads(ctx.cfg)
     pre = ctx.cfg["prefill"]
     n_envs = int(pre["num_envs"])
     steps = max(1, math.ceil(int(pre["transitions"]) / n_envs))
@@ -117,7 +110,6 @@ def run_wm_pretrain(ctx) -> dict:
     from lucid_cli.wm.losses import WMTrainer
     from lucid_cli.wm.model import WorldModel
 
-    _torch_threads(ctx.cfg)
     w = ctx.cfg["wm"]
     pre = ctx.inputs["prefill"]
     meta = _load_meta(pre)
@@ -178,7 +170,6 @@ def run_hlc_train(ctx) -> dict:
     from lucid_cli.wm.buffer import MacroBuffer
     from lucid_cli.wm.model import WorldModel
 
-    _torch_threads(ctx.cfg)
     hlc, wm_cfg, macro = ctx.cfg["hlc"], ctx.cfg["wm"], ctx.cfg["macro"]
     src = ctx.inputs["wm_pretrain"]
     meta = _load_meta(src)

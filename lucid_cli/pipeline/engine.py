@@ -22,6 +22,7 @@ from lucid_cli.pipeline.executor import Executor, LocalExecutor
 from lucid_cli.pipeline.keys import explain_change, key_of, stage_inputs
 from lucid_cli.pipeline.registry import Registry
 from lucid_cli.pipeline.store import Artifact, Store
+from lucid_cli.threads import torch_threads
 
 
 @dataclass
@@ -141,7 +142,8 @@ class Engine:
         self.console.print(f"[cyan]▶[/] {name:<14} {key[:12]}  building")
         t0 = time.time()
         try:
-            metrics = self.executor.execute(stage, ctx)
+            with torch_threads(self.cfg.get("run", {}).get("torch_threads")):
+                metrics = self.executor.execute(stage, ctx)
         except BaseException as e:
             shutil.rmtree(tmp, ignore_errors=True)
             if isinstance(e, (KeyboardInterrupt, SystemExit)):
