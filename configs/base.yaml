@@ -87,7 +87,7 @@ llc:
     n_skills: 5               # N anchors: locomotion, fetch, transport, release, transit
     sigma_z: 0.1              # within-skill variation scale of Eq. 3
     resample_min: 1           # eps resampled every U[min, max) control steps (ASE: U[1, 150))
-    resample_max: 150
+    resample_max: 150         # upper bound of that interval, steps (ASE)
     oracle:                   # psi's thresholds (lucid_cli/llc/oracle.py; TokenHSI/HumanVLA ranges)
       near: 0.5               # m; root-object xy distance that starts fetch (0.5-0.7; = the locomotion success radius)
       lift: 0.1               # m; object centre above its rest height counts as lifted (0.1-0.2)
@@ -96,7 +96,7 @@ llc:
       transit_clear: 1.6      # m; after placing, transit until the root is this far from the object (a 1 m retreat)
   policy:
     actor_hidden: [1024, 1024, 512]   # ASE LLC
-    critic_hidden: [1024, 1024, 512]
+    critic_hidden: [1024, 1024, 512]  # ASE LLC critic
     disc_hidden: [1024, 512]          # AMP
     action_std: 0.055                 # fixed Gaussian std, exp(-2.9) (ASE)
     init_action: default_pose         # fresh actor's mean action: default_pose (PD targets of the env's standing pose) | zero (ASE; knees at mid-range)
@@ -104,44 +104,44 @@ llc:
   ppo:
     learning_rate: 2.0e-5     # Adam, constant (ASE)
     num_steps_per_env: 32     # horizon per iteration (ASE)
-    num_envs: 4096
+    num_envs: 4096            # parallel LLC envs (ASE-scale; CPU profiles use far fewer)
     num_mini_batches: 4       # minibatch = envs * steps / this
-    num_learning_epochs: 6
-    gamma: 0.99
-    lam: 0.95
-    clip_param: 0.2
-    value_loss_coef: 5.0
-    entropy_coef: 0.0
-    bound_loss_coef: 10.0
+    num_learning_epochs: 6    # PPO epochs per iteration (ASE)
+    gamma: 0.99               # discount (ASE; HumanVLA used 0.98 / 0.97)
+    lam: 0.95                 # GAE lambda (ASE)
+    clip_param: 0.2           # PPO ratio clip (ASE)
+    value_loss_coef: 5.0      # value loss weight, no value clipping (ASE)
+    entropy_coef: 0.0         # fixed action std, so no entropy bonus (ASE)
+    bound_loss_coef: 10.0     # penalty on action means outside [-1, 1] (ASE)
     max_grad_norm: 1.0e+6     # effectively no clipping (ASE); rsl-rl needs a float
     save_interval: 10         # iterations between checkpoints in the stage's work dir (resume points)
   amp:
     style_weight: 0.5         # reward mix: 0.5 task + 0.5 style (TokenHSI)
-    task_weight: 0.5
+    task_weight: 0.5          # lambda_G of paper Eq. 1 as a mix weight (TokenHSI 0.5)
     reward_scale: 2.0         # r_D scale (paper Eq. 2 / AMP)
-    grad_penalty: 5.0
-    logit_reg: 0.01
-    weight_decay: 1.0e-4
-    replay_size: 200000
-    demo_batch: 4096
+    grad_penalty: 5.0         # weight of mean ||dD/dx||^2 on demo samples (AMP)
+    logit_reg: 0.01           # weight of ||W_logit||^2 (AMP)
+    weight_decay: 1.0e-4      # discriminator weight decay (AMP)
+    replay_size: 200000       # replay of older policy windows; keeps a new one w.p. 0.01 once full (AMP)
+    demo_batch: 4096          # demo and policy windows per discriminator minibatch (AMP)
     encoder_reward_weight: 0.5  # ASE encoder reward max(<q, z>, 0) weight, unstructured latent only (ASE)
     encoder_loss_weight: 5.0    # ASE encoder loss weight (ASE)
     diversity_weight: 0.01      # ASE diversity loss weight (ASE)
   carry:                      # curriculum stage 1 (paper): approach, contact, lift
-    iterations: 2000
+    iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}   # names of lucid_cli/sim/rewards.py terms
     rsi_skills: [locomotion, fetch]                      # motion clips reference-state init draws from
     objects_per_episode: 1    # boxes of each task's move list an episode uses (1 = single-object carry)
   rearrange:                  # stage 2: adds transport and placement
-    iterations: 2000
-    reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}
-    rsi_skills: [locomotion, fetch, transport, release]
-    objects_per_episode: 1
+    iterations: 2000          # PPO iterations of this stage
+    reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}   # task-reward weights w_j of paper Eq. 4
+    rsi_skills: [locomotion, fetch, transport, release]  # RSI clip set of this stage
+    objects_per_episode: 1    # single-object episodes
   chain:                      # stage 3: adds transit, completion bonus, post-placement retreat; two-object episodes
-    iterations: 2000
-    reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}
-    rsi_skills: [locomotion, fetch, transport, release, transit]
-    objects_per_episode: 2
+    iterations: 2000          # PPO iterations of this stage
+    reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}  # w_j of paper Eq. 4
+    rsi_skills: [locomotion, fetch, transport, release, transit]  # RSI clip set of this stage
+    objects_per_episode: 2    # two-object chains (paper stage 3)
 
 macro:
   k_steps: 20                 # K: LLC steps per HLC action (paper); a macro step stops early on a fall or a subtask completion
