@@ -13,17 +13,9 @@ from lucid_cli.macro import Collector, MacroReward, random_policy
 from lucid_cli.macro.env import HumanoidMacroEnv, humanoid_layout
 from lucid_cli.sim import macro_state as MS
 from lucid_cli.sim.env import EnvConfig, LlcEnv
+from scenes import TWO_BOX_TASK  # tests/fixtures
 
-TASK = {
-    "id": "m0", "room": "warehouse", "split": "id",
-    "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
-    "objects": {
-        "a": {"shape": "box", "size": [0.3, 0.3, 0.3], "density": 100, "init_pos": [1.2, 0.0, 0.15], "goal_pos": [2.5, 1.0, 0.15]},
-        "b": {"shape": "box", "size": [0.3, 0.3, 0.3], "init_pos": [-1.0, 1.0, 0.15], "goal_pos": [-1.0, 2.5, 0.15]},
-    },
-    "move": ["a", "b"],
-    "plan": {"a": {"pre": [[0.8, 0.0]], "post": [[2.5, 1.0]]}, "b": {"pre": [[-0.6, 0.8]], "post": [[-1.0, 2.5]]}},
-}
+TASK = {**TWO_BOX_TASK, "id": "m0"}
 
 
 class _HoldStill(nn.Module):

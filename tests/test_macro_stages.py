@@ -19,17 +19,9 @@ from lucid_cli.llc.export import INTERFACE_VERSION, obs_layout
 from lucid_cli.macro.stages import run_hlc_train, run_prefill, run_wm_pretrain
 from lucid_cli.sim.env import EnvConfig, LlcEnv
 from lucid_cli.wm import FIELDS, MacroBuffer, WorldModel, read_mcap_counts
+from scenes import TWO_BOX_TASK  # tests/fixtures
 
-TASK = {
-    "id": "s0", "room": "warehouse", "split": "id",
-    "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
-    "objects": {
-        "a": {"shape": "box", "size": [0.3, 0.3, 0.3], "density": 100, "init_pos": [1.2, 0.0, 0.15], "goal_pos": [2.5, 1.0, 0.15]},
-        "b": {"shape": "box", "size": [0.3, 0.3, 0.3], "init_pos": [-1.0, 1.0, 0.15], "goal_pos": [-1.0, 2.5, 0.15]},
-    },
-    "move": ["a", "b"],
-    "plan": {"a": {"pre": [[0.8, 0.0]], "post": [[2.5, 1.0]]}, "b": {"pre": [[-0.6, 0.8]], "post": [[-1.0, 2.5]]}},
-}
+TASK = {**TWO_BOX_TASK, "id": "s0"}
 
 
 class _Slump(nn.Module):

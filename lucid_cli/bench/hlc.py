@@ -20,20 +20,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from lucid_cli.bench import rate
 from lucid_cli.config import load_config
 from lucid_cli.hlc.dreamer import ACConfig, ActorCritic, imagine
 from lucid_cli.macro.env import humanoid_layout
 from lucid_cli.macro.reward import MacroReward
 from lucid_cli.wm.model import WorldModel
-
-
-def _rate(fn, n: int, warmup: int = 2) -> float:
-    for _ in range(warmup):
-        fn()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return n / (time.perf_counter() - t0)
 
 
 def _imagined(size: str, iters: int, seed: int) -> dict:
@@ -48,8 +40,8 @@ def _imagined(size: str, iters: int, seed: int) -> dict:
     n, Q = int(h["batch_size"]) * int(h["seq_len"]), int(h["imagine_horizon"])
     s_c, s_f = torch.randn(n, layout.d_c), (torch.rand(n, layout.d_f) < 0.2).float()
     oracle = torch.randint(0, n_skills, (n,))
-    imag = _rate(lambda: imagine(wm, ag.actor, s_c, s_f, Q, reward), iters)
-    upd = _rate(lambda: ag.update_imagined(imagine(wm, ag.actor, s_c, s_f, Q, reward), oracle, 0.5), iters)
+    imag = rate(lambda: imagine(wm, ag.actor, s_c, s_f, Q, reward), iters)
+    upd = rate(lambda: ag.update_imagined(imagine(wm, ag.actor, s_c, s_f, Q, reward), oracle, 0.5), iters)
     return {"size": size, "start_states": n, "horizon": Q, "hidden": "x".join(map(str, h["hidden"])),
             "imagine_transitions_per_s": imag * n * Q, "update_transitions_per_s": upd * n * Q, "updates_per_s": upd}
 

@@ -9,11 +9,11 @@ the backward pass and the optimizer.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import torch
 
+from lucid_cli.bench import rate
 from lucid_cli.config import load_config
 from lucid_cli.wm.buffer import WM_FIELDS, MacroBuffer
 from lucid_cli.wm.losses import WMTrainer, wm_loss
@@ -39,15 +39,6 @@ def _dims(cfg: dict) -> tuple[int, int]:
     return MS.CONT_DIM, len(MS.flag_names(int(cfg["sim"]["max_boxes"])))
 
 
-def _rate(fn, n: int, warmup: int = 3) -> float:
-    for _ in range(warmup):
-        fn()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return n / (time.perf_counter() - t0)
-
-
 def bench_wm(sizes=("cpu", "paper"), updates: int = 30, device: str = "cpu", seed: int = 0, threads: int = 1) -> dict:
     """threads: torch intra-op threads (1 by default: on a shared 2-core machine more threads only
     add contention; the figures say which count produced them)."""
@@ -64,13 +55,13 @@ def bench_wm(sizes=("cpu", "paper"), updates: int = 30, device: str = "cpu", see
         buf = synthetic_buffer(d_c, d_f, max(10 * bs, 10_000), seed)
         rng = np.random.default_rng(seed)
         fixed = buf.sample(bs, rng, device=device, fields=WM_FIELDS)
-        ups = _rate(lambda: trainer.update(buf.sample(bs, rng, device=device, fields=WM_FIELDS)), updates)
+        ups = rate(lambda: trainer.update(buf.sample(bs, rng, device=device, fields=WM_FIELDS)), updates, warmup=3)
 
         def fwd():
             with torch.no_grad():
                 wm_loss(wm, fixed)
 
-        fps = _rate(fwd, updates)
+        fps = rate(fwd, updates, warmup=3)
         results.append({
             "size": size, "hidden": "x".join(map(str, w["hidden"])), "batch": bs, "params": sum(p.numel() for p in wm.parameters()),
             "updates_per_s": ups, "transitions_per_s": ups * bs, "forward_per_s": fps, "update_vs_forward": ups / fps,
