@@ -205,11 +205,19 @@ def ablate(
 
 
 @app.command()
-def view(path: Path = typer.Argument(..., help="a .rrd recording")):
-    """Open a rollout recording in the rerun viewer."""
+def view(
+    target: str = typer.Argument(..., help="a .rrd file, a folder holding some, or a stage name (e.g. motion, evaluate)"),
+    profile: str = ProfileOpt,
+):
+    """Open recordings in the rerun viewer; a stage name opens that stage's artifact."""
     from lucid_cli.recording import open_recording
 
     try:
+        path = Path(target)
+        if not path.exists():
+            eng = _engine(profile, quiet=True)
+            if target in eng.registry.stages:
+                path = eng.artifact(target).path
         open_recording(path)
     except LucidError as e:
         _fail(e)
