@@ -22,7 +22,7 @@ app.add_typer(bench_app, name="bench")
 console = Console()
 err_console = Console(stderr=True)
 
-STATE_STYLE = {"cached": "green", "stale": "yellow", "missing": "red", "not built": "dim"}
+STATE_STYLE = {"cached": "green", "stale": "yellow", "missing": "red", "not built": "dim", "corrupt": "bold red"}
 
 
 def _store_root() -> Path:
@@ -94,7 +94,7 @@ def status(
     for col in ("stage", "key", "state", "why / metrics", "created", "time"):
         t.add_column(col, overflow="fold")
     for r in rows:
-        detail = "; ".join(r.why) if r.state in ("stale", "not built") else _headline(r.metrics)
+        detail = "; ".join(r.why) if r.state in ("stale", "not built", "corrupt") else _headline(r.metrics)
         wall = f"{r.wall_time_s:.1f}s" if r.wall_time_s is not None else ""
         t.add_row(r.name, r.key[:12], f"[{STATE_STYLE[r.state]}]{r.state}[/]", detail, r.created, wall)
     console.print(t)

@@ -171,6 +171,7 @@ def test_corrupt_artifact_is_named_and_refused(fixture_dag):
     res = lucid("verify", code=1)
     assert f"a/{m['key'][:12]}" in res.output and "value.json content differs" in res.output
     target.write_text("{}")  # truncated: even the cheap size check refuses it
+    assert states()["a"]["state"] == "corrupt"
     res = lucid("run", "--stage", "b", "--profile", "test", code=2)
     assert "is corrupt" in res.output and "value.json" in res.output and "--force" in res.output
     lucid("run", "--stage", "a", "--profile", "test", "--force")

@@ -29,7 +29,7 @@ from lucid_cli.threads import torch_threads
 class StageStatus:
     name: str
     key: str
-    state: str  # cached | stale | missing | not built
+    state: str  # cached | stale | missing | not built | corrupt
     why: list[str] = field(default_factory=list)
     created: str = ""
     wall_time_s: float | None = None
@@ -84,13 +84,19 @@ class Engine:
         stage = self.registry.get(name)
         key = self.keys[name]
         if self.store.has(name, key):
-            m = json.loads((self.store.dir(name, key) / "manifest.json").read_text())
+            try:
+                m = self.store.load(name, key).manifest  # size check: a damaged artifact is not "cached"
+            except ArtifactError as e:
+                return StageStatus(name, key, "corrupt", why=[str(e)])
             return StageStatus(name, key, "cached", created=m.get("created", ""), wall_time_s=m.get("wall_time_s"), metrics=m.get("metrics", {}))
         if not stage.built:
             return StageStatus(name, key, "not built", why=[f"arrives with {getattr(stage.run, 'issue', 'a later issue')}"])
         ref = self.store.get_ref(self.profile, name)
         if ref and ref != key and self.store.has(name, ref):
-            old = json.loads((self.store.dir(name, ref) / "manifest.json").read_text())
+            try:
+                old = json.loads((self.store.dir(name, ref) / "manifest.json").read_text())
+            except json.JSONDecodeError:
+                old = {}
             why = explain_change(old.get("inputs", {}), self.inputs[name]) or ["inputs changed"]
             return StageStatus(name, key, "stale", why=why, created=old.get("created", ""), metrics=old.get("metrics", {}))
         return StageStatus(name, key, "missing")
