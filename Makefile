@@ -1,5 +1,5 @@
 # Two entry points; each does its own set-up on a fresh machine.
-#   make demo   the whole pipeline on the demo profile, then the report
+#   make demo   the whole pipeline on the demo profile, its ablations, then the report
 #   make test   the test suite
 PY      ?= python3
 VENV    := .venv
@@ -27,8 +27,12 @@ $(DEVSTAMP): $(STAMP)
 setup: $(STAMP)
 setup-dev: $(DEVSTAMP)
 
+# The main DAG, then the two paper ablations (they reuse every shared upstream artifact),
+# then the report with Tables 1, 3 and 4 filled from this run's artifacts.
 demo: $(STAMP)
 	$(BIN)/lucid run --profile demo
+	$(BIN)/lucid ablate wm --profile demo
+	$(BIN)/lucid ablate latent --profile demo
 	$(BIN)/lucid report --profile demo
 
 test: $(DEVSTAMP)
