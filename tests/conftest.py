@@ -25,3 +25,13 @@ def fixture_dag(tmp_path, monkeypatch):
         def runs(self) -> list[str]:
             return [line.split()[0] for line in log.read_text().splitlines()] if log.exists() else []
     return Dag()
+
+
+@pytest.fixture(autouse=True)
+def _torch_threads_as_the_engine_runs_stages():
+    """Tests call stage logic directly, outside the engine: give them the engine's default
+    run.torch_threads (1), which is also what keeps small nets fast on 2 shared cores."""
+    from lucid_cli.threads import torch_threads
+
+    with torch_threads(1):
+        yield

@@ -11,15 +11,6 @@ from lucid_cli.hlc.returns import ReturnScale, TwoHot, discount_weights, lambda_
 from lucid_cli.hlc.train import beta_bc
 
 
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """Small nets on a shared 2-core box: intra-op threads only add contention."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
 def test_lambda_returns_match_a_hand_computed_example():
     reward = torch.tensor([[1.0], [2.0]])
     cont = torch.tensor([[1.0], [0.5]])

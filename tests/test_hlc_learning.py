@@ -20,14 +20,6 @@ HLC = dict(
 WM = {"learning_rate": 1e-3, "batch_size": 256}
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def _prefilled(reward, seed=0):
     env = ChainMacroEnv(32, seed=seed)
     col = Collector(env, reward)

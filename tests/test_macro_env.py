@@ -37,14 +37,6 @@ def _env(n=3, episode_steps=25, k=10, goal=False):
     return HumanoidMacroEnv(LlcEnv(cfg, [TASK]), _llc(), k_steps=k, seed=0, goal_distances=goal)
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def test_layout_matches_the_sim_macro_state_table():
     lay = humanoid_layout(3)
     assert lay.cont_names == MS.CONT_NAMES and lay.flag_names == MS.flag_names(3)

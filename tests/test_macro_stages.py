@@ -44,14 +44,6 @@ def _progress(total, desc):
     yield lambda n=1, info="": None
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 @pytest.fixture
 def upstream(tmp_path):
     cfg = load_config("smoke")

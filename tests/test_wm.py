@@ -9,15 +9,6 @@ from lucid_cli.macro.synthetic import ChainMacroEnv
 from lucid_cli.wm import FIELDS, MacroBuffer, RunningNorm, WMTrainer, WorldModel, evaluate_wm, fit, read_mcap_counts, wm_loss, write_mcap
 
 
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """Small nets on a shared 2-core box: intra-op threads only add contention."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
 def _pin(wm: WorldModel, delta_bias, flag_bias, cont_bias):
     """Zero every weight of the heads so their outputs are their biases; unit statistics."""
     with torch.no_grad():
