@@ -1,6 +1,7 @@
 # Two entry points; each does its own set-up on a fresh machine.
 #   make demo   the whole pipeline on the demo profile, its ablations, then the report
 #   make test   the test suite
+#   make lock   re-resolve requirements.lock after a dependency change in pyproject.toml
 PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
@@ -8,20 +9,26 @@ STAMP   := $(VENV)/.installed
 DEVSTAMP:= $(VENV)/.installed-dev
 export GIT_PYTHON_REFRESH := quiet
 
-.PHONY: demo test setup setup-dev
+.PHONY: demo test setup setup-dev lock lock-check
+
+# Every install goes through requirements.lock (exact versions of the whole environment, made
+# by `make lock`), read as pip constraints; PIP_CONSTRAINT reaches the isolated build env too.
+# torch first: an unpinned torch pulls a multi-GB CUDA build.
+LOCK    := requirements.lock
+PIPC    := PIP_CONSTRAINT=$(CURDIR)/$(LOCK) $(BIN)/pip install -q -c $(LOCK)
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -c $(LOCK) --upgrade pip
 
-# torch first and pinned: an unpinned torch pulls a multi-GB CUDA build.
-$(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e .
+$(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
+	$(PY) tools/lock.py --check
+	$(PIPC) torch==2.13.0
+	$(PIPC) -e .
 	touch $@
 
 $(DEVSTAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev]'
+	$(PIPC) -e '.[dev]'
 	touch $@
 
 setup: $(STAMP)
@@ -37,3 +44,10 @@ demo: $(STAMP)
 
 test: $(DEVSTAMP)
 	$(BIN)/python -m pytest -q
+
+# A fresh resolve of `.[dev]` (torch 2.13.0 CPU first) frozen into requirements.lock.
+lock:
+	$(PY) tools/lock.py
+
+lock-check:
+	$(PY) tools/lock.py --check
