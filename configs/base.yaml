@@ -25,7 +25,7 @@ sim:
   episode_steps: 600          # control steps per LLC training episode (20 s; TokenHSI carry)
   fall_height: 0.15           # m; a non-foot body below this while in contact is a fall (humanoid.md)
   fall_height_head: 0.3       # m; the head's fall threshold
-  amp_history: 10             # control steps per discriminator window (AMP/ASE)
+  amp_history: 10             # control steps per discriminator window (ASE 10; the CPU profiles use 2: cheaper, and a 10-step window is separated at once)
   rsi_fraction: 0.5           # share of resets to a reference-motion frame (ASE RSI)
   self_collision: false       # humanoid limbs collide with each other (off: cheaper; the AMP prior keeps poses plausible)
   task_mode: random           # random = each reset draws a task; fixed = env i keeps task i mod n (evaluation)
@@ -37,7 +37,7 @@ sim:
   place_z: 0.05               # m; ... and height within this ...
   place_speed: 0.5            # m/s; ... and slower than this (at rest)
   rewards:                    # shaping constants of the reward terms (algorithms.md; TokenHSI, HumanVLA)
-    walk_speed: 1.5           # m/s target approach speed
+    walk_speed: 1.0           # m/s target approach speed (ASE location task 1.0; the clips walk 0.6-1.4)
     near_object: 0.5          # m; walk reward is 1 within this distance
     hands_radius: 0.7         # m; hands reward only this close (root-object xy)
     lift_height: 0.3          # m; centre gain for the full lift reward
@@ -81,6 +81,7 @@ motion:
   surface_heights: [0.0, 0.4] # m; placement heights for release clips
 
 llc:
+  init_from: none             # checkpoint the first curriculum stage starts from (path, relative to the checkout; its content is hashed into the key) | none = fresh
   latent:
     kind: structured          # structured (paper Eq. 3) | unstructured (ASE hypersphere, ablation)
     dim: 64                   # D_z (paper)
@@ -98,7 +99,7 @@ llc:
     actor_hidden: [1024, 1024, 512]   # ASE LLC
     critic_hidden: [1024, 1024, 512]  # ASE LLC critic
     disc_hidden: [1024, 512]          # AMP
-    action_std: 0.055                 # fixed Gaussian std, exp(-2.9) (ASE)
+    action_std: 0.055                 # fixed Gaussian std, exp(-2.9) (ASE, for 1e9+ samples; the CPU profiles use less: docs/BENCHMARKS.md)
     init_action: default_pose         # fresh actor's mean action: default_pose (PD targets of the env's standing pose) | zero (ASE; knees at mid-range)
     latent_embed_hidden: [512, 256]   # ASE's style MLP on z, unstructured latent only (ASE)
   ppo:

@@ -19,6 +19,8 @@ from lucid_cli.errors import LucidError
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
 bench_app = typer.Typer(no_args_is_help=True, help="Throughput benchmarks, printed as ratios measured in one run.")
 app.add_typer(bench_app, name="bench")
+checkpoint_app = typer.Typer(no_args_is_help=True, help="Carry an LLC stage's training between machines (pretrained/).")
+app.add_typer(checkpoint_app, name="checkpoint")
 console = Console()
 err_console = Console(stderr=True)
 
@@ -200,6 +202,44 @@ def ablate(
 
     try:
         ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed, console=console)
+    except LucidError as e:
+        _fail(e)
+
+
+@checkpoint_app.command("save")
+def checkpoint_save(
+    stage: str = typer.Option("llc_carry", "--stage", "-s", help="LLC curriculum stage"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    to: Path = typer.Option(Path("pretrained"), "--to", help="folder for <stage>-<profile>.pt and its provenance .json"),
+):
+    """Copy a stage's newest checkpoint (finished or in progress) with its provenance."""
+    from lucid_cli.llc import snapshot
+    from lucid_cli.pipeline.engine import _git_commit
+
+    try:
+        prov = snapshot.save(_engine(profile, set_, seed, quiet=True), stage, to, _git_commit())
+        pt, _ = snapshot.paths(to, stage, profile)
+        console.print(f"saved {pt}: {prov['iterations']} iterations, {prov['samples']} samples, key {prov['key'][:12]}")
+    except LucidError as e:
+        _fail(e)
+
+
+@checkpoint_app.command("restore")
+def checkpoint_restore(
+    file: Path = typer.Argument(..., help="a .pt written by `lucid checkpoint save`"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+):
+    """Make a saved checkpoint the resume point of its stage, so `lucid run` continues it."""
+    from lucid_cli.llc import snapshot
+
+    try:
+        stage = snapshot.stage_of(file)
+        target = snapshot.restore(_engine(profile, set_, seed, quiet=True), stage, file)
+        console.print(f"restored {file} as {target}; `lucid run --stage {stage} --profile {profile}` resumes from it")
     except LucidError as e:
         _fail(e)
 

@@ -1,9 +1,10 @@
 """Curriculum stage 1: approach, contact and lift."""
 
 NAME = "llc_carry"
-VERSION = 1
+VERSION = 2  # 2: hands on the floor fall, ASE location reward, clip-stance default, per-row RSI
 DEPENDS = ["tasks", "motion"]
 CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.carry"]
+FILES = ["llc.init_from"]  # a shipped checkpoint to start from (pretrained/); its content is hashed
 
 
 def run(ctx):

@@ -1,7 +1,7 @@
 """Curriculum stage 3: transit, completion bonus and retreat, warm-started from llc_rearrange."""
 
 NAME = "llc_chain"
-VERSION = 1
+VERSION = 2  # 2: the env of llc_carry 2 (falls, rewards, resets)
 DEPENDS = ["tasks", "motion", "llc_rearrange"]
 CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.chain"]
 

@@ -242,7 +242,7 @@ def test_guidance_waypoints_advance_gate_and_offset():
 def test_reference_state_init_uses_the_sampler():
     calls = []
 
-    def sampler(n, rng):
+    def sampler(n, rng, box_size=None):
         calls.append(n)
         q = np.tile(H.default_qpos(), (n, 1))
         q[:, 2] += 0.05
@@ -275,7 +275,7 @@ def test_per_env_box_sizes_and_slot_overflow():
 
 
 def test_reference_state_init_with_an_object_moves_the_clip_onto_the_task_box():
-    def sampler(n, rng):
+    def sampler(n, rng, box_size=None):
         q = np.tile(H.default_qpos(), (n, 1))
         q[:, :2] = [5.0, 5.0]
         box = np.tile([5.4, 5.0, 0.9], (n, 1))                 # held in front of the chest

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from lucid_cli.errors import LucidError
 from lucid_cli.llc.train import STAGE_KEYS, train_stage
+from lucid_cli.pipeline.keys import resolve_file
 
 PREVIOUS = {"llc_carry": None, "llc_rearrange": "llc_carry", "llc_chain": "llc_rearrange"}
 
@@ -40,9 +41,10 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
     - AMP windows: the library's are oldest step first, LlcEnv's `amp_obs` newest first; demo
       windows are flipped to the env's order so the discriminator compares like with like.
     - RSI: the env wants a dict (qpos, qvel, box_pos, box_quat, box_linvel, box_angvel in the
-      world frame, amp_history of the *previous* steps newest first) and applies box keys to a
-      whole reset batch, so RSI draws from the stage's skills whose clips hold a box (the
-      default-pose half of the resets covers plain locomotion); if none holds one, no box keys.
+      world frame, amp_history of the *previous* steps newest first). Each reset row draws one
+      of the stage's skills uniformly, then a frame of that skill's clips; box clips are drawn
+      nearest the task box's size (`box_size`), and rows of box-free clips (locomotion) carry
+      NaN box keys, so the env keeps the task's own object there.
     """
     import numpy as np
     import torch
@@ -57,18 +59,29 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
         w = base(n).reshape(n, history, -1)
         return w.flip(1).reshape(n, -1).contiguous()
 
-    with_box = [s for s in rsi_skills if any(c.has_box for c in lib.clips if c.skill == s)]
-    skills = with_box or list(rsi_skills)
+    skills = list(rsi_skills)
     lib.clip_ids(skills)  # refuses a skill the library lacks, naming it
+    boxed = {s: any(c.has_box for c in lib.clips if c.skill == s) for s in skills}
 
-    def rsi(n: int, rng: np.random.Generator) -> dict:
-        st = lib.sample_states(n, rng, skills, history)
-        out = {"qpos": st.qpos, "qvel": st.qvel,
-               "amp_history": np.ascontiguousarray(st.amp_history[:, :-1][:, ::-1])}
-        if with_box:
-            rot = K.quat_to_mat(st.box_quat)  # (w, x, y, z)
-            out.update(box_pos=st.box_pos, box_quat=st.box_quat, box_linvel=st.box_vel[:, :3],
-                       box_angvel=np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:]))
+    def rsi(n: int, rng: np.random.Generator, box_size=None) -> dict:
+        pick = rng.integers(0, len(skills), size=n)
+        out = {"qpos": np.zeros((n, 35)), "qvel": np.zeros((n, 34)),
+               "amp_history": np.zeros((n, history - 1, lib.features[0].shape[1]), np.float32),
+               "box_pos": np.full((n, 3), np.nan), "box_quat": np.full((n, 4), np.nan),
+               "box_linvel": np.full((n, 3), np.nan), "box_angvel": np.full((n, 3), np.nan)}
+        for k, skill in enumerate(skills):
+            rows = np.flatnonzero(pick == k)
+            if not len(rows):
+                continue
+            size = None if box_size is None or not boxed[skill] else np.asarray(box_size)[rows]
+            st = lib.sample_states(len(rows), rng, [skill], history, box_size=size)
+            out["qpos"][rows], out["qvel"][rows] = st.qpos, st.qvel
+            out["amp_history"][rows] = st.amp_history[:, :-1][:, ::-1]
+            if boxed[skill]:
+                rot = K.quat_to_mat(st.box_quat)  # (w, x, y, z)
+                out["box_pos"][rows], out["box_quat"][rows] = st.box_pos, st.box_quat
+                out["box_linvel"][rows] = st.box_vel[:, :3]
+                out["box_angvel"][rows] = np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])
         return out
 
     return demo, rsi
@@ -103,12 +116,14 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 
     previous = PREVIOUS[stage_name]
-    warm = ctx.inputs[previous].file("policy.pt") if previous else None
+    warm = ctx.inputs[previous].file("policy.pt") if previous else resolve_file(llc["init_from"])
     cfg = {**cfg, "seed": ctx.seed}
     metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress,
                           default_action=default_pose_action())
     if previous:
         metrics["warm_start"] = f"{previous}/{ctx.inputs[previous].key[:12]}"
+    elif warm is not None:
+        metrics["warm_start"] = str(llc["init_from"])
     return metrics
 
 

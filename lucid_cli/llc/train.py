@@ -266,7 +266,12 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     warm_started = None
     if resumed_from is None and warm_start is not None:
         loaded = torch.load(warm_start, weights_only=False, map_location=device)
-        runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
+        try:
+            runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
+        except (RuntimeError, KeyError) as err:  # another net size, obs layout or AMP window
+            first = str(err).strip().splitlines()[0][:160]
+            raise LucidError(f"{stage_name}: checkpoint {warm_start} does not fit this config's networks "
+                             f"({first}); match llc.policy and sim.amp_history to it, or set llc.init_from=none") from None
         warm_started = str(warm_start)
     elif resumed_from is None and llc["policy"].get("init_action", "zero") == "default_pose":
         if default_action is None:

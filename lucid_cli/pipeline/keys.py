@@ -8,10 +8,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+from pathlib import Path
 from typing import Any
 
 from lucid_cli.config import flatten, get_path
+from lucid_cli.errors import ConfigError
 from lucid_cli.pipeline.registry import Stage
+
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]  # the checkout: lucid_cli/pipeline/keys.py
 
 
 def canonical_json(obj: Any) -> str:
@@ -20,13 +25,39 @@ def canonical_json(obj: Any) -> str:
 
 def stage_inputs(stage: Stage, cfg: dict, upstream_keys: dict[str, str]) -> dict:
     """The exact dictionary that is hashed; stored in the manifest so staleness can be explained."""
-    return {
+    inputs = {
         "stage": stage.name,
         "version": stage.version,
         "config": {path: get_path(cfg, path) for path in stage.config},
         "seed": cfg.get("seed") if stage.seeded else None,
         "depends": {d: upstream_keys[d] for d in stage.depends},
     }
+    if stage.files:  # only stages that name files carry the field, so other keys are unchanged
+        inputs["files"] = {path: file_digest(path, get_path(cfg, path)) for path in stage.files}
+    return inputs
+
+
+def resolve_file(value: str) -> Path | None:
+    """A file-valued knob as a path: None for "none"/"", relative paths from the checkout root
+    (the folder holding configs/), so the same config names the same file from any folder."""
+    if value in (None, "", "none"):
+        return None
+    path = Path(value).expanduser()
+    return path if path.is_absolute() else PROJECT_ROOT / path
+
+
+def file_digest(knob: str, value: str) -> str | None:
+    """sha256 of the file a knob names (None when it names none)."""
+    path = resolve_file(value)
+    if path is None:
+        return None
+    if not path.is_file():
+        raise ConfigError(f"{knob}: file {path} not found; fix the path or set {knob}=none")
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def key_of(inputs: dict) -> str:
@@ -44,6 +75,10 @@ def explain_change(old: dict, new: dict) -> list[str]:
     for path in sorted(set(a) | set(b)):
         if a.get(path, "<absent>") != b.get(path, "<absent>"):
             why.append(f"{path}: {a.get(path, '<absent>')!r} -> {b.get(path, '<absent>')!r}")
+    for knob in sorted(set(old.get("files", {})) | set(new.get("files", {}))):
+        fo, fn = old.get("files", {}).get(knob), new.get("files", {}).get(knob)
+        if fo != fn:
+            why.append(f"{knob} file content {str(fo)[:8]} -> {str(fn)[:8]}")
     for dep in sorted(set(old.get("depends", {})) | set(new.get("depends", {}))):
         ko, kn = old.get("depends", {}).get(dep), new.get("depends", {}).get(dep)
         if ko != kn:

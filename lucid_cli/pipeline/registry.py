@@ -1,7 +1,8 @@
 """Discover stage modules and order them as a DAG.
 
 A stage module declares NAME, VERSION, DEPENDS (upstream stage names), CONFIG (dotted config
-sections that shape its output), optionally SEEDED (default True), and `run(ctx) -> metrics`.
+sections that shape its output), optionally SEEDED (default True) and FILES (dotted config keys
+naming files whose *content* shapes the output: their sha256 joins the key), and `run(ctx) -> metrics`.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ class Stage:
     config: tuple[str, ...]
     run: Callable
     seeded: bool = True
+    files: tuple[str, ...] = ()
     doc: str = ""
     module: str = field(default="", compare=False)
 
@@ -53,6 +55,7 @@ def _stage_from_module(mod: ModuleType) -> Stage:
         config=tuple(mod.CONFIG),
         run=mod.run,
         seeded=bool(getattr(mod, "SEEDED", True)),
+        files=tuple(getattr(mod, "FILES", ())),
         doc=(mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else "",
         module=mod.__name__,
     )

@@ -6,7 +6,7 @@ Public surface (everything else is internal):
       env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=N, threads=cfg["run"]["threads"],
                                          latent_dim=..., reward_weights=...),
                    tasks,                       # list of task dicts (reference/tasks.md JSON)
-                   rsi_sampler=None)            # rsi_sampler(n, rng) -> {"qpos": (n,35),
+                   rsi_sampler=None)            # rsi_sampler(n, rng, box_size) -> {"qpos": (n,35),
                                                 #   "qvel": (n,34), optional "box_pos" (n,3),
                                                 #   "box_quat", "box_linvel", "box_angvel",
                                                 #   "amp_history" (n, H-1, 125) newest first}

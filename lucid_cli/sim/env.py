@@ -207,6 +207,7 @@ class LlcEnv(VecEnv):
         np.nan_to_num(a, copy=False, nan=0.0)  # a NaN action must not reach the PD targets
         np.clip(a, -1.0, 1.0, out=a)
         self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
+        root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         failed = self.backend.step(self.cfg.substeps)
         S = self._read()
         bad = failed | self._invalid(S)
@@ -215,7 +216,7 @@ class LlcEnv(VecEnv):
         ep += 1
         epn = ep.numpy()
         prog = self._progress(S)
-        rew, terms = R.compute(self._reward_state(S, prog), self.reward_weights,
+        rew, terms = R.compute(self._reward_state(S, prog, root_prev), self.reward_weights,
                                self.reward_params)
         fell = self._fallen(S) & (epn > 1)
         time_out = (epn >= self.max_episode_length) | bad
@@ -440,10 +441,11 @@ class LlcEnv(VecEnv):
             S[k] = np.array(S[k], copy=True)
             S[k][j] = fresh[k]
 
-    def _reward_state(self, S: dict, prog: dict) -> R.RewardState:
+    def _reward_state(self, S: dict, prog: dict, root_prev: np.ndarray) -> R.RewardState:
         i = np.arange(self.num_envs)
         return R.RewardState(
-            root_pos=S["root_pos"], root_vel=S["root_vel"],
+            root_pos=S["root_pos"], root_vel=S["root_vel"], root_prev=root_prev,
+            heading=np.stack([S["cos"], S["sin"]], axis=-1), dt=self.cfg.timestep * self.cfg.substeps,
             hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
             obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.obj_start_z[:, None]], axis=1),
             goal_pos=self._goal_pos[i, self.active], waypoint=self._waypoint(),
@@ -522,7 +524,8 @@ class LlcEnv(VecEnv):
         if self.rsi_sampler is not None and cfg.rsi_fraction > 0:
             use = np.flatnonzero(self.rng.random(k) < cfg.rsi_fraction)
             if len(use):
-                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v)
+                sides = self._T_box_size[tix, 0].max(axis=-1) if L.n_boxes else None
+                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v, sides)
         self._qpos[ids, :H.NQ] = qpos
         self._qvel[ids, :H.NV] = qvel
         if L.n_boxes:
@@ -580,41 +583,41 @@ class LlcEnv(VecEnv):
         self._box_active[ids] = self._T_box_active[tix]
         self._furn_size[ids] = self._T_furn_size[tix]
 
-    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v):
+    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v, sides):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).
 
-        The sampler's states are in its clip frame. With an object state, the clip is
-        translated so that its object lands on the task's first object (xy); without one, it
-        is moved and turned so that its root lands on the task's start pose.
+        The sampler is called as sampler(n, rng, box_size=sides[use]), `sides` (k,) being the
+        largest side of each task's first object (None without boxes), and returns states in its clip frame. A row whose state holds an object (finite
+        box_pos) is translated so that its object lands on the task's first object (xy); a row
+        without one is moved and turned so that its root lands on the task's start pose.
         """
-        sample = self.rsi_sampler(len(use), self.rng)
+        sample = self.rsi_sampler(len(use), self.rng, box_size=None if sides is None else sides[use])
         q = np.asarray(sample["qpos"], float).reshape(len(use), H.NQ).copy()
         v = np.asarray(sample["qvel"], float).reshape(len(use), H.NV).copy()
-        has_box = "box_pos" in sample and self.layout.n_boxes > 0
-        if has_box:
+        boxed = np.zeros(len(use), bool)
+        if "box_pos" in sample and self.layout.n_boxes > 0:
             bp = np.asarray(sample["box_pos"], float).reshape(-1, 3)
-            shift = box_q[use, 0, :2] - bp[:, :2]
-            turn = np.zeros(len(use))
-        else:
-            turn = yaw[use] - K.heading(q[:, 3:7])
-            c, s = np.cos(turn), np.sin(turn)
-            shift = robot[use, :2] - np.stack([c * q[:, 0] - s * q[:, 1],
-                                               s * q[:, 0] + c * q[:, 1]], -1)
+            boxed = np.isfinite(bp).all(axis=1)
+        turn = np.where(boxed, 0.0, yaw[use] - K.heading(q[:, 3:7]))
+        c, s = np.cos(turn), np.sin(turn)
+        shift = robot[use, :2] - np.stack([c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]], -1)
+        if boxed.any():
+            shift[boxed] = box_q[use[boxed], 0, :2] - bp[boxed, :2]
         spin = K.yaw_quat(turn)
         q[:, :3] = K.quat_rotate(spin, q[:, :3])
         q[:, :2] += shift
         q[:, 3:7] = K.quat_mul(spin, q[:, 3:7])
         v[:, :3] = K.quat_rotate(spin, v[:, :3])  # angular qvel is body-frame: unchanged
         qpos[use], qvel[use] = q, v
-        if has_box:
-            box_q[use, 0, :3] = bp
-            box_q[use, 0, :2] += shift
-            if "box_quat" in sample:
-                box_q[use, 0, 3:] = np.asarray(sample["box_quat"], float).reshape(-1, 4)
-            if "box_linvel" in sample:
-                box_v[use, 0, :3] = np.asarray(sample["box_linvel"], float).reshape(-1, 3)
-            if "box_angvel" in sample:
-                box_v[use, 0, 3:] = np.asarray(sample["box_angvel"], float).reshape(-1, 3)
+        if boxed.any():
+            rows = use[boxed]
+            box_q[rows, 0, :3] = bp[boxed]
+            box_q[rows, 0, :2] += shift[boxed]
+            for key, sl, width in (("box_quat", slice(3, 7), 4), ("box_linvel", slice(0, 3), 3),
+                                   ("box_angvel", slice(3, 6), 3)):
+                if key in sample:
+                    target = box_q if key == "box_quat" else box_v
+                    target[rows, 0, sl] = np.asarray(sample[key], float).reshape(-1, width)[boxed]
         if "amp_history" in sample and self.cfg.amp_history > 1:
             hist = np.asarray(sample["amp_history"], np.float32)
             return use, hist.reshape(len(use), -1, AMP_FEATURE_DIM)

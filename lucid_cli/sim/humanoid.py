@@ -61,11 +61,13 @@ NQ = 7 + NUM_HINGES  # 35
 NV = 6 + NUM_HINGES  # 34
 TOTAL_MASS = 48.9  # kg (humanoid.md)
 
-# A relaxed standing pose (radians): knees slightly bent, feet flat (hip_y + knee + ankle_y = 0).
-DEFAULT_HINGES = {"right_elbow": -0.3, "left_elbow": -0.3,
-                  "right_hip_y": -0.1, "left_hip_y": -0.1, "right_knee": 0.2, "left_knee": 0.2,
-                  "right_ankle_y": -0.1, "left_ankle_y": -0.1,
-                  "right_shoulder_x": -0.15, "left_shoulder_x": 0.15}
+# The standing pose (radians): the rest stance of the procedural clips (motion/procedural.py,
+# pelvis at STAND_Z 0.86 m, feet flat), so default-pose resets start on the reference data;
+# tests/test_env.py checks it against a locomotion clip's first frame.
+DEFAULT_HINGES = {"right_elbow": -0.35, "left_elbow": -0.35,
+                  "right_hip_y": -0.2242, "left_hip_y": -0.2242, "right_knee": 0.4548, "left_knee": 0.4548,
+                  "right_ankle_y": -0.2306, "left_ankle_y": -0.2306,
+                  "right_shoulder_x": -0.12, "left_shoulder_x": 0.12}
 
 
 def humanoid_spec() -> mujoco.MjSpec:

@@ -16,7 +16,7 @@ from lucid_cli.errors import LucidError
 
 @dataclass
 class RewardParams:
-    walk_speed: float = 1.5        # m/s target approach speed (algorithms.md)
+    walk_speed: float = 1.0        # m/s target approach speed (ASE location task; the clips walk 0.6-1.4)
     near_object: float = 0.5       # m; walk reward is 1 within this xy distance
     hands_radius: float = 0.7      # m; hands reward only within this root-object xy distance
     lift_height: float = 0.3       # m; object centre gain that earns the full lift reward
@@ -33,6 +33,9 @@ class RewardState:
 
     root_pos: np.ndarray        # (n, 3)
     root_vel: np.ndarray        # (n, 3)
+    root_prev: np.ndarray       # (n, 3) root position one control step earlier
+    heading: np.ndarray         # (n, 2) unit xy vector the root faces
+    dt: float                   # s per control step
     hands_pos: np.ndarray       # (n, 2, 3)
     obj_pos: np.ndarray         # (n, 3) active object centre
     obj_vel: np.ndarray         # (n, 3)
@@ -61,10 +64,20 @@ def _speed_toward(vel: np.ndarray, frm: np.ndarray, to: np.ndarray) -> tuple[np.
 
 
 def walk(s: RewardState, p: RewardParams) -> np.ndarray:
-    """Approach the active object: exp(-5 (v* - v_toward)^2), 0 moving away, 1 when near."""
-    v, dist = _speed_toward(s.root_vel, s.root_pos, s.obj_pos)
-    r = np.where(v > 0, np.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
-    return np.where((dist < p.near_object) | s.lifted | s.placed, 1.0, r)
+    """Approach the active object, as ASE's location task: 0.5 position + 0.4 speed + 0.1 facing.
+
+    position exp(-0.5 d^2) pulls from any distance; speed exp(-4 max(v* - v, 0)^2) is one-sided
+    (faster than v* is not punished) with v the root's displacement toward the object over the
+    last control step; facing max(<heading, direction>, 0). Within near_object speed and facing
+    count as met; the whole term is 1 once the object is lifted or placed.
+    """
+    v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
+    d = s.obj_pos[:, :2] - s.root_pos[:, :2]
+    facing = np.maximum((s.heading * d).sum(axis=-1) / np.maximum(dist, 1e-6), 0.0)
+    speed = np.exp(-4.0 * np.maximum(p.walk_speed - v, 0.0) ** 2)
+    near = dist < p.near_object
+    r = 0.5 * np.exp(-0.5 * dist ** 2) + 0.4 * np.where(near, 1.0, speed) + 0.1 * np.where(near, 1.0, facing)
+    return np.where(s.lifted | s.placed, 1.0, r)
 
 
 def hands(s: RewardState, p: RewardParams) -> np.ndarray:

@@ -42,9 +42,11 @@ PARK_XY = 1000.0      # m; parked slots live out here, 10 m apart
 PARK_Z = 10.0
 DEFAULT_SLOT_SIZE = 0.2  # m; compile-time half-size of a slot box before a task shapes it
 
-# bodies whose contact (while low) means a fall; feet and hands may touch things (ASE checks
-# every body but the contact bodies; hands are contact bodies when carrying, TokenHSI).
-FALL_BODIES = tuple(b for b in H.BODY_NAMES if not b.endswith(("_foot", "_hand")))
+# bodies whose contact (while low) means a fall: every body but the feet (ASE exempts only the
+# feet; MimicKit fails on any non-foot ground contact). Hands may touch boxes and furniture
+# (carrying), so theirs counts only against the floor: hands on the floor is crawling.
+FALL_BODIES = tuple(b for b in H.BODY_NAMES if not b.endswith("_foot"))
+FLOOR_ONLY_BODIES = tuple(b for b in FALL_BODIES if b.endswith("_hand"))
 
 
 @dataclass(frozen=True)
@@ -104,9 +106,11 @@ def build_scene(n_boxes: int, n_furniture: int, *, timestep: float = 1.0 / 120.0
                       contype=WORLD_CONTYPE, conaffinity=WORLD_CONAFFINITY, condim=3,
                       friction=[1.0, 0.005, 0.0001], rgba=[0.45, 0.35, 0.3, 1])
     for name in FALL_BODIES:
-        # number of contacts of this body's geoms with anything (position stage, cheap)
+        # number of contacts of this body's geoms with anything, or with the floor for the
+        # hands (position stage, cheap)
+        ref = {"reftype": mujoco.mjtObj.mjOBJ_GEOM, "refname": "floor"} if name in FLOOR_ONLY_BODIES else {}
         spec.add_sensor(name=f"contact_{name}", type=mujoco.mjtSensor.mjSENS_CONTACT,
-                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=name, intprm=[1, 0, 1])
+                        objtype=mujoco.mjtObj.mjOBJ_BODY, objname=name, intprm=[1, 0, 1], **ref)
     model = spec.compile()
 
     box_joints = [model.joint(f"box{i}") for i in range(n_boxes)]
