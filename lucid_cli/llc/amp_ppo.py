@@ -6,9 +6,10 @@ Added here:
 - process_env_step: r = task_weight * r_task + style_weight * r_D(amp_obs) (+ the ASE encoder
   reward for the unstructured latent), using `extras["amp_obs"]` of the step (computed by the
   env before auto-reset), with a finiteness guard on observations, rewards and AMP features;
-- update: the PPO loss plus the action bound loss (ASE: weight 10 on means outside [-1, 1]) and,
-  for the unstructured latent, ASE's diversity loss; the discriminator (and ASE encoder) trained
-  on the same minibatch schedule against demo windows and a replay of older policy windows;
+- update: the PPO loss (kept equal to upstream's by tests/test_amp_ppo_parity.py) plus the
+  action bound loss (ASE: weight 10 on means outside [-1, 1]) and, for the unstructured latent,
+  ASE's diversity loss; the discriminator (and ASE encoder) trained on the same minibatch
+  schedule against demo windows and a replay of older policy windows;
 - save/load of the discriminator and its optimiser with every checkpoint.
 Learning-rate schedule is constant (ASE); the multi-GPU, RND and symmetry paths are not used.
 """
@@ -146,17 +147,8 @@ class AMPPPO(PPO):
         self._step_stats["style"] += style.mean().item()
         self._step_stats["steps"] += 1
 
-        self.transition.rewards = total.clone()
-        self.transition.dones = dones
-        if "time_outs" in extras:
-            # Bootstrap time-outs (not falls) with the value estimate, as rsl-rl's PPO does.
-            self.transition.rewards += self.gamma * torch.squeeze(
-                self.transition.values * extras["time_outs"].unsqueeze(1).to(self.device), 1
-            )
-        self.storage.add_transition(self.transition)
-        self.transition.clear()
-        self.actor.reset(dones)
-        self.critic.reset(dones)
+        # Upstream records the step: time-out bootstrapping, storage, recurrent resets.
+        super().process_env_step(obs, total, dones, extras)
 
     # --- learning -----------------------------------------------------------------------
     def update(self) -> dict[str, float]:
