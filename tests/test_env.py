@@ -335,3 +335,63 @@ def test_slot_shapes_reach_the_bvh_nodes_of_the_slot_bodies():
     humanoid_nodes = np.concatenate([np.arange(model.body_bvhadr[b], model.body_bvhadr[b] + model.body_bvhnum[b])
                                      for b in layout.body_ids if model.body_bvhnum[b]])
     np.testing.assert_array_equal(after[0, humanoid_nodes], before[0, humanoid_nodes])
+
+
+def test_hand_contact_counts_as_a_fall_only_against_the_floor():
+    # Crawling was a loophole while hands were exempt; hands may still touch boxes (carrying).
+    import mujoco
+
+    from lucid_cli.sim.scene import FALL_BODIES, build_scene
+
+    assert "right_hand" in FALL_BODIES and not any(b.endswith("_foot") for b in FALL_BODIES)
+    model, layout = build_scene(1, 0)
+    data = mujoco.MjData(model)
+    hand = FALL_BODIES.index("right_hand")
+    torso = FALL_BODIES.index("torso")
+
+    def contacts(root_z, box_at_hand):
+        mujoco.mj_resetData(model, data)
+        data.qpos[:H.NQ] = H.default_qpos()
+        data.qpos[2] += root_z
+        mujoco.mj_kinematics(model, data)
+        hand_pos = data.xpos[layout.body_ids[H.HAND_IDX[0]]].copy()
+        adr = layout.box_qpos_adr[0]
+        data.qpos[adr:adr + 3] = hand_pos if box_at_hand else [50.0, 50.0, 0.2]
+        data.qpos[adr + 3:adr + 7] = [1, 0, 0, 0]
+        mujoco.mj_forward(model, data)
+        return data.sensordata[layout.fall_sensor_adr]
+
+    airborne_on_box = contacts(root_z=2.0, box_at_hand=True)      # hand inside a box, far off the floor
+    assert airborne_on_box[hand] == 0
+    sunk = contacts(root_z=-0.85, box_at_hand=False)              # the hand reaches into the floor
+    assert sunk[hand] > 0 and sunk[torso] == 0
+
+
+def test_default_pose_is_the_clips_rest_stance():
+    from lucid_cli.motion.procedural import locomotion_clip
+
+    clip = locomotion_clip(30.0, 1.0, 0, "walk")
+    np.testing.assert_allclose(H.default_qpos()[7:], clip.qpos[0, 7:], atol=2e-3)
+    assert H.default_qpos()[2] == pytest.approx(clip.qpos[0, 2], abs=0.01)
+
+
+def test_reference_state_init_mixes_clips_with_and_without_an_object_per_row():
+    seen = {}
+
+    def sampler(n, rng, box_size=None):
+        seen["box_size"] = box_size
+        q = np.tile(H.default_qpos(), (n, 1))
+        q[:, :2] = [5.0, 5.0]
+        box = np.full((n, 3), np.nan)
+        box[0] = [5.4, 5.0, 0.9]                                    # row 0 holds a box, row 1 walks
+        return {"qpos": q, "qvel": np.zeros((n, 34)), "box_pos": box,
+                "box_quat": np.tile([1.0, 0, 0, 0], (n, 1))}
+
+    env = LlcEnv(small_cfg(num_envs=2, rsi_fraction=1.0), [make_task(box=0.3, robot=(2.0, -1.0))],
+                 rsi_sampler=sampler)
+    np.testing.assert_allclose(seen["box_size"], [0.3, 0.3])     # clips are asked for the task's box
+    adr = env.layout.box_qpos_adr[0]
+    np.testing.assert_allclose(env._qpos[0, adr:adr + 3], [1.5, 0.5, 0.9])   # clip box onto the task box
+    np.testing.assert_allclose(env._qpos[0, :2], [1.1, 0.5])
+    np.testing.assert_allclose(env._qpos[1, adr:adr + 3], [1.5, 0.5, 0.15])  # the task's box, untouched
+    np.testing.assert_allclose(env._qpos[1, :2], [2.0, -1.0])                 # root on the task start

@@ -1,0 +1,54 @@
+"""Task-reward terms the LLC curriculum is shaped by (lucid_cli/sim/rewards.py)."""
+
+import numpy as np
+import pytest
+
+from lucid_cli.sim import rewards as R
+
+DT = 1.0 / 30.0
+
+
+def state(speed=0.0, dist=3.0, heading=(1.0, 0.0), lifted=False):
+    """One env walking along +x toward an object `dist` m ahead at `speed` m/s."""
+    root = np.array([[0.0, 0.0, 0.86]])
+    z = np.zeros((1, 3))
+    return R.RewardState(
+        root_pos=root, root_vel=z, root_prev=root - [[speed * DT, 0.0, 0.0]],
+        heading=np.array([heading]), dt=DT, hands_pos=np.zeros((1, 2, 3)),
+        obj_pos=np.array([[dist, 0.0, 0.2]]), obj_vel=z, obj_init_pos=np.array([[dist, 0.0, 0.2]]),
+        goal_pos=np.array([[dist + 2, 0.0, 0.2]]), waypoint=np.zeros((1, 2)), in_post=np.zeros(1, bool),
+        lifted=np.array([lifted]), placed=np.zeros(1, bool), just_placed=np.zeros(1, bool),
+        prev_pos=z, has_prev=np.zeros(1, bool), power=np.zeros(1))
+
+
+P = R.RewardParams()
+
+
+def walk(**kw):
+    return float(R.walk(state(**kw), P)[0])
+
+
+def test_walk_rewards_speed_toward_the_object_up_to_the_target_and_no_further():
+    assert P.walk_speed == 1.0
+    standing, slow, target, fast = walk(speed=0.0), walk(speed=0.5), walk(speed=1.0), walk(speed=1.6)
+    assert standing < slow < target
+    assert fast == pytest.approx(target)                 # one-sided: faster is not punished
+    assert target - standing == pytest.approx(0.4 * (1 - np.exp(-4.0)), rel=1e-6)
+    assert walk(speed=-1.0) < standing                   # walking away earns (almost) no speed term
+
+
+def test_walk_speed_is_the_displacement_over_the_step_not_the_velocity_reading():
+    s = state(speed=0.0)
+    s.root_vel = np.array([[1.0, 0.0, 0.0]])             # an instantaneous spike with no displacement
+    assert float(R.walk(s, P)[0]) == pytest.approx(walk(speed=0.0))
+
+
+def test_walk_pulls_from_any_distance_and_counts_facing():
+    assert walk(dist=2.0) > walk(dist=4.0) > 0.1 * 1.0   # the position term has a gradient far away
+    assert walk(heading=(1.0, 0.0)) - walk(heading=(-1.0, 0.0)) == pytest.approx(0.1)
+
+
+def test_walk_is_full_near_the_object_and_once_lifted():
+    near = walk(dist=0.3)
+    assert near == pytest.approx(0.5 * np.exp(-0.5 * 0.09) + 0.5)
+    assert walk(lifted=True) == 1.0
