@@ -367,10 +367,11 @@ def test_hand_contact_counts_as_a_fall_only_against_the_floor():
     assert sunk[hand] > 0 and sunk[torso] == 0
 
 
-def test_default_pose_is_the_clips_rest_stance():
-    from lucid_cli.motion.procedural import locomotion_clip
+def test_default_pose_is_the_clips_rest_stance(monkeypatch):
+    from lucid_cli.motion import procedural
 
-    clip = locomotion_clip(30.0, 1.0, 0, "walk")
+    monkeypatch.setattr(procedural, "WOBBLE_STD", np.zeros(5))  # the stance under the clip's sway
+    clip = procedural.locomotion_clip(30.0, 1.0, 0, "walk")
     np.testing.assert_allclose(H.default_qpos()[7:], clip.qpos[0, 7:], atol=2e-3)
     assert H.default_qpos()[2] == pytest.approx(clip.qpos[0, 2], abs=0.01)
 

@@ -201,3 +201,20 @@ def test_motion_stage_writes_the_library(lib, tmp_path, monkeypatch):
 
     with pytest.raises(ConfigError, match="motion.fps"):
         stage.run(SimpleNamespace(cfg=cfg, out=tmp_path / "x", progress=progress))
+
+
+def test_procedural_clips_move_in_every_channel_the_discriminator_sees():
+    # Channels a script leaves flat (pelvis roll, abdomen and neck x/z) get natural sway, so a
+    # policy moving there physically is not told apart from the clips by that alone.
+    from lucid_cli.motion import procedural
+    from lucid_cli.sim import humanoid as H
+
+    clip = procedural.locomotion_clip(30.0, 1.0, 0, "walk")
+    hinge_std = clip.qpos[:, 7:].std(axis=0)
+    for name in ("abdomen_x", "abdomen_z", "neck_x", "neck_z"):
+        assert hinge_std[H.HINGE_NAMES.index(name)] > 0.01, name
+    roll = np.arctan2(2 * (clip.qpos[:, 3] * clip.qpos[:, 4] + clip.qpos[:, 5] * clip.qpos[:, 6]),
+                      1 - 2 * (clip.qpos[:, 4] ** 2 + clip.qpos[:, 5] ** 2))
+    assert roll.std() > 0.01
+    again = procedural.locomotion_clip(30.0, 1.0, 0, "walk")
+    np.testing.assert_array_equal(clip.qpos, again.qpos)  # deterministic per clip name

@@ -15,6 +15,7 @@ the ankles on the floor. Quaternions are (w, x, y, z).
 from __future__ import annotations
 
 import functools
+import zlib
 from dataclasses import dataclass, field
 
 import mujoco
@@ -22,7 +23,7 @@ import numpy as np
 
 from lucid_cli.errors import ConfigError
 from lucid_cli.motion.clip import Clip, slerp
-from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, quat_to_mat, rot_xyz, rot_y, rot_z, skeleton
+from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, quat_to_mat, rot_x, rot_xyz, rot_y, rot_z, skeleton
 
 STAND_Z = 0.86  # m; standing pelvis height with softly bent knees
 BOX_DENSITY = 100.0  # kg/m^3 of the movable boxes (sim.box_density, TokenHSI)
@@ -46,6 +47,20 @@ def _gauss_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
     k /= k.sum()
     pad = np.pad(x, [(r, r)] + [(0, 0)] * (x.ndim - 1), mode="edge")
     return np.apply_along_axis(lambda v: np.convolve(v, k, mode="valid"), 0, pad)
+
+
+# Natural variance (rad, std) of the channels the script leaves flat: pelvis roll, abdomen x
+# and z, neck x and z. Without it any physical motion there reads as fake to the discriminator
+# (measured: these had exactly zero variance and the policy's windows were told apart at once).
+WOBBLE_STD = np.array([0.025, 0.03, 0.04, 0.03, 0.05])
+WOBBLE_SECONDS = 0.25  # smoothing time scale: slow postural sway, not tremor
+
+
+def natural_wobble(frames: int, fps: float, seed: int) -> np.ndarray:
+    """(frames, 5) smooth random angles, WOBBLE_STD each: a clip's own idle and gait sway."""
+    rng = np.random.default_rng(seed)
+    x = _gauss_smooth(rng.standard_normal((frames + 60, 5)), WOBBLE_SECONDS * fps)[30:30 + frames]
+    return (x - x.mean(axis=0)) / np.maximum(x.std(axis=0), 1e-9) * WOBBLE_STD
 
 
 def _min_filter(x: np.ndarray, r: int) -> np.ndarray:
@@ -385,7 +400,8 @@ class Script:
 
     # -- frames -> clip --------------------------------------------------------------------
     def to_clip(self, name: str, skill: str) -> Clip:
-        qpos = solve_frames(self.ch, self.sk)
+        wobble = natural_wobble(len(self.ch), self.fps, seed=zlib.crc32(name.encode()))
+        qpos = solve_frames(self.ch, self.sk, wobble)
         box = self.ch.box
         has_box = any(b is not None for b in box)
         clip = Clip(name=name, skill=skill, fps=self.fps, qpos=qpos, source="procedural")
@@ -404,20 +420,23 @@ class Script:
 _REST_SHOULDER_X = 0.12  # rad of abduction that keeps the hanging arms clear of the thighs
 
 
-def solve_frames(ch: Channels, sk: Skeleton) -> np.ndarray:
-    """qpos (T, 35) from the channels: legs to the footprints, arms free or on their targets."""
+def solve_frames(ch: Channels, sk: Skeleton, wobble: np.ndarray | None = None) -> np.ndarray:
+    """qpos (T, 35) from the channels: legs to the footprints, arms free or on their targets.
+    `wobble` (T, 5): pelvis roll, abdomen x, z and neck x, z added on top (natural_wobble)."""
+    wobble = np.zeros((len(ch), 5)) if wobble is None else wobble
     T = len(ch)
     out = np.zeros((T, 35))
     prev = None
     for f in range(T):
         psi = ch.heading[f]
         root = np.array([ch.root_xy[f][0], ch.root_xy[f][1], ch.root_z[f]])
-        R_root = rot_z(psi) @ rot_y(ch.pelvis_pitch[f])
+        roll, ab_x, ab_z, neck_x, neck_z = wobble[f]
+        R_root = rot_z(psi) @ rot_y(ch.pelvis_pitch[f]) @ rot_x(roll)
         h = np.zeros(28)
-        h[sk.abdomen] = ch.abdomen[f]
+        h[sk.abdomen] = np.asarray(ch.abdomen[f]) + [ab_x, 0.0, ab_z]
         # head: keep the gaze near level through trunk bends
         bend = ch.pelvis_pitch[f] + ch.abdomen[f][1]
-        h[sk.neck] = [0.0, float(np.clip(-0.6 * bend, np.radians(-40), np.radians(55))), 0.0]
+        h[sk.neck] = [neck_x, float(np.clip(-0.6 * bend, np.radians(-40), np.radians(55))), neck_z]
         for side_i, side in enumerate(("right", "left")):
             x, y, z, yaw = ch.feet[f][side_i]
             sk.solve_leg(side, root, R_root, np.array([x, y, z]), rot_z(yaw), h, prev)
