@@ -27,6 +27,23 @@ err_console = Console(stderr=True)
 STATE_STYLE = {"cached": "green", "stale": "yellow", "missing": "red", "not built": "dim", "corrupt": "bold red"}
 
 
+def _print_versions(value: bool) -> None:
+    if value:
+        from lucid_cli.versions import versions
+
+        for name, version in versions().items():
+            print(f"{name} {version}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _global_options(
+    version: bool = typer.Option(False, "--version", callback=_print_versions, is_eager=True,
+                                 help="print the versions of lucid and of the libraries that shape results, then exit"),
+):
+    pass  # the app's help is Typer(help=...); --version acts in its callback
+
+
 def _store_root() -> Path:
     return Path(os.environ.get("LUCID_STORE", "artifacts"))
 

@@ -23,6 +23,7 @@ from lucid_cli.pipeline.keys import explain_change, key_of, stage_inputs
 from lucid_cli.pipeline.registry import Registry
 from lucid_cli.pipeline.store import Artifact, Store
 from lucid_cli.threads import torch_threads
+from lucid_cli.versions import versions
 
 
 @dataclass
@@ -174,6 +175,7 @@ class Engine:
             "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
             "git_commit": _git_commit(),
             "package_version": __version__,
+            "versions": versions(),
             "host": platform.node(),
             "python": platform.python_version(),
         }
