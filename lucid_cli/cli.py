@@ -261,6 +261,38 @@ def checkpoint_restore(
         _fail(e)
 
 
+@checkpoint_app.command("eval")
+def checkpoint_eval(
+    file: Path = typer.Argument(..., help="a stage checkpoint: pretrained/<stage>-<profile>.pt, a policy.pt or a resume point"),
+    stage: str = typer.Option("llc_carry", "--stage", "-s", help="the curriculum stage whose tasks and rewards apply"),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """The oracle driving this LLC on the ID split: per-skill success, falls, SR_k (evaluation episodes)."""
+    from lucid_cli.llc.skill_eval import evaluate_skills
+    from lucid_cli.llc.stages import load_training_tasks
+    from lucid_cli.llc.train import STAGE_KEYS
+
+    try:
+        if stage not in STAGE_KEYS:
+            raise LucidError(f"--stage {stage!r}: use one of {sorted(STAGE_KEYS)}")
+        eng = _engine(profile, set_, seed, quiet=True)
+        objects = int(eng.cfg["llc"][STAGE_KEYS[stage]]["objects_per_episode"])
+        tasks = load_training_tasks(eng.artifact("tasks").path, objects)
+        res = evaluate_skills(file, eng.cfg, stage, tasks, seed=int(eng.cfg.get("seed", 0)))
+    except LucidError as e:
+        _fail(e)
+    if as_json:
+        print(json.dumps(res, indent=2))
+        return
+    rows = [{"skill": k, "success": v, "segments": res["skill_segments"][k]} for k, v in res["skill_success"].items()]
+    _print_bench(f"{file.name}: {res['episodes']} ID tasks, {res['horizon_s']} s each", rows, False)
+    console.print(f"falls per episode {res['falls_per_episode']}, first episode fell {res['first_fell']}, "
+                  + ", ".join(f"SR{k} {v}" for k, v in res["sr"].items()))
+
+
 @app.command()
 def view(
     target: str = typer.Argument(..., help="a .rrd file, a folder holding some, or a stage name (e.g. motion, evaluate)"),

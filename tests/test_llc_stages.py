@@ -3,6 +3,7 @@ from the last, then the export that later stages load."""
 
 import json
 
+import pytest
 import torch
 from rich.console import Console
 
@@ -24,6 +25,14 @@ def test_smoke_curriculum_and_export(tmp_path):
     assert chain["warm_start"] == f"llc_rearrange/{done['llc_rearrange'].key[:12]}"
     history = json.loads(done["llc_chain"].file("history.json").read_text())
     assert len(history) == cfg["llc"]["chain"]["iterations"]
+    # every stage is measured in evaluation episodes: one env per ID task, the stage's objects
+    for stage, objects in (("llc_carry", 1), ("llc_rearrange", 1), ("llc_chain", 2)):
+        ev = json.loads(done[stage].file("eval.json").read_text())
+        assert ev == done[stage].manifest["metrics"]["eval"]
+        assert ev["episodes"] == cfg["tasks"]["n_id"] and ev["objects"] == objects
+        assert ev["horizon_s"] == pytest.approx(cfg["sim"]["episode_steps"] / 30.0)
+        assert set(ev["sr"]) == {str(k) for k in range(1, objects + 1)} and 0 <= ev["first_fell"] <= 1
+        assert sum(ev["skill_segments"].values()) >= ev["episodes"]
 
     export = done["llc_export"]
     assert export.manifest["metrics"]["max_abs_diff_onnx"] < 1e-5

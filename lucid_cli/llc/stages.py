@@ -124,6 +124,11 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
         metrics["warm_start"] = f"{previous}/{ctx.inputs[previous].key[:12]}"
     elif warm is not None:
         metrics["warm_start"] = str(llc["init_from"])
+    # the oracle driving the trained policy on the ID split, in evaluation episodes
+    from lucid_cli.llc.skill_eval import evaluate_skills
+
+    metrics["eval"] = evaluate_skills(ctx.out / "policy.pt", cfg, stage_name, tasks, seed=ctx.seed)
+    (ctx.out / "eval.json").write_text(json.dumps(metrics["eval"], indent=1))
     return metrics
 
 

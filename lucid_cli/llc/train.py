@@ -300,17 +300,8 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
         raise LucidError(f"{stage_name}: no checkpoint was written to {work_dir}; set {STAGE_KEYS[stage_name]}.iterations >= 1")
     policy = torch.load(final[-1][1], weights_only=False, map_location="cpu")
     history = policy["infos"]["history"]
-    policy["meta"] = {
-        "stage": stage_name,
-        "obs_layout": layout,
-        "amp_obs_dim": amp_obs_dim,
-        "latent": llc["latent"],
-        "policy": llc["policy"],
-        "latent_embed_hidden": latent_embed_hidden(llc),
-        "num_actions": int(tracked.num_actions),
-        "control_rate_hz": _control_rate(cfg),
-        "iterations": int(policy["iter"]) + 1,
-    }
+    policy["meta"] = policy_meta(stage_name, cfg, layout, amp_obs_dim, int(tracked.num_actions),
+                                 int(policy["iter"]) + 1)
     torch.save(policy, out_dir / "policy.pt")
     (out_dir / "history.json").write_text(json.dumps(history, indent=1))
     plot_learning_curve(history, out_dir / "learning_curve.png", title=stage_name)
@@ -328,6 +319,23 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
         }
     )
     return metrics
+
+
+def policy_meta(stage_name: str, cfg: dict, layout: dict, amp_obs_dim: int, num_actions: int,
+                iterations: int) -> dict:
+    """The `meta` block of a stage's policy.pt: what export and later stages need to rebuild it."""
+    llc = cfg["llc"]
+    return {
+        "stage": stage_name,
+        "obs_layout": layout,
+        "amp_obs_dim": amp_obs_dim,
+        "latent": llc["latent"],
+        "policy": llc["policy"],
+        "latent_embed_hidden": latent_embed_hidden(llc),
+        "num_actions": num_actions,
+        "control_rate_hz": _control_rate(cfg),
+        "iterations": iterations,
+    }
 
 
 def init_action_mean(actor, action: torch.Tensor) -> None:
@@ -391,13 +399,14 @@ def summarize(history: list[dict], samples_per_iteration: int) -> dict:
 
 
 def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> None:
+    """Rewards per step (left) and per-skill success with the fall rate (right) against samples."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     its = [r["samples"] for r in history]
-    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=100)
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 3.8), dpi=100)
     for key, label in (("task_reward", "task reward / step"), ("style_reward", "style reward / step")):
         ys = [r[key] if r[key] is not None else math.nan for r in history]
         ax.plot(its, ys, label=label)
@@ -406,6 +415,26 @@ def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> Non
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
+    for name in SKILLS:
+        ys = [(r.get("skill_success") or {}).get(name) for r in history]
+        if any(y is not None for y in ys):
+            bx.plot(its, _smooth([math.nan if y is None else y for y in ys]), label=f"{name} success")
+    bx.plot(its, _smooth([math.nan if r.get("fall_rate") is None else r["fall_rate"] for r in history]),
+            "k--", label="falls / episode end")
+    bx.set_xlabel("samples")
+    bx.set_ylim(-0.02, 1.02)
+    bx.set_title("training rollouts (moving mean of 20 iterations)")
+    bx.grid(alpha=0.3)
+    bx.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _smooth(ys: list[float], window: int = 20) -> list[float]:
+    """Trailing mean over the finite values of the last `window` points (noisy per-iteration rates)."""
+    out = []
+    for i in range(len(ys)):
+        vals = [y for y in ys[max(0, i - window + 1):i + 1] if not math.isnan(y)]
+        out.append(sum(vals) / len(vals) if vals else math.nan)
+    return out

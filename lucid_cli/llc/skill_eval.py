@@ -1,0 +1,79 @@
+"""The skills as the paper uses them: the oracle psi driving a trained LLC on the ID split.
+
+Training rollouts are stochastic and start half the time from reference states; these numbers
+come from evaluation episodes instead: one env per ID task (task i in env i), the task's own
+start pose (no reference-state init), the policy's mean action, the oracle choosing each env's
+skill from geometry, over one training episode (sim.episode_steps, 20 s in the cpu profile).
+An env that falls restarts its task and goes on until the horizon, so every env covers the
+same time.
+
+    skill_success   per skill: segments whose goal was met (lucid_cli/llc/metrics.py)
+    falls_per_episode  falls per env over the horizon
+    first_fell      share of envs whose first episode ended in a fall
+    sr              SR_k: share of envs whose first episode placed its first k objects
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import torch
+
+from lucid_cli.llc.export import export_llc, load_llc, obs_layout
+from lucid_cli.llc.skill_env import SkillEnv
+from lucid_cli.llc.train import STAGE_KEYS, policy_meta
+
+
+def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seed: int = 0) -> dict:
+    """Evaluation-episode skill metrics of a stage checkpoint (policy.pt or a resume point)."""
+    from lucid_cli.sim.env import AMP_FEATURE_DIM, EnvConfig, LlcEnv
+
+    llc = cfg["llc"]
+    stage_cfg = llc[STAGE_KEYS[stage_name]]
+    objects = max(len(t["move"]) for t in tasks)
+    control_hz = 1.0 / (float(cfg["sim"]["timestep"]) * int(cfg["sim"]["substeps"]))
+    horizon = int(cfg["sim"]["episode_steps"])
+    env_cfg = EnvConfig.from_config(
+        cfg["sim"], num_envs=len(tasks), threads=int(cfg.get("run", {}).get("threads", 0)),
+        latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
+        seed=seed, task_mode="fixed", rsi_fraction=0.0, episode_steps=horizon)
+    env = LlcEnv(env_cfg, tasks)
+    layout = obs_layout(env)
+
+    checkpoint = torch.load(policy_path, weights_only=False, map_location="cpu")
+    with tempfile.TemporaryDirectory() as tmp:
+        if "meta" not in checkpoint:  # a resume point: the meta follows from the config
+            checkpoint["meta"] = policy_meta(stage_name, cfg, layout, env_cfg.amp_history * AMP_FEATURE_DIM,
+                                             int(env.num_actions), int(checkpoint["iter"]) + 1)
+            policy_path = Path(tmp) / "policy.pt"
+            torch.save(checkpoint, policy_path)
+        export_llc(policy_path, Path(tmp) / "export", llc["latent"], seed=seed, env_layout=layout)
+        actor = load_llc(Path(tmp) / "export", env_layout=layout)
+
+    tracked = SkillEnv(env, llc["latent"], seed=seed)
+    n = env.num_envs
+    first_done = torch.zeros(n, dtype=torch.bool)
+    first_fell = torch.zeros(n, dtype=torch.bool)
+    placed = torch.zeros(n, dtype=torch.long)
+    obs = tracked.get_observations()
+    for _ in range(horizon):
+        obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
+        done = dones.bool()
+        # envs still in their first episode: the placed count before any reset this step
+        still = ~first_done & ~done
+        placed = torch.where(still, torch.as_tensor(env.placed.sum(axis=1)), placed)
+        new = done & ~first_done
+        first_fell |= new & extras["terminated"].bool()
+        first_done |= new
+    summary = tracked.tracker.summary()
+    return {
+        "episodes": n,
+        "horizon_s": round(horizon / control_hz, 3),
+        "objects": objects,
+        "falls_per_episode": round(tracked.tracker.falls / n, 4),
+        "first_fell": round(float(first_fell.float().mean()), 4),
+        "skill_success": {k: (None if v is None else round(v, 4)) for k, v in summary["skill_success"].items()},
+        "skill_segments": summary["skill_segments"],
+        "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
+    }
