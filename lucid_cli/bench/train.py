@@ -1,7 +1,8 @@
 """`lucid bench train`: LLC training throughput (AMP-PPO on the humanoid env).
 
 Runs a few real training iterations at the profile's sizes (envs, horizon, nets, batches) and
-reports samples/s for collection and for the update separately, plus where collection time
+reports samples/s for collection and for the update separately, the ratio of training
+samples/s to the raw physics rate of the same scene (measured in the same run), plus where time
 goes: physics (the backend's substeps), the rest of the env (observations, rewards, resets),
 the policy (actor + critic forward) and the style reward / bookkeeping of AMP-PPO.
 """
@@ -112,6 +113,11 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
     update = s.get("update", 0.0) + s.get("returns", 0.0)
     glue = max(0.0, collect - s.get("env", 0.0) - policy - amp_step)  # SkillEnv (oracle, latent), logger
     total = collect + learn
+    # the physical limit in the same run: raw mujoco.batch control steps/s of the same scene
+    from lucid_cli.bench.sim import bench_sim
+
+    raw = bench_sim(envs_list=(int(llc["ppo"]["num_envs"]),), steps=100, rounds=3,
+                    threads=int(cfg["run"].get("threads", 0)), sim=cfg["sim"])["results"][0]["raw_steps_per_s"]
     row = {
         "envs": int(llc["ppo"]["num_envs"]),
         "horizon": int(llc["ppo"]["num_steps_per_env"]),
@@ -120,6 +126,8 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         "collect_samples_per_s": samples / collect,
         "update_samples_per_s": samples / learn,
         "total_samples_per_s": samples / total,
+        "raw_physics_steps_per_s": raw,
+        "ratio_to_raw_physics": samples / total / raw,
         "share_physics": physics / total,
         "share_env_other": env_other / total,
         "share_policy": policy / total,

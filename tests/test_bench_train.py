@@ -1,0 +1,14 @@
+"""`lucid bench train` reports the training rate against the raw physics rate of one run."""
+
+import pytest
+
+from lucid_cli.bench.train import bench_train
+from lucid_cli.config import load_config
+
+
+def test_bench_train_reports_the_ratio_to_raw_physics():
+    cfg = load_config("smoke", overrides=["run.threads=1"])
+    (row,) = bench_train(cfg, iterations=1)["results"]
+    assert row["samples"] == cfg["llc"]["ppo"]["num_envs"] * cfg["llc"]["ppo"]["num_steps_per_env"]
+    assert row["raw_physics_steps_per_s"] > row["total_samples_per_s"] > 0
+    assert row["ratio_to_raw_physics"] == pytest.approx(row["total_samples_per_s"] / row["raw_physics_steps_per_s"])
