@@ -51,3 +51,20 @@ lock:
 
 lock-check:
 	$(PY) tools/lock.py --check
+
+# The newest releases pyproject.toml allows, without the lock, in a fresh .venv-latest: how a
+# maintainer sees the next break before a user does. Not part of CI; docs/BENCHMARKS.md
+# ("Compatibility") records the last outcome. torch stays 2.13.0: installed first, it already
+# satisfies `torch>=2.6,<3`, and a newer one from the registry would be a CUDA build.
+LATEST  := .venv-latest
+.PHONY: test-latest
+
+test-latest:
+	rm -rf $(LATEST)
+	$(PY) -m venv $(LATEST)
+	$(LATEST)/bin/pip install -q --upgrade pip
+	$(LATEST)/bin/pip install -q torch==2.13.0
+	$(LATEST)/bin/pip install -q -e '.[dev]'
+	$(LATEST)/bin/pip freeze --exclude-editable > $(LATEST)/resolved.txt
+	$(LATEST)/bin/lucid --version
+	$(LATEST)/bin/python -m pytest -q
