@@ -109,7 +109,7 @@ def status(
     if as_json:
         print(json.dumps({"profile": profile, "stages": [r.as_dict() for r in rows]}, indent=2))
         return
-    t = Table(title=f"lucid status · profile {profile} · store {_store_root()}")
+    t = Table(title=f"lucid status · profile {profile} · store {_store_root().resolve()}")
     for col in ("stage", "key", "state", "why / metrics", "created", "time"):
         t.add_column(col, overflow="fold")
     for r in rows:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import difflib
 import os
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -17,11 +18,15 @@ import yaml
 
 from lucid_cli.errors import ConfigError
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+CHECKOUT_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+# Running from a checkout (editable install, tests): its configs/, where people edit them.
+# Installed from a wheel: the copy shipped as lucid_cli.configs (setup.py maps configs/ there).
+CONFIG_DIR = (CHECKOUT_CONFIGS if (CHECKOUT_CONFIGS / "base.yaml").is_file()
+              else Path(str(resources.files("lucid_cli") / "configs")))
 
 
 def default_config_dir() -> Path:
-    """configs/ of this checkout, unless LUCID_CONFIGS points elsewhere (tests do)."""
+    """The configs/ found above, unless LUCID_CONFIGS points elsewhere (tests do)."""
     return Path(os.environ.get("LUCID_CONFIGS", CONFIG_DIR))
 
 
