@@ -21,7 +21,7 @@ $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q -c $(LOCK) --upgrade pip
 
-$(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
+$(STAMP): pyproject.toml setup.py $(LOCK) | $(BIN)/python
 	$(PY) tools/lock.py --check
 	$(PIPC) torch==2.13.0
 	$(PIPC) -e .

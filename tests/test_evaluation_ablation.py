@@ -17,7 +17,7 @@ BASE = """
 seed: 0
 profile: smoke
 run: {progress: false}
-llc: {latent: {kind: structured}}
+llc: {latent: {kind: structured}, init_from: none}
 macro: {reward: dense}
 hlc: {algo: wm}
 evaluate: {seeds: [0, 1]}

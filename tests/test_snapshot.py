@@ -7,7 +7,7 @@ import torch
 
 from lucid_cli.errors import ConfigError, LucidError
 from lucid_cli.llc import snapshot
-from lucid_cli.pipeline.keys import key_of, stage_inputs
+from lucid_cli.pipeline.keys import key_of, require_file, stage_inputs
 from lucid_cli.pipeline.registry import Stage
 from lucid_cli.pipeline.store import Store
 
@@ -27,8 +27,10 @@ def test_init_from_hashes_the_file_content_not_its_name(tmp_path):
     b.write_bytes(b"weights-2")
     assert key_for(str(a)) != key_for(str(b))            # an edited checkpoint is another input
     assert key_for("none") != key_for(str(a))
+    missing = str(tmp_path / "missing.pt")
+    assert key_for(missing) not in (key_for("none"), key_for(str(a)))  # status still works
     with pytest.raises(ConfigError, match=r"llc.init_from: file .*missing.pt not found.*llc.init_from=none"):
-        key_for(str(tmp_path / "missing.pt"))
+        require_file("llc.init_from", missing)                          # the stage refuses to run
 
 
 def fake_engine(root, iterations=3, profile="cpu"):

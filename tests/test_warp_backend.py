@@ -45,6 +45,17 @@ def box_task(side: float, tid: str = "t") -> dict:
             "move": ["a"], "plan": {"a": {"pre": [[0.5, 0.0]], "post": [[2.0, 0.0]]}}}
 
 
+def standing_qpos() -> np.ndarray:
+    """A statically stable stance (straighter legs than the clips' rest stance, which sags under
+    the PD hold within seconds), so the compared humanoids stay up through the rollout."""
+    q = H.default_qpos()
+    for side in ("right", "left"):
+        for joint, angle in (("hip_y", -0.1), ("knee", 0.2), ("ankle_y", -0.1)):
+            q[7 + H.HINGE_NAMES.index(f"{side}_{joint}")] = angle
+    q[2] += 0.017  # the straighter legs hold the pelvis this much higher (feet on the floor)
+    return q
+
+
 def setup_worlds(backend, layout, sizes) -> None:
     """Shape every world for its box size and put it in the standing start state."""
     ids = np.arange(backend.nsim)
@@ -53,7 +64,7 @@ def setup_worlds(backend, layout, sizes) -> None:
     backend.set_const(ids)
     backend.reset(ids)
     qpos, qvel = backend.bind("qpos"), backend.bind("qvel")
-    qpos[:, :H.NQ] = H.default_qpos()
+    qpos[:, :H.NQ] = standing_qpos()
     qvel[:] = 0.0
     for k, s in enumerate(slots):
         for i, adr in enumerate(layout.box_qpos_adr):
@@ -61,14 +72,14 @@ def setup_worlds(backend, layout, sizes) -> None:
             qpos[k, adr + 3:adr + 7] = s.box_init_quat[i]
         backend.bind("mocap_pos")[k, layout.furn_mocap_ids] = s.furn_pos
         backend.bind("mocap_quat")[k, layout.furn_mocap_ids] = s.furn_quat
-    backend.bind("ctrl")[:, :H.NUM_HINGES] = H.default_qpos()[7:]
+    backend.bind("ctrl")[:, :H.NUM_HINGES] = standing_qpos()[7:]
     backend.forward(ids)
 
 
 def controls(n_steps: int, n: int, seed: int = 0) -> list[np.ndarray]:
     """PD targets: the standing pose plus small uniform noise (the humanoid stays up)."""
     rng = np.random.default_rng(seed)
-    base = H.target_to_action(H.default_qpos()[7:])
+    base = H.target_to_action(standing_qpos()[7:])
     return [H.action_to_target(np.clip(base + 0.1 * rng.uniform(-1, 1, (n, 28)), -1, 1))
             for _ in range(n_steps)]
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from lucid_cli.errors import LucidError
 from lucid_cli.llc.train import STAGE_KEYS, train_stage
-from lucid_cli.pipeline.keys import resolve_file
+from lucid_cli.pipeline.keys import require_file
 
 PREVIOUS = {"llc_carry": None, "llc_rearrange": "llc_carry", "llc_chain": "llc_rearrange"}
 
@@ -116,7 +116,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 
     previous = PREVIOUS[stage_name]
-    warm = ctx.inputs[previous].file("policy.pt") if previous else resolve_file(llc["init_from"])
+    warm = ctx.inputs[previous].file("policy.pt") if previous else require_file("llc.init_from", llc["init_from"])
     cfg = {**cfg, "seed": ctx.seed}
     metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress,
                           default_action=default_pose_action())

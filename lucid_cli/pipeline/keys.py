@@ -16,7 +16,7 @@ from lucid_cli.errors import ConfigError
 from lucid_cli.pipeline.registry import Stage
 
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]  # the checkout: lucid_cli/pipeline/keys.py
+_CHECKOUT = Path(__file__).resolve().parents[2]  # lucid_cli/pipeline/keys.py in a checkout
 
 
 def canonical_json(obj: Any) -> str:
@@ -38,21 +38,33 @@ def stage_inputs(stage: Stage, cfg: dict, upstream_keys: dict[str, str]) -> dict
 
 
 def resolve_file(value: str) -> Path | None:
-    """A file-valued knob as a path: None for "none"/"", relative paths from the checkout root
-    (the folder holding configs/), so the same config names the same file from any folder."""
+    """A file-valued knob as a path: None for "none"/"". Relative paths start at the checkout
+    root (the folder holding configs/), so a config names the same file from any folder; an
+    installed package, which has no checkout, starts them at the current folder."""
     if value in (None, "", "none"):
         return None
     path = Path(value).expanduser()
-    return path if path.is_absolute() else PROJECT_ROOT / path
+    if path.is_absolute():
+        return path
+    return (_CHECKOUT if (_CHECKOUT / "configs").is_dir() else Path.cwd()) / path
+
+
+def require_file(knob: str, value: str) -> Path | None:
+    """resolve_file, refusing a path that names no file (the stage that reads it calls this)."""
+    path = resolve_file(value)
+    if path is not None and not path.is_file():
+        raise ConfigError(f"{knob}: file {path} not found; fix the path or set {knob}=none")
+    return path
 
 
 def file_digest(knob: str, value: str) -> str | None:
-    """sha256 of the file a knob names (None when it names none)."""
+    """sha256 of the file a knob names (None when it names none). A missing file hashes as
+    "missing:<path>": `status` still shows the DAG, and the stage refuses to run (require_file)."""
     path = resolve_file(value)
     if path is None:
         return None
     if not path.is_file():
-        raise ConfigError(f"{knob}: file {path} not found; fix the path or set {knob}=none")
+        return f"missing:{path}"
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):

@@ -1,0 +1,95 @@
+"""Measurements behind docs/BENCHMARKS.md's "LLC: what blocked learning" table (issue 11).
+
+    python tools/llc_checks.py stand  [--profile cpu]   seconds the default pose stands under action noise
+    python tools/llc_checks.py resets [--profile cpu]   box speed after reference-state resets, sizes matched or not
+    python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
+
+They read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+import numpy as np
+import torch
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+from lucid_cli.config import load_config  # noqa: E402
+from lucid_cli.llc.stages import default_pose_action, load_training_tasks, motion_sources  # noqa: E402
+from lucid_cli.pipeline import Engine, Registry, Store  # noqa: E402
+from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
+
+ENVS = 64
+
+
+def _setup(profile: str):
+    cfg = load_config(profile)
+    eng = Engine(Registry.discover("stages"), Store(os.environ.get("LUCID_STORE", "artifacts")), cfg)
+    return cfg, load_training_tasks(eng.artifact("tasks").path, 1), eng.artifact("motion").path
+
+
+def _env(cfg, tasks, seed=0, rsi=None, rsi_fraction=0.0) -> LlcEnv:
+    ec = EnvConfig.from_config(cfg["sim"], num_envs=ENVS, threads=1, latent_dim=int(cfg["llc"]["latent"]["dim"]),
+                               seed=seed, rsi_fraction=rsi_fraction, reward_weights={"walk": 1.0})
+    return LlcEnv(ec, tasks, rsi_sampler=rsi)
+
+
+def stand(cfg, tasks, motion_dir) -> None:
+    torch.manual_seed(0)
+    steps = int(cfg["sim"]["episode_steps"])
+    for std in (0.0, 0.01, 0.025, 0.055):
+        env = _env(cfg, tasks)
+        hold = default_pose_action().repeat(ENVS, 1)
+        fell_at, alive = np.full(ENVS, float(steps)), np.ones(ENVS, bool)
+        for t in range(steps):
+            _, _, done, extras = env.step(hold + std * torch.randn_like(hold))
+            fell = extras["terminated"].numpy() & alive
+            fell_at[fell] = t + 1
+            alive &= ~done.numpy().astype(bool)
+        print(f"action std {std}: stands {fell_at.mean() / 30:.1f} s on average of {steps / 30:.0f} s, "
+              f"{np.mean(fell_at == steps) * 100:.0f}% the whole episode")
+
+
+def resets(cfg, tasks, motion_dir) -> None:
+    _, rsi = motion_sources(motion_dir, ["fetch"], 0, history=int(cfg["sim"]["amp_history"]))
+
+    def any_size(n, rng, box_size=None):
+        return rsi(n, rng, None)
+
+    for name, sampler in (("nearest the task box", rsi), ("any clip size", any_size)):
+        speeds = []
+        for seed in range(4):
+            env = _env(cfg, tasks, seed=seed, rsi=sampler, rsi_fraction=1.0)
+            env.step(default_pose_action().repeat(ENVS, 1))
+            adr = env.layout.box_qvel_adr[0]
+            speeds.append(np.linalg.norm(env._qvel[:, adr:adr + 3], axis=1))
+        v = np.concatenate(speeds)
+        print(f"fetch resets, clips {name}: box speed after one control step median {np.median(v):.2f} m/s, "
+              f"above 1 m/s in {np.mean(v > 1) * 100:.0f}% of {len(v)}")
+
+
+def amp(cfg, tasks, motion_dir) -> None:
+    from lucid_cli.motion.amp_features import AMP_FEATURE_DIM, AMP_LAYOUT
+
+    demo, _ = motion_sources(motion_dir, ["locomotion"], 0, history=int(cfg["sim"]["amp_history"]))
+    windows = demo(20000)[:, :AMP_FEATURE_DIM].numpy()
+    names = [f"{n}[{j}]" for n, (_, w) in AMP_LAYOUT.items() for j in range(w)]
+    flat = [names[i] for i in np.flatnonzero(windows.std(axis=0) < 1e-4)]
+    print(f"{len(flat)} of {AMP_FEATURE_DIM} AMP features have no variance over 20000 demo windows: {', '.join(flat)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("check", choices=["stand", "resets", "amp"])
+    ap.add_argument("--profile", default="cpu")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
+
+
+if __name__ == "__main__":
+    main()
