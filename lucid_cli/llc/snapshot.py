@@ -13,6 +13,7 @@ starts a new run (another profile, e.g. demo) from its weights.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import shutil
 import time
@@ -24,6 +25,7 @@ from lucid_cli.errors import LucidError
 from lucid_cli.llc.train import STAGE_KEYS, checkpoints
 from lucid_cli.pipeline.keys import explain_change
 from lucid_cli.pipeline.store import sha256_file
+from lucid_cli.versions import versions
 
 
 def paths(dest: Path, stage: str, profile: str) -> tuple[Path, Path]:
@@ -79,8 +81,8 @@ def save(engine, stage: str, dest: Path, commit: str) -> dict:
         "sha256": sha256_file(pt),
         "code_commit": commit,
         "saved": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "host": {"machine": platform.machine(), "python": platform.python_version(),
-                 "cpus": __import__("os").cpu_count(), "torch": torch.__version__},
+        "host": {"machine": platform.machine(), "python": platform.python_version(), "cpus": os.cpu_count()},
+        "versions": versions(),
     }
     meta.write_text(json.dumps(provenance, indent=1) + "\n")
     return provenance
