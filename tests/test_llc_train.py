@@ -125,3 +125,12 @@ def test_default_pose_init_starts_the_actor_at_the_given_action(tmp_path):
     assert (actions - hold).abs().max() < 0.05
     with pytest.raises(LucidError, match="init_action"):
         train_stage("llc_carry", cfg, _env, demo_windows(300), None, tmp_path / "w2", tmp_path / "o2")
+
+
+def test_a_warm_start_of_other_network_sizes_is_refused_in_one_line(tmp_path):
+    train_stage("llc_carry", _cfg(1), _env, demo_windows(500), None, tmp_path / "w1", tmp_path / "o1")
+    wider = _cfg(1)
+    wider["llc"]["policy"]["actor_hidden"] = [48, 48]
+    with pytest.raises(LucidError, match=r"does not fit this config's networks.*llc.init_from=none"):
+        train_stage("llc_carry", wider, _env, demo_windows(500), tmp_path / "o1" / "policy.pt",
+                    tmp_path / "w2", tmp_path / "o2")
