@@ -11,6 +11,8 @@ same time.
     falls_per_episode  falls per env over the horizon
     first_fell      share of envs whose first episode ended in a fall
     sr              SR_k: share of envs whose first episode placed its first k objects
+    approach_m      first episode, first object: mean start and closest root-object xy distance
+                    (progress toward the box shows here before any segment succeeds)
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from lucid_cli.llc.export import export_llc, load_llc, obs_layout
@@ -56,6 +59,8 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     first_done = torch.zeros(n, dtype=torch.bool)
     first_fell = torch.zeros(n, dtype=torch.bool)
     placed = torch.zeros(n, dtype=torch.long)
+    start_dist = _root_object_distance(env)
+    closest = start_dist.copy()
     obs = tracked.get_observations()
     for _ in range(horizon):
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
@@ -66,6 +71,8 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         new = done & ~first_done
         first_fell |= new & extras["terminated"].bool()
         first_done |= new
+        first_object = ~first_done.numpy() & (env.active == 0)
+        closest[first_object] = np.minimum(closest, _root_object_distance(env))[first_object]
     summary = tracked.tracker.summary()
     return {
         "episodes": n,
@@ -76,4 +83,12 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         "skill_success": {k: (None if v is None else round(v, 4)) for k, v in summary["skill_success"].items()},
         "skill_segments": summary["skill_segments"],
         "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
+        "approach_m": {"start": round(float(start_dist.mean()), 3), "closest": round(float(closest.mean()), 3)},
     }
+
+
+def _root_object_distance(env) -> np.ndarray:
+    """(n,) xy distance from each env's root to its active object."""
+    st = env.state()
+    i = np.arange(env.num_envs)
+    return np.linalg.norm(st["body_pos"][:, 0, :2] - st["box_pos"][i, st["active"], :2], axis=-1)
