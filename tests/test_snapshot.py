@@ -69,6 +69,10 @@ def test_restore_refuses_other_inputs_and_damaged_files(tmp_path):
     pt, _ = snapshot.paths(tmp_path / "pre", "llc_carry", "cpu")
     with pytest.raises(LucidError, match=r"other inputs.*llc.carry.iterations: 3 -> 9"):
         snapshot.restore(fake_engine(tmp_path / "other", iterations=9), "llc_carry", pt)
+    ahead = fake_engine(tmp_path / "ahead")
+    write_checkpoint(ahead, 3)                                   # this store went further already
+    with pytest.raises(LucidError, match="already holds iteration 3, newer than"):
+        snapshot.restore(ahead, "llc_carry", pt)
     pt.write_bytes(pt.read_bytes() + b"x")
     with pytest.raises(LucidError, match="does not match the sha256"):
         snapshot.restore(fake_engine(tmp_path / "s2"), "llc_carry", pt)

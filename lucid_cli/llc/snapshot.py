@@ -104,6 +104,10 @@ def restore(engine, stage: str, src: Path) -> Path:
                          f"({'; '.join(why[:3])}); use the same profile and --set values, or start from it with llc.init_from")
     it = provenance["iterations"] - 1
     work = engine.store.work_dir(stage, key)
+    newer = [i for i, _ in checkpoints(work) if i > it]
+    if newer:  # resume takes the newest checkpoint, so this one would be ignored
+        raise LucidError(f"restore: {work} already holds iteration {max(newer)}, newer than {src.name}'s {it}; "
+                         "`lucid run` resumes from that one (delete it to go back)")
     work.mkdir(parents=True, exist_ok=True)
     target = work / f"model_{it}.pt"
     shutil.copyfile(src, target)
