@@ -3,8 +3,9 @@
     python tools/llc_checks.py stand  [--profile cpu]   seconds the default pose stands under action noise
     python tools/llc_checks.py resets [--profile cpu]   box speed after reference-state resets, sizes matched or not
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
+    python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
 
-They read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+All but `curve` read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -82,12 +83,42 @@ def amp(cfg, tasks, motion_dir) -> None:
     print(f"{len(flat)} of {AMP_FEATURE_DIM} AMP features have no variance over 20000 demo windows: {', '.join(flat)}")
 
 
+def curve(path: str, window: int) -> None:
+    """Means over windows of `window` samples of a checkpoint's per-iteration history (Markdown)."""
+    history = torch.load(path, weights_only=False, map_location="cpu")["infos"]["history"]
+    print("| samples | task r/step | style r/step | disc acc demo/policy | fall rate | episode return | locomotion | fetch |")
+    print("|---|---|---|---|---|---|---|---|")
+    for lo in range(0, history[-1]["samples"], window):
+        rows = [r for r in history if lo < r["samples"] <= lo + window]
+
+        def mean(get):
+            vals = [v for v in map(get, rows) if v is not None]
+            return sum(vals) / len(vals) if vals else float("nan")
+
+        def success(skill):  # segment-weighted, as the stage metrics
+            segs = sum(r["skill_segments"][skill] for r in rows)
+            wins = sum((r["skill_success"][skill] or 0.0) * r["skill_segments"][skill] for r in rows)
+            return wins / segs if segs else float("nan")
+
+        print(f"| {rows[-1]['samples'] / 1e6:.1f}M | {mean(lambda r: r['task_reward']):.3f} | "
+              f"{mean(lambda r: r['style_reward']):.2f} | {mean(lambda r: r['disc_acc_demo']):.2f} / "
+              f"{mean(lambda r: r['disc_acc_policy']):.2f} | {mean(lambda r: r['fall_rate']):.2f} | "
+              f"{mean(lambda r: r['episode_return']):.1f} | {success('locomotion'):.2f} | {success('fetch'):.2f} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve"])
+    ap.add_argument("file", nargs="?", help="curve: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
+    ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.check == "curve":
+        if not args.file:
+            ap.error("curve needs a checkpoint file")
+        curve(args.file, args.window)
+        return
     {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
 
 
