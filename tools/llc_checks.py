@@ -4,8 +4,9 @@
     python tools/llc_checks.py resets [--profile cpu]   box speed after reference-state resets, sizes matched or not
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
     python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
+    python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
 
-All but `curve` read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets and amp read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -106,9 +107,31 @@ def curve(path: str, window: int) -> None:
               f"{mean(lambda r: r['episode_return']):.1f} | {success('locomotion'):.2f} | {success('fetch'):.2f} |")
 
 
+def physics() -> None:
+    """Raw physics of the training scene (5 box and 10 furniture slots, 64 worlds), standing."""
+    import time
+
+    import mujoco
+
+    from lucid_cli.sim import humanoid as H
+    from lucid_cli.sim.backends import make_backend
+    from lucid_cli.sim.scene import build_scene
+
+    model, _ = build_scene(5, 10)
+    for threads in (1, 2):
+        backend = make_backend("cpu", model, ENVS, threads)
+        backend.bind("qpos")[:, :H.NQ] = H.default_qpos()
+        backend.bind("ctrl")[:, :H.NUM_HINGES] = H.default_qpos()[7:]
+        backend.forward(np.arange(ENVS))
+        t0 = time.perf_counter()
+        for _ in range(100):
+            backend.step(4)
+        print(f"mujoco {mujoco.__version__}, {threads} thread(s): {100 * ENVS / (time.perf_counter() - t0):.0f} control steps/s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics"])
     ap.add_argument("file", nargs="?", help="curve: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
@@ -118,6 +141,9 @@ def main() -> None:
         if not args.file:
             ap.error("curve needs a checkpoint file")
         curve(args.file, args.window)
+        return
+    if args.check == "physics":
+        physics()
         return
     {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
 
