@@ -236,7 +236,7 @@ def open_recording(path: str | Path, spawn: bool = True) -> list[str]:
     cmd = [exe or "rerun", *map(str, files)]
     headless = sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     if exe is None:
-        print(f"the rerun viewer is not installed: `pip install -c requirements.lock rerun-sdk` (the version the lock pins), then run: {' '.join(cmd)}")
+        print(f"the rerun viewer is not installed: `pip install rerun-sdk` (in a checkout: `pip install -c requirements.lock rerun-sdk`), then run: {' '.join(cmd)}")
     elif headless or not spawn:
         print(f"no display here; on a machine with one run: {' '.join(cmd)}  (or `{exe} --web-viewer {' '.join(map(str, files))}`)")
     else:
