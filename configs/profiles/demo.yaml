@@ -1,6 +1,10 @@
 # The README's main job: visible learning and a full report in about 20 minutes on 2 cores.
+# The LLC starts from the shipped controller (pretrained/llc_carry-cpu.pt, trained with the cpu
+# profile) and fine-tunes briefly; `--set llc.init_from=none` trains from scratch instead. Its
+# networks, AMP window and noise therefore match the cpu profile's.
 sim:
   episode_steps: 300
+  amp_history: 2
 tasks:
   n_id: 62
   n_ood: 20
@@ -8,10 +12,12 @@ tasks:
 motion:
   clips_per_skill: 2
 llc:
-  policy: {actor_hidden: [128, 128], critic_hidden: [128, 128], disc_hidden: [128], latent_embed_hidden: [64]}
-  ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 3.0e-4, save_interval: 5}
+  init_from: pretrained/llc_carry-cpu.pt
+  policy: {actor_hidden: [256, 256], critic_hidden: [256, 256], disc_hidden: [256, 128], latent_embed_hidden: [128, 128],
+           action_std: 0.025}
+  ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
   amp: {replay_size: 20000, demo_batch: 256}
-  carry: {iterations: 60}
+  carry: {iterations: 20}
   rearrange: {iterations: 40}
   chain: {iterations: 40}
 prefill: {transitions: 4000, num_envs: 32}
