@@ -24,8 +24,8 @@ import numpy as np
 import torch
 
 from lucid_cli.llc.export import export_llc, load_llc, obs_layout
-from lucid_cli.llc.skill_env import SkillEnv
-from lucid_cli.llc.train import STAGE_KEYS, policy_meta
+from lucid_cli.llc.skill_env import SkillEnv, skill_inputs
+from lucid_cli.llc.train import STAGE_KEYS, _control_rate, policy_meta
 
 
 def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seed: int = 0) -> dict:
@@ -35,7 +35,7 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     llc = cfg["llc"]
     stage_cfg = llc[STAGE_KEYS[stage_name]]
     objects = max(len(t["move"]) for t in tasks)
-    control_hz = 1.0 / (float(cfg["sim"]["timestep"]) * int(cfg["sim"]["substeps"]))
+    control_hz = _control_rate(cfg)
     horizon = int(cfg["sim"]["episode_steps"])
     env_cfg = EnvConfig.from_config(
         cfg["sim"], num_envs=len(tasks), threads=int(cfg.get("run", {}).get("threads", 0)),
@@ -89,6 +89,5 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
 
 def _root_object_distance(env) -> np.ndarray:
     """(n,) xy distance from each env's root to its active object."""
-    st = env.state()
-    i = np.arange(env.num_envs)
-    return np.linalg.norm(st["body_pos"][:, 0, :2] - st["box_pos"][i, st["active"], :2], axis=-1)
+    st = skill_inputs(env)
+    return (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy()

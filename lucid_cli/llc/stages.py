@@ -49,6 +49,7 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
     import numpy as np
     import torch
 
+    from lucid_cli.motion.amp_features import AMP_FEATURE_DIM
     from lucid_cli.motion.library import MotionLibrary
     from lucid_cli.sim import kinematics as K
 
@@ -66,7 +67,7 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
     def rsi(n: int, rng: np.random.Generator, box_size=None) -> dict:
         pick = rng.integers(0, len(skills), size=n)
         out = {"qpos": np.zeros((n, 35)), "qvel": np.zeros((n, 34)),
-               "amp_history": np.zeros((n, history - 1, lib.features[0].shape[1]), np.float32),
+               "amp_history": np.zeros((n, history - 1, AMP_FEATURE_DIM), np.float32),
                "box_pos": np.full((n, 3), np.nan), "box_quat": np.full((n, 4), np.nan),
                "box_linvel": np.full((n, 3), np.nan), "box_angvel": np.full((n, 3), np.nan)}
         for k, skill in enumerate(skills):

@@ -14,6 +14,7 @@ from typing import Any
 from lucid_cli.config import flatten, get_path
 from lucid_cli.errors import ConfigError
 from lucid_cli.pipeline.registry import Stage
+from lucid_cli.pipeline.store import sha256_file
 
 
 _CHECKOUT = Path(__file__).resolve().parents[2]  # lucid_cli/pipeline/keys.py in a checkout
@@ -63,13 +64,7 @@ def file_digest(knob: str, value: str) -> str | None:
     path = resolve_file(value)
     if path is None:
         return None
-    if not path.is_file():
-        return f"missing:{path}"
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    return sha256_file(path) if path.is_file() else f"missing:{path}"
 
 
 def key_of(inputs: dict) -> str:

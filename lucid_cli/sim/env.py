@@ -587,9 +587,10 @@ class LlcEnv(VecEnv):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).
 
         The sampler is called as sampler(n, rng, box_size=sides[use]), `sides` (k,) being the
-        largest side of each task's first object (None without boxes), and returns states in its clip frame. A row whose state holds an object (finite
-        box_pos) is translated so that its object lands on the task's first object (xy); a row
-        without one is moved and turned so that its root lands on the task's start pose.
+        largest side of each task's first object (None without boxes), and returns states in
+        its clip frame. A row whose state holds an object (finite box_pos) is translated so that
+        its object lands on the task's first object (xy); a row without one is moved and turned
+        so that its root lands on the task's start pose.
         """
         sample = self.rsi_sampler(len(use), self.rng, box_size=None if sides is None else sides[use])
         q = np.asarray(sample["qpos"], float).reshape(len(use), H.NQ).copy()
