@@ -90,6 +90,15 @@ def test_warm_start_carries_the_previous_stage_weights(tmp_path):
                 assert torch.equal(value, second[key][name]), (key, name)
 
 
+def test_a_warm_start_explores_with_this_configs_action_std_not_the_checkpoints(tmp_path):
+    train_stage("llc_carry", _cfg(1), _env, demo_windows(300), None, tmp_path / "w1", tmp_path / "o1")
+    cfg = _cfg(1, learning_rate=0.0)
+    cfg["llc"]["policy"]["action_std"] = 0.123
+    train_stage("llc_rearrange", cfg, _env, demo_windows(300), tmp_path / "o1" / "policy.pt", tmp_path / "w2", tmp_path / "o2")
+    std = torch.load(tmp_path / "o2" / "policy.pt", weights_only=False)["actor_state_dict"]["distribution.std_param"]
+    assert torch.allclose(std, torch.full_like(std, 0.123))
+
+
 def test_nan_observation_stops_with_term_and_iteration_and_keeps_checkpoint(tmp_path):
     cfg = _cfg(6)
     cfg["llc"]["ppo"]["num_steps_per_env"] = 4

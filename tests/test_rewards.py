@@ -52,3 +52,11 @@ def test_walk_is_full_near_the_object_and_once_lifted():
     near = walk(dist=0.3)
     assert near == pytest.approx(0.5 * np.exp(-0.5 * 0.09) + 0.5)
     assert walk(lifted=True) == 1.0
+
+
+def test_approach_is_linear_in_the_speed_toward_the_object_from_standing_still():
+    a = lambda **kw: float(R.approach(state(**kw), P)[0])  # noqa: E731
+    assert a(speed=0.0) == 0.0 and a(speed=-0.5) == 0.0
+    assert a(speed=0.25) == pytest.approx(0.25) and a(speed=0.5) == pytest.approx(0.5)
+    assert a(speed=1.6) == 1.0                             # saturates at walk_speed
+    assert a(dist=0.3) == 1.0 and a(lifted=True) == 1.0    # arrived, or the phase is done

@@ -273,6 +273,9 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
             raise LucidError(f"{stage_name}: checkpoint {warm_start} does not fit this config's networks "
                              f"({first}); match llc.policy and sim.amp_history to it, or set llc.init_from=none") from None
         warm_started = str(warm_start)
+        # the std is fixed, not learned: the config's value holds, not the checkpoint's
+        with torch.no_grad():
+            runner.alg.actor.distribution.std_param.fill_(float(llc["policy"]["action_std"]))
     elif resumed_from is None and llc["policy"].get("init_action", "zero") == "default_pose":
         if default_action is None:
             raise LucidError(f"{stage_name}: llc.policy.init_action is default_pose but the env gave no default action")

@@ -80,6 +80,17 @@ def walk(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.where(s.lifted | s.placed, 1.0, r)
 
 
+def approach(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Speed toward the active object, linear up to walk_speed: clip(v / walk_speed, 0, 1), v as in
+    `walk`. Standing still earns 0 and every step toward the object earns in proportion, where
+    walk's exp terms give a standing policy almost no gradient (0.15 per m/s at v = 0, 3.5 m away:
+    the budget of the CPU profiles; docs/BENCHMARKS.md). 1 within near_object, lifted or placed.
+    """
+    v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
+    r = np.clip(v / p.walk_speed, 0.0, 1.0)
+    return np.where(s.lifted | s.placed | (dist < p.near_object), 1.0, r)
+
+
 def hands(s: RewardState, p: RewardParams) -> np.ndarray:
     """Hands on the object: exp(-5 ||mean(hands) - object||^2) within hands_radius of the root."""
     err = np.sum((s.hands_pos.mean(axis=1) - s.obj_pos) ** 2, axis=-1)
@@ -134,7 +145,7 @@ def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
-TERMS = {"walk": walk, "hands": hands, "lift": lift, "carry": carry, "place": place,
+TERMS = {"walk": walk, "approach": approach, "hands": hands, "lift": lift, "carry": carry, "place": place,
          "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
 
 
