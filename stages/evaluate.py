@@ -1,7 +1,7 @@
 """Per-method, per-split, per-seed episodes and SR_k / APE / Time."""
 
 NAME = "evaluate"
-VERSION = 1
+VERSION = 2  # 2: episodes last macro.seconds_per_object per object (the evaluation budget)
 DEPENDS = ["tasks", "llc_export", "hlc_train"]
 CONFIG = ["sim", "macro", "evaluate"]
 

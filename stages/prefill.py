@@ -1,9 +1,9 @@
 """The replay buffer of real macro transitions from the exploratory policy, oracle-labelled."""
 
 NAME = "prefill"
-VERSION = 1
+VERSION = 2  # 2: episodes last macro.seconds_per_object per object (the evaluation budget)
 DEPENDS = ["tasks", "llc_export"]
-CONFIG = ["sim", "macro.k_steps", "prefill"]  # rewards are recomputed from states, so macro.reward is not an input
+CONFIG = ["sim", "macro.k_steps", "macro.seconds_per_object", "prefill"]  # rewards are recomputed from states, so macro.reward is not an input
 
 
 def run(ctx):

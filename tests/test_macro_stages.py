@@ -50,6 +50,7 @@ def upstream(tmp_path):
     cfg["sim"].update(max_boxes=2, max_furniture=1, episode_steps=40)
     cfg["run"].update(threads=1, progress=False)
     cfg["macro"]["k_steps"] = 10
+    cfg["macro"]["seconds_per_object"] = 40 / 30 / len(TASK["move"])  # 40-step episodes
     tasks = tmp_path / "tasks"
     (tasks / "id").mkdir(parents=True)
     (tasks / "id" / "s0.json").write_text(json.dumps(TASK))
@@ -107,3 +108,24 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     cfg["macro"]["reward"] = "sparse"
     mf = run_hlc_train(_ctx(tmp_path, "hlc_mf", cfg, {**inputs, "wm_pretrain": _Art(tmp_path / "wm" / "out")}))
     assert mf["algo"] == "mf" and mf["iterations"] == 2 and mf["wm_loss"] is None
+
+
+def test_training_and_evaluation_episodes_share_one_horizon_and_time_normaliser(tmp_path, upstream):
+    """prefill/hlc_train and evaluate build their envs in different places; both must end an
+    episode after macro.seconds_per_object per object and scale s^H's time_frac by that budget."""
+    from lucid_cli.evaluation.stage import default_env_factory
+    from lucid_cli.macro.stages import _env
+    from lucid_cli.sim.macro_state import CONT_NAMES
+
+    cfg, inputs = upstream
+    cfg["macro"]["seconds_per_object"] = 1.0  # 60 control steps for two objects; sim.episode_steps is 40
+    ctx = _ctx(tmp_path, "h", cfg, inputs)
+    train_env, eval_env = _env(ctx, 2), default_env_factory(ctx)([TASK, TASK], 0)
+    expected = int(np.ceil(cfg["macro"]["seconds_per_object"] * len(TASK["move"]) * 30 - 1e-9))
+    assert list(train_env.env.horizon) == list(eval_env.env.horizon) == [expected] * 2
+    col = CONT_NAMES.index("time_frac")
+    for env in (train_env, eval_env):
+        env.reset()
+        out = env.step(torch.zeros(2, dtype=torch.long), torch.zeros(2, 2), torch.ones(2))
+        # one macro step of k control steps: time_frac = k / horizon in both
+        assert torch.allclose(out.s_c_next[:, col], torch.full((2,), cfg["macro"]["k_steps"] / expected))

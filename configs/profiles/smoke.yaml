@@ -17,9 +17,9 @@ llc:
   carry: {iterations: 2}
   rearrange: {iterations: 2}
   chain: {iterations: 2}
-macro: {k_steps: 10}
+macro: {k_steps: 10, seconds_per_object: 4.0}   # 8 s two-object episodes in training and evaluation
 prefill: {transitions: 32, num_envs: 4}
 wm: {hidden: [32, 32], pretrain_updates: 20, batch_size: 32}
 hlc: {iterations: 2, num_envs: 4, batch_size: 8, seq_len: 4, hidden: [32, 32], bc_decay_iters: 2, mf_rollout: 2, checkpoint_every: 1}
-evaluate: {seeds: [0], seconds_per_object: 4.0, recordings_per_split: 1, frames_per_episode: 3, probe_envs: 10, probe_steps: 2,
+evaluate: {seeds: [0], recordings_per_split: 1, frames_per_episode: 3, probe_envs: 10, probe_steps: 2,
            probe_approach: 4, probe_trees: 20, probe_tsne_iters: 250}  # a short horizon: smoke checks the plumbing, not the numbers

@@ -40,6 +40,7 @@ from lucid_cli.evaluation.frames import FilmstripRecorder
 from lucid_cli.evaluation.metrics import EpisodeRecord, ape, completion_time, mean_std, per_seed, success_rate, summarize
 from lucid_cli.hlc.distribution import HLAction, offset_to_u
 from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
+from lucid_cli.sim.macro_state import episode_horizon
 
 APPROACH_REACH = 0.4  # m: the FSM's locomotion target is this far short of the object centre (arm's reach)
 LIFT = 0.1  # m: lifted above rest (oracle threshold, configs/base.yaml llc.latent.oracle.lift)
@@ -58,7 +59,7 @@ class EvalProtocol:
 
     @classmethod
     def from_config(cls, evaluate: dict, macro: dict) -> "EvalProtocol":
-        return cls(tuple(int(s) for s in evaluate["seeds"]), float(evaluate["threshold"]), float(evaluate["seconds_per_object"]),
+        return cls(tuple(int(s) for s in evaluate["seeds"]), float(evaluate["threshold"]), float(macro["seconds_per_object"]),
                    int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate.get("recordings_per_split", 0)),
                    int(evaluate.get("frames_per_episode", 0)))
 
@@ -156,7 +157,7 @@ def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: i
     if len(task_ids) != b:
         raise LucidError(f"env has {b} slots but {len(task_ids)} tasks were given")
     dt = float(env.macro_dt)
-    horizon = [int(math.ceil(seconds_per_object * n / dt)) for n in n_objects]
+    horizon = episode_horizon(seconds_per_object, n_objects, dt)  # macro steps; the env's own limit is the same budget
     flags = list(env.layout.subtask_flags)
     s_c, s_f, _ = env.reset()
     live = np.ones(b, bool)
@@ -370,7 +371,7 @@ def evaluate_methods(
                         rec = EpisodeRecorder(env, tasks, protocol.recordings_per_split if first else 0,
                                               f"{method}_{split}", out_dir / "recordings")
                         strip = FilmstripRecorder(env, tasks, protocol.frames_per_episode if first and split == "id" else 0, out_dir,
-                                                  horizon_steps=int(math.ceil(protocol.seconds_per_object * max(n_objects) / env.macro_dt)))
+                                                  horizon_steps=int(episode_horizon(protocol.seconds_per_object, max(n_objects), env.macro_dt)))
 
                         def on_step(t, action, live, rec=rec, strip=strip):
                             rec(t, action, live)

@@ -43,7 +43,9 @@ def _env(ctx, num_envs: int):
     from lucid_cli.macro.env import build_macro_env
 
     llc = load_llc(ctx.inputs["llc_export"].path)
-    return build_macro_env(ctx.cfg["sim"], int(ctx.cfg["macro"]["k_steps"]), _tasks(ctx), llc, num_envs, ctx.seed, _threads(ctx.cfg))
+    macro = ctx.cfg["macro"]
+    return build_macro_env(ctx.cfg["sim"], int(macro["k_steps"]), _tasks(ctx), llc, num_envs, ctx.seed, _threads(ctx.cfg),
+                           seconds_per_object=float(macro["seconds_per_object"]))
 
 
 def _meta(env) -> dict:

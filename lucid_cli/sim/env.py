@@ -95,6 +95,7 @@ class EnvConfig:
     box_density: float = 100.0
     self_collision: bool = False
     episode_steps: int = 600
+    seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
     fall_height: float = 0.15
     fall_height_head: float = 0.3
     amp_history: int = 10
@@ -140,6 +141,7 @@ class LlcEnv(VecEnv):
         self.num_envs = n = int(cfg.num_envs)
         self.num_actions = H.NUM_HINGES
         self.max_episode_length = int(cfg.episode_steps)
+        self.horizon = np.full(n, self.max_episode_length, dtype=np.int64)  # per-env time limit, control steps
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         self.rsi_sampler = rsi_sampler
         self.rng = np.random.default_rng(cfg.seed)
@@ -168,6 +170,8 @@ class LlcEnv(VecEnv):
         self._geom_task = np.full(n, -1)
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
         self._reset_envs(np.arange(n))
+        if cfg.seconds_per_object > 0:
+            self.max_episode_length = int(MS.episode_horizon(cfg.seconds_per_object, self._T_nmove.max(), cfg.timestep * cfg.substeps))
         self._S = self._read()
         self._obs = self._observations(self._S)
 
@@ -219,7 +223,7 @@ class LlcEnv(VecEnv):
         rew, terms = R.compute(self._reward_state(S, prog, root_prev), self.reward_weights,
                                self.reward_params)
         fell = self._fallen(S) & (epn > 1)
-        time_out = (epn >= self.max_episode_length) | bad
+        time_out = (epn >= self.horizon) | bad
         done = fell | time_out
         rew = np.where(bad, 0.0, rew)
 
@@ -262,7 +266,7 @@ class LlcEnv(VecEnv):
             waypoint=self._waypoint(), hands_mid=S["bpos"][:, list(H.HAND_IDX)].mean(axis=1),
             next_pos=S["box_pos"][i, nxt], has_next=self.active + 1 < self._n_move,
             placed=self.placed, all_done=self.placed.sum(axis=1) >= self._n_move,
-            time_frac=self.episode_length_buf.numpy() / self.max_episode_length,
+            time_frac=self.episode_length_buf.numpy() / self.horizon,
             near_radius=self.cfg.near_radius, lift_threshold=self.cfg.lift_threshold,
             hold_radius=self.cfg.hold_radius, at_target=self.cfg.at_target)
 
@@ -489,7 +493,7 @@ class LlcEnv(VecEnv):
         obs[:, 273:276] = self._box_size[i, act]
         obs[:, 276] = S["obj_pos"][:, 2] - self.obj_start_z
         obs[:, 277] = self.placed.sum(axis=1) / np.maximum(self._n_move, 1)
-        obs[:, 278] = self.episode_length_buf.numpy() / self.max_episode_length
+        obs[:, 278] = self.episode_length_buf.numpy() / self.horizon
         np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
         critic = torch.from_numpy(obs)
         return TensorDict({"policy": critic[:, :POLICY_DIM], "latent": self.latent.clone(),
@@ -582,6 +586,8 @@ class LlcEnv(VecEnv):
         self._box_size[ids] = self._T_box_size[tix]
         self._box_active[ids] = self._T_box_active[tix]
         self._furn_size[ids] = self._T_furn_size[tix]
+        if self.cfg.seconds_per_object > 0:  # the evaluation protocol's budget, in training too
+            self.horizon[ids] = MS.episode_horizon(self.cfg.seconds_per_object, self._n_move[ids], self.cfg.timestep * self.cfg.substeps)
 
     def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v, sides):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).

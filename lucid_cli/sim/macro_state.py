@@ -20,7 +20,7 @@ Continuous part s^c (CONT_DIM = 19):
 | 13-14 | obj_vel_xy | active object linear velocity, xy (m/s) |
 | 15 | obj_vel_z | active object vertical velocity (m/s) |
 | 16-17 | next_rel_xy | next object to move minus root, xy (m); 0 when none |
-| 18 | time_frac | episode time used, step / max_episode_length |
+| 18 | time_frac | episode time used, step / the env's horizon (macro.seconds_per_object x the task's objects) |
 
 Flags s^f (FLAG_DIM = 5 + M_max):
 
@@ -80,3 +80,10 @@ def compute(*, root_pos, root_vel, root_up, yaw, obj_pos, obj_vel, obj_start_z, 
     flags = np.concatenate([np.stack([near, lifted, holding, at_t, all_done], axis=-1), placed],
                            axis=-1)
     return cont.astype(np.float32), flags.astype(np.float32)
+
+
+def episode_horizon(seconds_per_object: float, n_objects, control_dt: float):
+    """Steps of length dt in an episode whose budget is seconds_per_object per object: the one
+    horizon of the macro level, shared by prefill and hlc_train (LlcEnv's time limit and
+    time_frac, in control steps) and evaluate (the runner's episode end, in macro steps)."""
+    return np.ceil(float(seconds_per_object) * np.asarray(n_objects) / float(control_dt) - 1e-9).astype(np.int64)
