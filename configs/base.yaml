@@ -52,7 +52,7 @@ tasks:
   n_ood: 20                   # OOD split size (paper)
   n_ext: 20                   # extension tasks of 5-object chains (SR_1..SR_5 from prefixes)
   objects_per_task: 2         # standard benchmark chains (paper)
-  ext_objects: 5              # objects per extension chain (paper Fig. 4)
+  ext_objects: 5              # objects per extension chain (paper Fig. 3)
   rooms: [warehouse, kitchen, bedroom, living_room]  # room types of the paper's HITR-derived layouts
   room_size: 12.0             # m; square room side (HumanVLA's 12 m x 12 m grid)
   grid_cell: 0.2              # m; A* occupancy grid resolution (HumanVLA)
@@ -146,7 +146,8 @@ llc:
 
 macro:
   k_steps: 20                 # K: LLC steps per HLC action (paper); a macro step stops early on a fall or a subtask completion
-  reward: dense               # sparse (subtask + task completion) | dense (plus shaped progress)
+  seconds_per_object: 15.0    # episode budget per object (tasks.md), the same in prefill, hlc_train and evaluate (time_frac of s^H is measured against it)
+  reward: sparse              # sparse (subtask + task completion; the paper's main LUCID) | dense (plus shaped progress: the LUCID-dense ablation)
   subtask_bonus: 1.0          # r^H per object placed (sparse and dense)
   task_bonus: 1.0             # r^H when every object of the task is placed
   progress_weight: 0.1        # dense only: per metre of decrease in humanoid-object + object-goal distance
@@ -161,8 +162,8 @@ wm:
   hidden: [512, 512, 512]     # residual MLP (paper: plain MLP over compact state)
   learning_rate: 1.0e-4       # DreamerV3
   grad_clip: 1000.0           # global grad-norm clip of the WM (DreamerV3)
-  lambda_flags: 1.0           # lambda_f of Eq. 5
-  lambda_cont: 1.0            # lambda_zeta of Eq. 5
+  lambda_flags: 1.0           # lambda_f of Eq. 6
+  lambda_cont: 1.0            # lambda_zeta of Eq. 6
   pretrain_updates: 5000      # N_WM
   batch_size: 1024            # transitions per WM update
   holdout: 0.1                # share of the buffer's episodes held out for one-step and open-loop errors
@@ -176,7 +177,7 @@ hlc:
   batch_size: 64              # paper; an imagination batch starts from batch_size x seq_len real states
   seq_len: 32                 # paper (the WM is not recurrent, so the start states are drawn uniformly from the buffer)
   gamma: 0.997                # DreamerV3 1 - 1/333
-  lambda_ret: 0.95            # lambda of the return trace (paper Eq. 6; DreamerV3)
+  lambda_ret: 0.95            # lambda of the return trace (paper Eq. 7; DreamerV3)
   entropy_coef: 3.0e-4        # eta_H (DreamerV3)
   actor_lr: 3.0e-5            # Adam, eps 1e-5, clip 100 (DreamerV3 2023)
   critic_lr: 3.0e-5           # Adam, eps 1e-5, clip 100 (DreamerV3 2023)
@@ -201,13 +202,12 @@ hlc:
 evaluate:
   seeds: [0, 1, 2]            # three evaluation seeds (paper)
   threshold: 0.2              # m; placement success radius (paper)
-  seconds_per_object: 15.0    # horizon budget per object (tasks.md)
   methods: [lucid, fsm, oracle]  # lucid = this config's trained HLC (hlc.algo: wm or mf); fsm = TokenHSI-style adapter; oracle = psi
   fsm_dwell: 20               # control steps under 0.3 m before the FSM advances (TokenHSI adapter)
   fsm_reset: true             # FSM baseline: teleport the humanoid to a favourable pose at each handoff (paper's adapters)
-  splits: [id, ood, ext]      # task splits to evaluate (ext = the 2..5-object extension set, Fig. 4)
+  splits: [id, ood, ext]      # task splits to evaluate (ext = the 2..5-object extension set, Fig. 3)
   recordings_per_split: 2     # episodes per split written as rerun recordings, colored by skill
-  frames_per_episode: 8       # Fig. 3 filmstrips: frames kept per room type (first lucid ID episode; needs EGL; 0 = none)
+  frames_per_episode: 8       # Fig. 2 filmstrips: frames kept per room type (first lucid ID episode; needs EGL; 0 = none)
   probe_envs: 100             # Fig. 6: envs driven per interface, commands assigned round robin
   probe_steps: 6              # Fig. 6: macro steps each command is held, from a reachable state
   probe_approach: 15          # Fig. 6: oracle macro steps allowed to reach the object before a state is dropped
@@ -215,4 +215,4 @@ evaluate:
   probe_tsne_iters: 1000      # Fig. 6: t-SNE optimisation iterations (scikit-learn default)
 
 report:
-  filmstrip_frames: 6         # frames per filmstrip (Fig. 3 style), when frames are recorded
+  filmstrip_frames: 6         # frames per filmstrip (Fig. 2 style), when frames are recorded

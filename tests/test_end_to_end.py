@@ -32,8 +32,8 @@ def test_smoke_dag_ablation_and_report(tmp_path, monkeypatch):
     lucid("ablate", "wm", "--profile", "smoke")
     lucid("report", "--profile", "smoke", "--out", str(tmp_path / "report"))
     made = {p.name for p in (tmp_path / "report").iterdir()}
-    for name in ("table1.md", "table1.tex", "table3.md", "table4.md", "fig4_extension.png", "fig6_latent.png", "README.md", "provenance.json"):
+    for name in ("table1.md", "table1.tex", "table2.md", "table3.md", "fig3_extension.png", "fig6_latent.png", "README.md", "provenance.json"):
         assert name in made, sorted(made)
-    table3 = (tmp_path / "report" / "table3.md").read_text()
-    assert table3.count("measured here") >= 4  # all four WM-ablation variants were measured
+    table2 = (tmp_path / "report" / "table2.md").read_text()
+    assert table2.count("measured here") >= 4  # all four WM-ablation variants were measured
     lucid("verify")

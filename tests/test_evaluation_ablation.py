@@ -18,7 +18,7 @@ seed: 0
 profile: smoke
 run: {progress: false}
 llc: {latent: {kind: structured}, init_from: none}
-macro: {reward: dense}
+macro: {reward: sparse}
 hlc: {algo: wm}
 evaluate: {seeds: [0, 1]}
 """
@@ -90,9 +90,9 @@ def test_wm_ablation_trains_four_hlcs_on_one_llc_and_latent_reuses_the_default(t
 
     rows = run_ablation("latent", "smoke", factory, console=Console(quiet=True))
     assert [r["variant"] for r in rows] == ["structured", "unstructured"]
-    assert rows[0]["id.SR1"][0] == 70.0 and rows[1]["id.SR1"][0] == 10.0
+    assert rows[0]["id.SR1"][0] == 75.0 and rows[1]["id.SR1"][0] == 15.0  # the default reward is sparse
     builds = log.read_text().split()
-    # structured == the default config == wm_dense: cached; unstructured retrains the LLC chain
+    # structured == the default config == wm_sparse (the paper's main LUCID): cached; unstructured retrains the LLC chain
     assert builds.count("llc_export") == 2 and builds.count("hlc_train") == 5 and builds.count("evaluate") == 5
 
     from lucid_cli.report.collect import collect_inputs
@@ -100,7 +100,7 @@ def test_wm_ablation_trains_four_hlcs_on_one_llc_and_latent_reuses_the_default(t
     monkeypatch.setenv("LUCID_CONFIGS", str(cfg))
     inputs = collect_inputs("smoke", tmp_path / "store", stages="abl_stages", config_dir=cfg)
     arts = inputs["artifacts"]
-    assert arts["latent/structured"]["key"] == arts["wm/wm_dense"]["key"] == arts["evaluate"]["key"]
+    assert arts["latent/structured"]["key"] == arts["wm/wm_sparse"]["key"] == arts["evaluate"]["key"]
     assert all(arts[r]["path"] for r in arts if r != "wm_pretrain")
     assert arts["wm_pretrain"]["path"] is None
 

@@ -130,4 +130,4 @@ def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
     out = tmp_path / "rep"
     build_report({"profile": "smoke", "artifacts": {"evaluate": {"stage": "evaluate", "key": "k" * 64, "path": str(tmp_path)}}},
                  out, console=Console(quiet=True))
-    assert (out / "filmstrip_scene.png").is_file()
+    assert (out / "fig2_filmstrip_scene.png").is_file()

@@ -8,7 +8,7 @@ from rich.console import Console
 from lucid_cli.report import build_report
 
 FIX = Path(__file__).parent / "fixtures" / "report"
-TEXT_FILES = ("table1.md", "table1.tex", "table3.md", "table3.tex", "table4.md", "table4.tex", "README.md", "provenance.json")
+TEXT_FILES = ("table1.md", "table1.tex", "table2.md", "table2.tex", "table3.md", "table3.tex", "README.md", "provenance.json")
 
 
 def _ref(folder, stage="evaluate", ablations=(), key=None):
@@ -22,8 +22,8 @@ def fixture_inputs(drop=()):
         "wm_pretrain": _ref("wm_pretrain", stage="wm_pretrain", key="a" * 64),
         "wm/mf_sparse": _ref("evaluate_mf_sparse", ablations=["mf_sparse"]),
         "wm/mf_dense": _ref("evaluate_mf_dense", ablations=["mf_dense"]),
-        "wm/wm_sparse": _ref("evaluate_wm_sparse", ablations=["wm_sparse"]),
-        "wm/wm_dense": _ref("evaluate_main", ablations=["wm_dense"], key="e" * 64),
+        "wm/wm_sparse": _ref("evaluate_main", ablations=["wm_sparse"], key="e" * 64),
+        "wm/wm_dense": _ref("evaluate_wm_dense", ablations=["wm_dense"]),
         "latent/structured": _ref("evaluate_main", key="e" * 64),
         "latent/unstructured": _ref("evaluate_unstructured", ablations=["unstructured"]),
     }
@@ -43,24 +43,59 @@ def test_same_artifacts_give_byte_identical_report(tmp_path):
     for name in TEXT_FILES:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     pngs = sorted(p.name for p in a.glob("*.png"))
-    assert pngs == ["fig4_extension.png", "fig5_wm_horizon.png", "fig5_wm_rmse.png", "fig5_wm_rollout.png", "fig6_latent.png"]
+    assert pngs == ["fig3_extension.png", "fig4_wm_rmse.png", "fig5_wm_horizon.png", "fig5_wm_rollout.png", "fig6_latent.png"]
     for name in pngs:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
 
-def test_table1_holds_paper_rows_beside_measured_rows(tmp_path):
+PAPER_TABLES = json.loads((Path(__file__).parent / "fixtures" / "paper_tables.json").read_text())
+
+
+def _paper_rows():
+    """(report table, row label, [(mean, std)] in the paper's column order) from paper.py."""
+    from lucid_cli.report import paper
+
+    for name, values in paper.TABLE1.items():
+        yield "table1", name, [values[s][m] for s in ("id", "ood") for m in ("SR1", "SR2", "APE", "Time")]
+    for table, values, labels in (("table2", paper.TABLE2, paper.TABLE2_LABELS), ("table3", paper.TABLE3, paper.TABLE3_LABELS)):
+        for key, v in values.items():
+            yield table, labels[key], [v[s][m] for s in ("id", "ood") for m in ("SR1", "SR2")]
+
+
+def test_paper_values_match_the_papers_latex_cell_by_cell():
+    """paper.py is typed by hand; tools/paper_values.py extracted the same tables from the LaTeX."""
+    rows = list(_paper_rows())
+    assert {(t, label) for t, label, _ in rows} == {(t, label) for t, r in PAPER_TABLES.items() for label in r}
+    for table, label, cells in rows:
+        assert [list(c) for c in cells] == PAPER_TABLES[table][label], (table, label)
+
+
+def test_every_paper_cell_is_printed_in_the_report_tables(tmp_path):
+    out = _build(tmp_path, "r")
+    for table, label, cells in _paper_rows():
+        md = (out / f"{table}.md").read_text()
+        line = next(l for l in md.splitlines() if l.startswith(f"| {label}") and "reported in the paper" in l)
+        digits = [1, 1, 2, 1] * 2 if table == "table1" else [1] * 4
+        printed = [c.strip() for c in line.split("|")[3:-1]]
+        assert printed == [f"{m:.{d}f} ± {sd:.{d}f}" for (m, sd), d in zip(cells, digits)], (table, label)
+
+
+def test_table1_marks_the_baselines_not_reproduced_here(tmp_path):
+    md = (_build(tmp_path, "r") / "table1.md").read_text()
+    for system in ("HumanVLA", "InterMimic"):
+        line = next(l for l in md.splitlines() if l.startswith(f"| {system} "))
+        assert "reported in the paper" in line and "not reproduced here" in line
+    tokenhsi = next(l for l in md.splitlines() if l.startswith("| TokenHSI "))
+    assert "not reproduced" not in tokenhsi  # matched by our TokenHSI-style FSM
+
+
+def test_table1_holds_measured_rows_beside_the_paper_rows(tmp_path):
     out = _build(tmp_path, "r")
     md = (out / "table1.md").read_text()
-    for system, first in (("HumanVLA", "79.4 ± 0.7"), ("InterMimic", "23.7 ± 4.6"), ("TokenHSI", "69.4 ± 1.1"), ("LUCID", "89.2 ± 0.7")):
-        line = next(l for l in md.splitlines() if l.startswith(f"| {system} |"))
-        assert "reported in the paper" in line and first in line
     res = json.loads((FIX / "evaluate_main" / "results.json").read_text())
     sr1 = res["methods"]["lucid"]["id"]["SR1"]
     ours = next(l for l in md.splitlines() if l.startswith("| LUCID (ours) |"))
     assert "measured here" in ours and f"{sr1['mean']:.1f} ± {sr1['std']:.1f}" in ours
-    assert any(l.startswith("| TokenHSI-style FSM (ours) (handoff reset) | measured here") for l in md.splitlines())
-    tex = (out / "table1.tex").read_text()
-    assert "$89.2\\pm0.7$" in tex and "\\begin{tabular}" in tex
 
 
 def test_missing_inputs_are_listed_with_the_command_and_the_rest_is_written(tmp_path):
@@ -73,8 +108,8 @@ def test_missing_inputs_are_listed_with_the_command_and_the_rest_is_written(tmp_
     missing = readme.split("## Missing inputs")[1].split("## Provenance")[0]
     assert "`lucid ablate wm --profile smoke`" in missing and "wm/wm_dense" in missing
     assert "`lucid run --stage wm_pretrain --profile smoke`" in missing
-    assert not (out / "fig5_wm_rmse.png").exists() and (out / "fig4_extension.png").exists()
-    t3 = (out / "table3.md").read_text()
+    assert not (out / "fig4_wm_rmse.png").exists() and (out / "fig3_extension.png").exists()
+    t3 = (out / "table2.md").read_text()
     dense = [l for l in t3.splitlines() if l.startswith("| LUCID-dense")]
     assert "reported in the paper" in dense[0] and "90.8 ± 0.7" in dense[0]
     assert "missing" in dense[1] and "n/a" in dense[1]
@@ -86,7 +121,7 @@ def test_missing_command_defaults_when_role_has_none(tmp_path):
     readme = (out / "README.md").read_text()
     assert "`lucid run --stage evaluate --profile demo`" in readme
     assert "`lucid ablate latent --profile demo`" in readme
-    assert (out / "table1.md").is_file() and (out / "table4.tex").is_file()
+    assert (out / "table1.md").is_file() and (out / "table3.tex").is_file()
 
 
 def test_provenance_names_the_artifact_key_of_every_measured_row(tmp_path):
@@ -94,8 +129,8 @@ def test_provenance_names_the_artifact_key_of_every_measured_row(tmp_path):
     prov = json.loads((out / "provenance.json").read_text())
     items = {p["item"]: p for p in prov["numbers"]}
     assert items["Table 1 · LUCID (ours)"]["key"] == "e" * 64
-    assert items["Table 3 · MF-HLC-sparse"]["ablations"] == ["mf_sparse"]
-    assert items["Fig. 5 · one-step RMSE"]["stage"] == "wm_pretrain"
+    assert items["Table 2 · MF-HLC-sparse"]["ablations"] == ["mf_sparse"]
+    assert items["Fig. 4 · one-step RMSE"]["stage"] == "wm_pretrain"
     assert prov["missing"] == []
 
 
@@ -113,7 +148,7 @@ def test_fig5_reads_the_world_model_evaluation_as_wm_eval_writes_it(tmp_path):
     inputs["artifacts"]["wm_pretrain"]["path"] = str(wm_dir)
     out = tmp_path / "r"
     build_report(inputs, out, console=Console(quiet=True))
-    for name in ("fig5_wm_rmse.png", "fig5_wm_rollout.png", "fig5_wm_horizon.png"):
+    for name in ("fig4_wm_rmse.png", "fig5_wm_rollout.png", "fig5_wm_horizon.png"):
         assert (out / name).is_file(), name
     prov = json.loads((out / "provenance.json").read_text())
     assert any("no per-env standard error" in p["item"] for p in prov["numbers"])
@@ -134,4 +169,4 @@ def test_report_stage_body_builds_from_its_upstream_artifacts(tmp_path):
     metrics = stage.run(ctx)
     assert metrics["missing_inputs"] >= 1 and metrics["numbers_traced"] > 0
     readme = (tmp_path / "README.md").read_text()
-    assert "`lucid ablate wm --profile smoke`" in readme and (tmp_path / "fig5_wm_rmse.png").is_file()
+    assert "`lucid ablate wm --profile smoke`" in readme and (tmp_path / "fig4_wm_rmse.png").is_file()

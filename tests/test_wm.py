@@ -1,4 +1,4 @@
-"""World model (Eq. 4-5), its replay buffer and MCAP log, and the held-out evaluation."""
+"""World model (Eq. 5-6), its replay buffer and MCAP log, and the held-out evaluation."""
 
 import numpy as np
 import pytest
@@ -21,7 +21,7 @@ def _pin(wm: WorldModel, delta_bias, flag_bias, cont_bias):
             norm.mean.zero_(); norm.var.fill_(1.0 - norm.eps)  # std exactly 1
 
 
-def test_wm_loss_on_a_known_transition_matches_eq5():
+def test_wm_loss_on_a_known_transition_matches_eq6():
     wm = WorldModel(d_c=2, d_f=1, n_skills=3, offset_max=0.5, hidden=[8])
     _pin(wm, [0.5, -1.0], [0.0], 2.0)
     batch = {

@@ -1,3 +1,3 @@
-# Paper Table 3: model-free HLC, dense reward.
+# Paper Table 2: model-free HLC, dense reward.
 hlc: {algo: mf}
 macro: {reward: dense}

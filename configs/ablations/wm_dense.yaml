@@ -1,3 +1,3 @@
-# Paper Table 3: LUCID (world-model HLC), dense reward.
+# Paper Table 2: LUCID (world-model HLC), dense reward.
 hlc: {algo: wm}
 macro: {reward: dense}

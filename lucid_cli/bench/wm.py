@@ -2,7 +2,7 @@
 
 For each size (a profile name whose `wm:` section gives the hidden widths and batch size) one
 update is: sample a mini-batch from a replay buffer of synthetic transitions with the humanoid's
-s^H dimensions, update the running statistics, compute L_WM (Eq. 5), backward, clip, Adam.
+s^H dimensions, update the running statistics, compute L_WM (Eq. 6), backward, clip, Adam.
 Also timed in the same run: the forward pass alone, so the ratio says how much of an update is
 the backward pass and the optimizer.
 """

@@ -16,13 +16,13 @@ from rich.table import Table as RichTable
 
 # variant name -> ablation overlays (configs/ablations/<name>.yaml), in the paper's row order.
 VARIANTS: dict[str, dict[str, list[str]]] = {
-    "wm": {  # paper Table 3
+    "wm": {  # paper Table 2
         "mf_sparse": ["mf_sparse"],
         "mf_dense": ["mf_dense"],
         "wm_sparse": ["wm_sparse"],
         "wm_dense": ["wm_dense"],
     },
-    "latent": {  # paper Table 4 (structured is the default interface)
+    "latent": {  # paper Table 3 (structured is the default interface)
         "structured": [],
         "unstructured": ["unstructured"],
     },

@@ -1,4 +1,4 @@
-"""Offscreen frames of evaluation episodes, for the report's Fig. 3-style filmstrips.
+"""Offscreen frames of evaluation episodes, for the report's Fig. 2-style filmstrips.
 
 MuJoCo renders env i of a batched LLC env (lucid_cli.sim.env.LlcEnv): a copy of the scene
 model takes env i's per-env geometry (box and furniture sizes), its qpos and furniture mocap

@@ -1,4 +1,4 @@
-"""Actor, distributional critic and their losses (paper Eq. 6-8; DreamerV3 details in algorithms.md).
+"""Actor, distributional critic and their losses (paper Eq. 7-9; DreamerV3 details in algorithms.md).
 
 Both networks read s^H = (s^c normalized by running statistics, s^f as 0/1). The goal g of
 pi_H(a | s^H, g) enters through s^H, whose continuous part holds goal-relative quantities.

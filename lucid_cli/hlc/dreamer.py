@@ -1,4 +1,4 @@
-"""Imagination rollouts and the actor-critic update of LUCID's HLC (paper Eq. 6-8, Algorithm 1 l. 15-19).
+"""Imagination rollouts and the actor-critic update of LUCID's HLC (paper Eq. 7-9, Algorithm 1 l. 15-19).
 
 `imagine` unrolls the actor in the world model for Q macro steps from real start states:
 states s_0..s_Q, actions a_0..a_{Q-1}, rewards r_t = r^H(s_t, a_t, s_{t+1}) from the same state-based

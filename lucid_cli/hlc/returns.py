@@ -1,4 +1,4 @@
-"""Return machinery of the DreamerV3-style actor-critic (paper Eq. 6-8; algorithms.md).
+"""Return machinery of the DreamerV3-style actor-critic (paper Eq. 7-9; algorithms.md).
 
 - symlog / symexp and the two-hot code over bins evenly spaced in symlog space;
 - lambda returns V_t = r_t + gamma zeta_t ((1 - lambda) v_{t+1} + lambda V_{t+1}), V_Q = v_Q;

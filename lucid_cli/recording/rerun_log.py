@@ -32,7 +32,7 @@ import rerun as rr
 from lucid_cli.errors import LucidError
 
 TIMELINE = "sim_time"
-# the paper's Fig. 3 colours: locomotion blue, fetch yellow, transport green, release red, transit purple
+# the paper's Fig. 2 colours: locomotion blue, fetch yellow, transport green, release red, transit purple
 SKILL_COLORS = {"locomotion": (60, 110, 230), "fetch": (235, 200, 40), "transport": (50, 170, 80),
                 "release": (220, 60, 50), "transit": (140, 70, 190)}
 BOX_COLOR, FURNITURE_COLOR, GOAL_COLOR = (200, 140, 60), (150, 130, 110), (40, 200, 90)

@@ -38,7 +38,7 @@ evaluate/<key>/probe.json (Fig. 6; lucid_cli/evaluation/probe.py)::
      "balanced_accuracy": float, "fold_scores": [float], "chance": float,
      "lift_fraction": {name: float}, "n_states": int}
 
-evaluate/<key>/frames.json (Fig. 3, only where offscreen rendering worked)::
+evaluate/<key>/frames.json (Fig. 2, only where offscreen rendering worked)::
 
     {"frames": {ROOM: [["frames/<task>/<k>.png", skill, t_s], ...]}}
 
@@ -50,9 +50,9 @@ wm_pretrain/<key>/wm_eval.json (Fig. 5; eval.json in lucid_cli/wm/eval.py's form
 
 Outputs (in out_dir)
 --------------------
-README.md (every table, figure links, missing inputs, provenance), table1|table3|table4 .md and
-.tex, fig4_extension.png, fig5_wm_rmse.png, fig5_wm_rollout.png, fig5_wm_horizon.png,
-fig6_latent.png, filmstrip_<room>.png (only with frames), provenance.json. No timestamps or
+README.md (every table, figure links, missing inputs, provenance), table1|table2|table3 .md and
+.tex, fig3_extension.png, fig4_wm_rmse.png, fig5_wm_rollout.png, fig5_wm_horizon.png,
+fig6_latent.png, fig2_filmstrip_<room>.png (only with frames), provenance.json. No timestamps or
 absolute paths go into any of them: the same inputs give byte-identical files.
 """
 
@@ -146,8 +146,8 @@ def table1(c: _Collector) -> Table:
               "The paper's baselines reset the humanoid at each handoff (as do our rows marked 'handoff reset'), so their Time is not comparable.",
               splits, metrics)
     for name, values in paper.TABLE1.items():
-        t.rows.append(Row(name, PAPER, _paper_cells(values, splits, metrics)))
-    results = c.json("evaluate", "results.json", "Table 1, Fig. 4")
+        t.rows.append(Row(name, PAPER, _paper_cells(values, splits, metrics), note=paper.NOT_REPRODUCED.get(name, "")))
+    results = c.json("evaluate", "results.json", "Table 1, Fig. 3")
     if results is None:
         t.rows.append(Row("LUCID (ours)", MEASURED, _measured_cells(None, splits, metrics), note="missing"))
         return t
@@ -176,18 +176,18 @@ def _ablation_table(c: _Collector, name: str, title: str, caption: str, variants
     return t
 
 
+def table2(c: _Collector) -> Table:
+    return _ablation_table(c, "table2", "Table 2", "World-model ablation under sparse and dense rewards.",
+                           WM_VARIANTS, paper.TABLE2_LABELS, paper.TABLE2, "wm")
+
+
 def table3(c: _Collector) -> Table:
-    return _ablation_table(c, "table3", "Table 3", "World-model ablation under sparse and dense rewards.",
-                           WM_VARIANTS, paper.TABLE3_LABELS, paper.TABLE3, "wm")
+    return _ablation_table(c, "table3", "Table 3", "Latent-interface ablation: each HLC trained and evaluated on its own frozen LLC.",
+                           LATENT_VARIANTS, paper.TABLE3_LABELS, paper.TABLE3, "latent")
 
 
-def table4(c: _Collector) -> Table:
-    return _ablation_table(c, "table4", "Table 4", "Latent-interface ablation: each HLC trained and evaluated on its own frozen LLC.",
-                           LATENT_VARIANTS, paper.TABLE4_LABELS, paper.TABLE4, "latent")
-
-
-def fig4(c: _Collector, out: Path) -> Path | None:
-    results = c.json("evaluate", "results.json", "Fig. 4")
+def fig3(c: _Collector, out: Path) -> Path | None:
+    results = c.json("evaluate", "results.json", "Fig. 3")
     if results is None:
         return None
     curves = {}
@@ -197,10 +197,10 @@ def fig4(c: _Collector, out: Path) -> Path | None:
             continue
         label = _hlc_label(results) if m == "lucid" else METHOD_LABELS.get(m, m)
         curves[label] = {k: _cell(ext, f"SR{k}") for k in range(1, 6)}
-        c.cite(f"Fig. 4 · {label}", "evaluate", f"results.json methods.{m}.ext.SR1..SR5")
+        c.cite(f"Fig. 3 · {label}", "evaluate", f"results.json methods.{m}.ext.SR1..SR5")
     if not curves:
         return None
-    return figures.fig4_extension(curves, paper.FIG4_TEXT_POINTS, out / "fig4_extension.png")
+    return figures.fig3_extension(curves, paper.FIG3_TEXT_POINTS, out / "fig3_extension.png")
 
 
 def _task_critical(dims: list[str]) -> list[int]:
@@ -247,37 +247,39 @@ def _default_dims(n: int) -> list[str]:
     return list(CONT_NAMES) if n == len(CONT_NAMES) else [f"s_c[{i}]" for i in range(n)]
 
 
-def fig5(c: _Collector, out: Path) -> list[Path]:
+def wm_figures(c: _Collector, out: Path) -> list[tuple[str, Path]]:
+    """Fig. 4 (one-step RMSE per task-critical dimension) and Fig. 5 (multi-step predictions)."""
     wm = None
     for name in WM_FILES:
-        raw = c.json("wm_pretrain", name, "Fig. 5", record=False)
+        raw = c.json("wm_pretrain", name, "Figs. 4-5", record=False)
         if raw is not None:
             wm = normalize_wm_eval(raw)
             if wm:
                 break
     if not wm:
-        c.json("wm_pretrain", WM_FILES[0], "Fig. 5")  # records it as missing
+        c.json("wm_pretrain", WM_FILES[0], "Figs. 4-5")  # records it as missing
         return []
     written = []
     one = wm.get("one_step")
     if one:
         idx = _task_critical(one["dims"])
         pers = one.get("persistence")
-        written.append(figures.fig5_rmse([one["dims"][i] for i in idx], [one["rmse"][i] for i in idx],
+        written.append(("Fig. 4: world-model one-step RMSE", figures.fig4_rmse([one["dims"][i] for i in idx], [one["rmse"][i] for i in idx],
                                          [one["se"][i] for i in idx], [pers[i] for i in idx] if pers else None,
-                                         out / "fig5_wm_rmse.png"))
-        c.cite("Fig. 5 · one-step RMSE" + ("" if one["has_se"] else " (no per-env standard error in the artifact)"),
+                                         out / "fig4_wm_rmse.png")))
+        c.cite("Fig. 4 · one-step RMSE" + ("" if one["has_se"] else " (no per-env standard error in the artifact)"),
                "wm_pretrain", f"{name} one_step")
     roll = wm.get("rollout")
     if roll:
         idx = _task_critical(roll["dims"])[:4]
         pick = lambda k: np.asarray(roll[k], dtype=float)[:, idx]  # noqa: E731
-        written.append(figures.fig5_rollout([roll["dims"][i] for i in idx], pick("sim"), pick("one_step"), pick("imagined"),
-                                            out / "fig5_wm_rollout.png"))
+        written.append(("Fig. 5: multi-step world-model predictions", figures.fig5_rollout([roll["dims"][i] for i in idx], pick("sim"), pick("one_step"), pick("imagined"),
+                                            out / "fig5_wm_rollout.png")))
         c.cite("Fig. 5 · open-loop rollout", "wm_pretrain", f"{name} rollout")
     ol = wm.get("open_loop")
     if ol:
-        written.append(figures.fig5_horizon(ol["horizons"], ol["rmse"], ol.get("persistence"), out / "fig5_wm_horizon.png"))
+        written.append(("Fig. 5: open-loop error by horizon",
+                        figures.fig5_horizon(ol["horizons"], ol["rmse"], ol.get("persistence"), out / "fig5_wm_horizon.png")))
         c.cite("Fig. 5 · open-loop error by horizon", "wm_pretrain", f"{name} open_loop")
     return written
 
@@ -297,22 +299,22 @@ def fig6(c: _Collector, out: Path) -> tuple[Path | None, list[str]]:
     if not probes:
         return None, []
     lines = ["| Interface | Source | Balanced accuracy | Commands over 0.4 lift |", "|---|---|---|---|"]
+    pair = " and ".join(f"{a:.2f}" for a in paper.FIG6_ACCURACIES)
     for v in LATENT_VARIANTS:
-        ref = paper.FIG6[v]
-        lines.append(f"| {v} | {PAPER} | {ref['balanced_accuracy']:.2f} | {ref['commands_over_lift_threshold']} |")
+        lines.append(f"| {v} | {PAPER} | {pair} (which is which is not stated) | {paper.FIG6_COMMANDS_OVER_LIFT[v]} |")
         if v in probes:
             over = sum(1 for x in probes[v]["lift_fraction"].values() if x > paper.LIFT_THRESHOLD)
             lines.append(f"| {v} | {MEASURED} | {probes[v]['balanced_accuracy']:.2f} | {over} |")
-    return figures.fig6_latent(probes, paper.FIG6, out / "fig6_latent.png"), lines
+    return figures.fig6_latent(probes, paper.FIG6_ACCURACIES, out / "fig6_latent.png"), lines
 
 
 def _evaluate_frames(c: _Collector) -> dict:
     """{room: [[png, skill], ...]} from the evaluate artifact's frames.json (absolute paths)."""
-    data = c.json("evaluate", "frames.json", "Fig. 3 filmstrips", record=False)
+    data = c.json("evaluate", "frames.json", "Fig. 2 filmstrips", record=False)
     if not data:
         return {}
     root = Path(c.refs["evaluate"]["path"])
-    c.cite("Fig. 3 · filmstrips", "evaluate", "frames.json + frames/")
+    c.cite("Fig. 2 · filmstrips", "evaluate", "frames.json + frames/")
     return {room: [[str(root / rel), skill] for rel, skill, *_ in items] for room, items in data["frames"].items()}
 
 
@@ -325,7 +327,7 @@ def filmstrips(frames: dict, out: Path, per_strip: int) -> list[Path]:
         pick = sorted(set(np.linspace(0, len(items) - 1, min(per_strip, len(items))).round().astype(int).tolist())) if items else []
         strip = [(mpimg.imread(str(items[k][0])), int(items[k][1])) for k in pick]
         if strip:
-            written.append(figures.filmstrip(room, strip, out / f"filmstrip_{room}.png"))
+            written.append(figures.filmstrip(room, strip, out / f"fig2_filmstrip_{room}.png"))
     return written
 
 
@@ -335,7 +337,7 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     out.mkdir(parents=True, exist_ok=True)
     console = console or Console()
     c = _Collector(inputs)
-    tables = [table1(c), table3(c), table4(c)]
+    tables = [table1(c), table2(c), table3(c)]
     written: list[Path] = []
     for t in tables:
         written.append(out / f"{t.name}.md")
@@ -344,15 +346,15 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
         written[-1].write_text(to_latex(t))
         console.print(to_rich(t))
     figs: list[tuple[str, Path]] = []
-    f4 = fig4(c, out)
-    if f4:
-        figs.append(("Fig. 4: SR_k against the number of objects", f4))
-    figs += [("Fig. 5: world-model errors", p) for p in fig5(c, out)]
+    f3 = fig3(c, out)
+    if f3:
+        figs.append(("Fig. 3: SR_k against the number of objects", f3))
+    figs += wm_figures(c, out)
     f6, probe_lines = fig6(c, out)
     if f6:
         figs.append(("Fig. 6: latent controllability", f6))
     frames = inputs.get("frames") or _evaluate_frames(c)
-    figs += [(f"Fig. 3: filmstrip, {p.stem[len('filmstrip_'):]} (frame color = commanded skill: locomotion blue, fetch yellow, "
+    figs += [(f"Fig. 2: filmstrip, {p.stem[len('fig2_filmstrip_'):]} (frame color = commanded skill: locomotion blue, fetch yellow, "
               f"transport green, release red, transit purple)", p)
              for p in filmstrips(frames, out, int(inputs.get("filmstrip_frames", 6)))]
     written += [p for _, p in figs]
@@ -364,7 +366,7 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     md = [f"# LUCID on MuJoCo: report (profile `{c.profile}`)", "",
           "Every measured number below comes from the artifacts named in the provenance section; "
           "rows marked \"reported in the paper\" are the LUCID paper's values.", ""]
-    proto = c.json("evaluate", "results.json", "Table 1, Fig. 4", record=False)
+    proto = c.json("evaluate", "results.json", "Table 1, Fig. 3", record=False)
     if proto:
         splits = {s: b for m in proto.get("methods", {}).values() for s, b in m.items() if isinstance(b, dict)}
         sizes = ", ".join(f"{s} {b.get('n_tasks')} tasks x {b.get('n_objects')} objects" for s, b in sorted(splits.items()))

@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 
 from lucid_cli.report.paper import LIFT_THRESHOLD  # noqa: E402
 
-# Skill colors of the paper's Fig. 3 caption: locomotion blue, fetch yellow, transport green,
+# Skill colors of the paper's Fig. 2 caption: locomotion blue, fetch yellow, transport green,
 # release red, transit purple.
 SKILL_COLORS = ("#1f77b4", "#e6b800", "#2ca02c", "#d62728", "#9467bd")
 MEASURED_COLORS = ("#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf")
@@ -35,7 +35,7 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def fig4_extension(curves: dict[str, dict[int, tuple[float, float | None]]], paper_points: dict[str, dict[int, float]], path: Path) -> Path:
+def fig3_extension(curves: dict[str, dict[int, tuple[float, float | None]]], paper_points: dict[str, dict[int, float]], path: Path) -> Path:
     """SR_k (%) against the number of objects k = 1..5: measured curves with std whiskers, and
     the paper's values stated in its text as hollow markers."""
     _style()
@@ -62,7 +62,7 @@ def fig4_extension(curves: dict[str, dict[int, tuple[float, float | None]]], pap
     return _save(fig, path)
 
 
-def fig5_rmse(dims: list[str], rmse: list[float], se: list[float], persistence: list[float] | None, path: Path) -> Path:
+def fig4_rmse(dims: list[str], rmse: list[float], se: list[float], persistence: list[float] | None, path: Path) -> Path:
     """One-step RMSE per task-critical dimension, standard-error whiskers, persistence beside."""
     _style()
     fig, ax = plt.subplots(figsize=(4.6, 3.2))
@@ -117,9 +117,9 @@ def fig5_horizon(horizons: list[int], rmse: list[float], persistence: list[float
     return _save(fig, path)
 
 
-def fig6_latent(probes: dict[str, dict], paper: dict[str, dict], path: Path) -> Path:
+def fig6_latent(probes: dict[str, dict], paper_accuracies: tuple[float, ...], path: Path) -> Path:
     """Top: t-SNE per interface colored by command. Bottom left: balanced accuracy (measured
-    bars, paper markers, chance line). Bottom right: each command's lift fraction vs 0.4."""
+    bars, the paper's unassigned pair as lines, chance line). Bottom right: each command's lift fraction vs 0.4."""
     _style()
     names = list(probes)
     fig = plt.figure(figsize=(6.4, 5.6))
@@ -141,8 +141,8 @@ def fig6_latent(probes: dict[str, dict], paper: dict[str, dict], path: Path) -> 
     ax = fig.add_subplot(grid[1, 0])
     x = np.arange(len(names))
     ax.bar(x, [probes[n]["balanced_accuracy"] for n in names], 0.6, color="#1f77b4", label="measured")
-    px = [i for i, n in enumerate(names) if n in paper]
-    ax.plot(px, [paper[names[i]]["balanced_accuracy"] for i in px], "D", color="k", markerfacecolor="none", label="paper")
+    for k, acc in enumerate(paper_accuracies):  # the paper does not say which interface has which
+        ax.axhline(acc, color="k", linestyle="--", linewidth=0.8, label="paper (unassigned pair)" if k == 0 else None)
     ax.axhline(probes[names[0]]["chance"], color="gray", linestyle=":", label="chance")
     ax.set_xticks(x)
     ax.set_xticklabels(names, fontsize=7)
@@ -166,7 +166,7 @@ def fig6_latent(probes: dict[str, dict], paper: dict[str, dict], path: Path) -> 
 
 
 def filmstrip(room: str, frames: list[tuple[np.ndarray, int]], path: Path) -> Path:
-    """Fig. 3 style: evaluation frames side by side, each framed in its active skill's color."""
+    """Fig. 2 style: evaluation frames side by side, each framed in its active skill's color."""
     _style()
     fig, axes = plt.subplots(1, len(frames), figsize=(1.6 * len(frames), 1.8), squeeze=False)
     for ax, (img, skill) in zip(axes[0], frames):

@@ -1,4 +1,4 @@
-"""The macro-dynamics world model (paper Eq. 4-5), its replay buffer and its held-out evaluation."""
+"""The macro-dynamics world model (paper Eq. 5-6), its replay buffer and its held-out evaluation."""
 
 from lucid_cli.wm.buffer import FIELDS, MacroBuffer, read_mcap_counts, write_mcap
 from lucid_cli.wm.eval import evaluate_wm

@@ -1,4 +1,4 @@
-"""The world-model loss (paper Eq. 5) and its optimizer step.
+"""The world-model loss (paper Eq. 6) and its optimizer step.
 
     L_WM = ||s^c_hat_{t+1} - s^c_{t+1}||^2 / d_c + lambda_f BCE(s^f_hat_{t+1}, s^f_{t+1}) + lambda_zeta BCE(zeta_hat_t, zeta_t)
 

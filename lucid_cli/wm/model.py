@@ -1,4 +1,4 @@
-"""The macro-dynamics world model (paper Eq. 4).
+"""The macro-dynamics world model (paper Eq. 5).
 
     s^c_{t+1} = s^c_t + f(s^H_t, a^H_t)        residual on the continuous task variables
     s^f_{t+1} = sigmoid(g(s^H_t, a^H_t))       probabilities of the binary progress flags
