@@ -71,6 +71,25 @@ def _check_type(path: str, base: Any, new: Any, origin: str) -> Any:
     )
 
 
+# Maps whose keys are names from elsewhere (task-reward terms of lucid_cli/sim/rewards.py, which
+# the env checks by name): an overlay replaces the whole map instead of merging into base's keys.
+OPEN_MAPS = ("reward_weights",)
+
+
+def _weights(path: str, value: dict, origin: str) -> dict:
+    from lucid_cli.sim.rewards import TERMS
+
+    bad = {k: v for k, v in value.items() if isinstance(v, bool) or not isinstance(v, (int, float))}
+    if bad:
+        raise ConfigError(f"{origin}: {path} maps reward-term names to numbers, got {bad!r}")
+    for name in value:
+        if name not in TERMS:
+            close = difflib.get_close_matches(str(name), list(TERMS), n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            raise ConfigError(f"{origin}: {path}: unknown reward term {name!r}{hint} (terms: {', '.join(TERMS)})")
+    return {k: float(v) for k, v in value.items()}
+
+
 def merge(base: dict, overlay: dict, origin: str, prefix: str = "") -> dict:
     """Overlay `overlay` onto a copy of `base`, refusing keys base does not define."""
     out = copy.deepcopy(base)
@@ -81,7 +100,9 @@ def merge(base: dict, overlay: dict, origin: str, prefix: str = "") -> dict:
             hint = f"; did you mean {prefix}{close[0]}?" if close else ""
             valid = ", ".join(sorted(map(str, base)))[:200]
             raise ConfigError(f"{origin}: unknown config key {path}{hint} (valid here: {valid})")
-        if isinstance(base[key], dict) and isinstance(value, dict) and base[key]:
+        if key in OPEN_MAPS and isinstance(value, dict):
+            out[key] = _weights(path, value, origin)
+        elif isinstance(base[key], dict) and isinstance(value, dict) and base[key]:
             out[key] = merge(base[key], value, origin, f"{path}.")
         else:
             out[key] = _check_type(path, base[key], value, origin)
