@@ -124,3 +124,28 @@ def test_bc_loss_alone_makes_the_skill_head_copy_the_oracle():
 def test_beta_bc_anneals_linearly_to_zero():
     assert [beta_bc(k, 1.0, 4) for k in range(6)] == [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]
     assert beta_bc(0, 1.0, 0) == 0.0
+
+
+class _CoinFlipWM:
+    """A world model that keeps s^c and predicts every flag as a fair coin."""
+
+    def predict(self, s_c, s_f, skill, offset, gate):
+        return {"s_c": s_c, "flag_prob": torch.full_like(s_f, 0.5), "cont": torch.ones(len(s_c))}
+
+
+def test_imagined_placed_and_done_flags_stay_set_so_a_bonus_is_paid_once():
+    from lucid_cli.hlc.dreamer import imagine
+    from lucid_cli.macro.reward import MacroLayout, MacroReward
+
+    layout = MacroLayout(("x", "y", "z"), ("near", "placed_0", "placed_1", "all_done"), subtask_flags=(1, 2), task_flag=3)
+    reward = MacroReward(layout, "sparse")
+    actor = Actor(3, 4, 5, 0.5, [16])
+    s_f = torch.tensor([[0.0, 1.0, 0.0, 0.0]]).repeat(256, 1)  # object 0 already placed
+    traj = imagine(_CoinFlipWM(), actor, torch.zeros(256, 3), s_f, 12, reward, generator=torch.Generator().manual_seed(0))
+    flags = traj["s_f"]  # (13, 256, 4)
+    assert bool((flags[:, :, 1] == 1).all())                                    # placed stays placed
+    assert bool((flags[1:, :, 2] >= flags[:-1, :, 2]).all())                    # placed_1 never un-sets
+    assert bool((flags[1:, :, 3] >= flags[:-1, :, 3]).all())
+    assert 0.3 < float(flags[1:, :, 0].mean()) < 0.7                           # non-sticky flags still flip
+    paid = traj["reward"].sum(0)                                                # subtask + task bonus
+    assert float(paid.max()) <= 2.0 + 1e-6                                      # object 1 once, the task once

@@ -3,7 +3,9 @@
 `imagine` unrolls the actor in the world model for Q macro steps from real start states:
 states s_0..s_Q, actions a_0..a_{Q-1}, rewards r_t = r^H(s_t, a_t, s_{t+1}) from the same state-based
 reward as the real env, and zeta_t = sigmoid(h(s_t)). Imagined flags are sampled from the
-predicted Bernoulli probabilities, so a flag either flips or not, as it does in reality.
+predicted Bernoulli probabilities, so a flag either flips or not, as it does in reality; the
+layout's sticky flags (an object placed, the task done) stay set once set, as real ones do, so
+an imagined object cannot be placed twice and pay its bonus twice.
 """
 
 from __future__ import annotations
@@ -23,11 +25,15 @@ def imagine(wm: WorldModel, actor: Actor, s_c: torch.Tensor, s_f: torch.Tensor, 
     """If `reward_fn` has `task_done(s_f)`, a completed task ends the imagined episode as it ends a
     real one: zeta_t is multiplied by 0 once s_{t+1} completes the task (no value beyond it)."""
     done_fn = getattr(reward_fn, "task_done", None)
+    layout = getattr(reward_fn, "layout", None)
+    sticky = list(layout.sticky_flags) if layout is not None else []
     sc, sf, acts, rew, cont = [s_c], [s_f], [], [], []
     for _ in range(horizon):
         a = actor(sc[-1], sf[-1]).sample()
         p = wm.predict(sc[-1], sf[-1], a.skill, a.offset, a.gate)
         f_next = torch.bernoulli(p["flag_prob"], generator=generator)
+        if sticky:
+            f_next[:, sticky] = torch.maximum(f_next[:, sticky], sf[-1][:, sticky])
         rew.append(reward_fn(sc[-1], sf[-1], a, p["s_c"], f_next))
         zeta = p["cont"]
         if done_fn is not None:

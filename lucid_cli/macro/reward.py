@@ -44,6 +44,11 @@ class MacroLayout:
     def d_f(self) -> int:
         return len(self.flag_names)
 
+    @property
+    def sticky_flags(self) -> tuple[int, ...]:
+        """Flags that stay set for the rest of an episode once set: placed, and all placed."""
+        return tuple(self.subtask_flags) + (() if self.task_flag is None else (self.task_flag,))
+
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in self.__dict__.items()}
 
@@ -55,7 +60,7 @@ class MacroLayout:
 @dataclass(frozen=True)
 class MacroReward:
     layout: MacroLayout
-    mode: str = "dense"
+    mode: str = "sparse"  # the paper's main setting; dense adds shaped progress
     subtask_bonus: float = 1.0
     task_bonus: float = 1.0
     progress_weight: float = 0.1
@@ -99,5 +104,5 @@ class MacroReward:
 
     @classmethod
     def from_config(cls, layout: MacroLayout, macro: dict) -> "MacroReward":
-        return cls(layout, macro.get("reward", "dense"), float(macro.get("subtask_bonus", 1.0)),
+        return cls(layout, macro.get("reward", "sparse"), float(macro.get("subtask_bonus", 1.0)),
                    float(macro.get("task_bonus", 1.0)), float(macro.get("progress_weight", 0.1)))
