@@ -202,6 +202,7 @@ hlc:
 evaluate:
   seeds: [0, 1, 2]            # three evaluation seeds (paper)
   threshold: 0.2              # m; placement success radius (paper)
+  start_jitter: {root_xy: 0.1, root_yaw: 0.2, box_xy: 0.02, box_yaw: 0.1}  # m / rad: each seed's resets move the start pose and objects by uniform +- these, so seeds play different episodes (ours; 0 = the task's poses)
   methods: [lucid, fsm, oracle]  # lucid = this config's trained HLC (hlc.algo: wm or mf); fsm = TokenHSI-style adapter; oracle = psi
   fsm_dwell: 20               # control steps under 0.3 m before the FSM advances (TokenHSI adapter)
   fsm_reset: true             # FSM baseline: teleport the humanoid to a favourable pose at each handoff (paper's adapters)

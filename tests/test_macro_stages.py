@@ -129,3 +129,27 @@ def test_training_and_evaluation_episodes_share_one_horizon_and_time_normaliser(
         out = env.step(torch.zeros(2, dtype=torch.long), torch.zeros(2, 2), torch.ones(2))
         # one macro step of k control steps: time_frac = k / horizon in both
         assert torch.allclose(out.s_c_next[:, col], torch.full((2,), cfg["macro"]["k_steps"] / expected))
+
+
+def test_evaluation_seeds_start_from_different_poses_and_training_from_the_tasks(tmp_path, upstream):
+    from lucid_cli.evaluation.stage import default_env_factory
+    from lucid_cli.macro.stages import _env
+
+    cfg, inputs = upstream
+    ctx = _ctx(tmp_path, "j", cfg, inputs)
+    make = default_env_factory(ctx)
+    starts = {}
+    for seed in (0, 0, 1):
+        env = make([TASK, TASK], seed)
+        env.reset()
+        st = env.env.state()
+        starts.setdefault(seed, []).append((st["qpos"][:, :2].copy(), st["box_pos"][:, 0, :2].copy()))
+    (r0, b0), (r0b, b0b) = starts[0]
+    (r1, b1), = starts[1]
+    assert np.array_equal(r0, r0b) and np.array_equal(b0, b0b)            # a seed replays its episodes
+    jit = cfg["evaluate"]["start_jitter"]
+    assert 0 < np.abs(r1 - r0).max() <= 2 * jit["root_xy"] + 1e-6          # another seed starts elsewhere
+    assert not np.allclose(b0, b1) and np.abs(b1 - b0).max() <= 2 * jit["box_xy"] + 0.05
+    train = _env(ctx, 2)
+    train.reset()
+    assert np.allclose(train.env.state()["qpos"][:, :2], TASK["robot"]["init_pos"][:2])  # no jitter in training

@@ -34,7 +34,8 @@ def default_env_factory(ctx) -> Callable:
     threads = int(ctx.cfg.get("run", {}).get("threads", 0))
 
     def make(tasks, seed):
-        return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed), threads=threads)
+        return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed), threads=threads,
+                              start_jitter=ctx.cfg["evaluate"]["start_jitter"])
 
     return make
 

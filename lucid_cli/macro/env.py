@@ -120,30 +120,36 @@ class HumanoidMacroEnv:
 
 
 def build_macro_env(sim_cfg: dict, k_steps: int, tasks: list, llc, num_envs: int, seed: int, threads: int = 0,
-                    task_mode: str = "random", seconds_per_object: float = 15.0, goal_distances: bool = False) -> HumanoidMacroEnv:
+                    task_mode: str = "random", seconds_per_object: float = 15.0, goal_distances: bool = False,
+                    start_jitter: dict | None = None) -> HumanoidMacroEnv:
     """An LlcEnv of `num_envs` humanoid scenes on `tasks` and the frozen LLC (its obs layout checked).
 
     task_mode "random": each reset draws a task; "fixed": env i always plays tasks[i % len(tasks)].
     An episode lasts seconds_per_object per object of its task (macro.seconds_per_object), in
     training and in evaluation alike, and s^H's time_frac is measured against that budget.
+    start_jitter (evaluate.start_jitter) perturbs every reset's start and object poses by seed.
     """
     from lucid_cli.llc.export import check_layout, obs_layout
     from lucid_cli.sim.env import EnvConfig, LlcEnv
 
     tasks = [t.to_dict() if hasattr(t, "to_dict") else t for t in tasks]
     env_cfg = EnvConfig.from_config(sim_cfg, num_envs=num_envs, threads=threads, latent_dim=llc.latent_dim, seed=seed,
-                                    task_mode=task_mode, seconds_per_object=float(seconds_per_object))
+                                    task_mode=task_mode, seconds_per_object=float(seconds_per_object),
+                                    start_jitter=dict(start_jitter or {}))
     env = LlcEnv(env_cfg, tasks, device="cpu")
     check_layout(llc.interface, obs_layout(env))
     return HumanoidMacroEnv(env, llc, k_steps, seed=seed, goal_distances=goal_distances)
 
 
-def make_macro_env(tasks: list, llc_dir, sim: dict, macro: dict, seed: int, threads: int = 0) -> HumanoidMacroEnv:
+def make_macro_env(tasks: list, llc_dir, sim: dict, macro: dict, seed: int, threads: int = 0,
+                   start_jitter: dict | None = None) -> HumanoidMacroEnv:
     """The evaluation view: env i plays tasks[i] and reports info["obj_goal_dist"]; its episode
-    budget is the training one (macro.seconds_per_object per object)."""
+    budget is the training one (macro.seconds_per_object per object); start_jitter makes each
+    seed's episodes start from perturbed poses."""
     from lucid_cli.llc.export import load_llc
 
     tasks = [t.to_dict() if hasattr(t, "to_dict") else t for t in tasks]
     llc = load_llc(llc_dir)
     return build_macro_env(sim, int(macro["k_steps"]), tasks, llc, len(tasks), seed, threads, task_mode="fixed",
-                           seconds_per_object=float(macro["seconds_per_object"]), goal_distances=True)
+                           seconds_per_object=float(macro["seconds_per_object"]), goal_distances=True,
+                           start_jitter=start_jitter)

@@ -95,6 +95,7 @@ class EnvConfig:
     box_density: float = 100.0
     self_collision: bool = False
     episode_steps: int = 600
+    start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
     fall_height: float = 0.15
     fall_height_head: float = 0.3
@@ -520,9 +521,11 @@ class LlcEnv(VecEnv):
         qpos = np.tile(self._default_qpos, (k, 1))
         qvel = np.zeros((k, H.NV))
         robot, yaw = self._T_robot[tix], self._T_yaw[tix]
+        box_q = self._T_box_q[tix]                               # (k, M, 7) pos + wxyz
+        if cfg.start_jitter:
+            robot, yaw, box_q = self._jitter(robot, yaw, box_q)
         qpos[:, :2] = robot[:, :2]
         qpos[:, 3:7] = K.yaw_quat(yaw)
-        box_q = self._T_box_q[tix]                               # (k, M, 7) pos + wxyz
         box_v = np.zeros((k, L.n_boxes, 6))                      # world lin, world ang
         history = None
         if self.rsi_sampler is not None and cfg.rsi_fraction > 0:
@@ -561,6 +564,21 @@ class LlcEnv(VecEnv):
             use_ids, hist = history
             self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
         return fresh
+
+    def _jitter(self, robot, yaw, box_q):
+        """The task's start pose and object poses, each moved by a seeded uniform perturbation
+        (cfg.start_jitter), so evaluation seeds play different episodes of the same task. Objects
+        turn about their own centre and keep their height."""
+        j = {"root_xy": 0.0, "root_yaw": 0.0, "box_xy": 0.0, "box_yaw": 0.0, **self.cfg.start_jitter}
+        k, m = len(yaw), box_q.shape[1]
+        u = lambda size, half: self.rng.uniform(-half, half, size)  # noqa: E731
+        robot = robot.copy()
+        robot[:, :2] += u((k, 2), j["root_xy"])
+        yaw = yaw + u(k, j["root_yaw"])
+        box_q = box_q.copy()
+        box_q[..., :2] += u((k, m, 2), j["box_xy"])
+        box_q[..., 3:7] = K.quat_mul(K.yaw_quat(u((k, m), j["box_yaw"])), box_q[..., 3:7])
+        return robot, yaw, box_q
 
     def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
         """Per-env copies of the task arrays the step reads (vectorised lookups)."""
