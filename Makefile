@@ -9,7 +9,7 @@ STAMP   := $(VENV)/.installed
 DEVSTAMP:= $(VENV)/.installed-dev
 export GIT_PYTHON_REFRESH := quiet
 
-.PHONY: demo test setup setup-dev lock lock-check
+.PHONY: demo test setup setup-dev lock lock-check mutate
 
 # Every install goes through requirements.lock (exact versions of the whole environment, made
 # by `make lock`), read as pip constraints; PIP_CONSTRAINT reaches the isolated build env too.
@@ -44,6 +44,11 @@ demo: $(STAMP)
 
 test: $(DEVSTAMP)
 	$(BIN)/python -m pytest -q
+
+# Mutation testing of the equation modules ([tool.mutmut] in pyproject.toml); slow, not in CI.
+# The score goes into docs/BENCHMARKS.md; `mutmut results` lists the survivors.
+mutate: $(DEVSTAMP)
+	cd $(CURDIR) && $(BIN)/mutmut run --max-children 2; $(BIN)/mutmut export-cicd-stats; cat mutants/mutmut-cicd-stats.json
 
 # A fresh resolve of `.[dev]` (torch 2.13.0 CPU first) frozen into requirements.lock.
 lock:
