@@ -95,6 +95,11 @@ llc:
       hold: 0.5               # m; mean-hand to object-centre distance counts as held
       target_xy: 0.3          # m; object-goal xy distance that starts release (HumanVLA)
       transit_clear: 1.6      # m; after placing, transit until the root is this far from the object (a 1 m retreat)
+  guidance:                   # HLC-style guidance the LLC trains under (ours: the HLC's offsets and gate must not be out of distribution)
+    offset_prob: 0.5          # share of guidance draws with a waypoint offset, uniform in the sim.guidance_offset_max disc
+    gate_closed_prob: 0.1     # share of draws with the waypoint-advance gate closed
+    hold_min: 10              # control steps a draw is held, U[hold_min, hold_max) (0.3-2 s; a macro step is 20)
+    hold_max: 60              # upper bound of that interval
   policy:
     actor_hidden: [1024, 1024, 512]   # ASE LLC
     critic_hidden: [1024, 1024, 512]  # ASE LLC critic

@@ -3,7 +3,7 @@
 NAME = "llc_carry"
 VERSION = 2  # 2: hands on the floor fall, ASE location reward, clip-stance default, per-row RSI
 DEPENDS = ["tasks", "motion"]
-CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.carry"]
+CONFIG = ["sim", "llc.latent", "llc.guidance", "llc.policy", "llc.ppo", "llc.amp", "llc.carry"]
 FILES = ["llc.init_from"]  # a shipped checkpoint to start from (pretrained/); its content is hashed
 
 

@@ -3,7 +3,7 @@
 NAME = "llc_chain"
 VERSION = 2  # 2: the env of llc_carry 2 (falls, rewards, resets)
 DEPENDS = ["tasks", "motion", "llc_rearrange"]
-CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.chain"]
+CONFIG = ["sim", "llc.latent", "llc.guidance", "llc.policy", "llc.ppo", "llc.amp", "llc.chain"]
 
 
 def run(ctx):

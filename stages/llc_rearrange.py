@@ -3,7 +3,7 @@
 NAME = "llc_rearrange"
 VERSION = 2  # 2: the env of llc_carry 2 (falls, rewards, resets)
 DEPENDS = ["tasks", "motion", "llc_carry"]
-CONFIG = ["sim", "llc.latent", "llc.policy", "llc.ppo", "llc.amp", "llc.rearrange"]
+CONFIG = ["sim", "llc.latent", "llc.guidance", "llc.policy", "llc.ppo", "llc.amp", "llc.rearrange"]
 
 
 def run(ctx):

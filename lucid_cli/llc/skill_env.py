@@ -1,6 +1,8 @@
 """The LLC training view of an env: the oracle picks each env's skill from geometry, the latent
 sampler turns it into z (Eq. 3, or ASE's prior), and z is written into the env's `latent`
-group before the policy acts. Per-skill success and falls are tracked on the way.
+group before the policy acts. Per-skill success and falls are tracked on the way. With a
+guidance config, each env also holds a random HLC-style guidance (waypoint offset, gate) for a
+random number of steps, so the frozen LLC has seen the HLC's action range (GuidanceSampler).
 
 The env must provide `set_latent(z)` and the oracle's inputs, either as `skill_state()` (a dict
 with oracle_skill's argument names) or, like lucid_cli.sim.env.LlcEnv, via `state()` (body_pos,
@@ -44,13 +46,54 @@ def skill_inputs(env) -> dict[str, torch.Tensor]:
     return out
 
 
+class GuidanceSampler:
+    """Per-env guidance held for U[hold_min, hold_max) steps, then redrawn: with probability
+    offset_prob a waypoint offset uniform in the disc of radius offset_max (else none), and the
+    gate closed with probability gate_closed_prob. A reset env starts with none (open gate)."""
+
+    def __init__(self, n: int, offset_max: float, offset_prob: float, gate_closed_prob: float,
+                 hold_min: int, hold_max: int, seed: int = 0):
+        if not 1 <= hold_min < hold_max:
+            raise ValueError(f"llc.guidance hold range [{hold_min}, {hold_max}) must satisfy 1 <= min < max")
+        self.n, self.offset_max = n, float(offset_max)
+        self.offset_prob, self.gate_closed_prob = float(offset_prob), float(gate_closed_prob)
+        self.hold_min, self.hold_max = int(hold_min), int(hold_max)
+        self.rng = np.random.default_rng(seed)
+        self.offset = np.zeros((n, 2))
+        self.gate = np.ones(n, dtype=bool)
+        self.left = np.zeros(n, dtype=np.int64)
+
+    def reset(self, ids: np.ndarray) -> None:
+        self.offset[ids], self.gate[ids] = 0.0, True
+        self.left[ids] = self.rng.integers(self.hold_min, self.hold_max, size=len(ids))
+
+    def step(self) -> tuple[np.ndarray, np.ndarray]:
+        self.left -= 1
+        ids = np.flatnonzero(self.left <= 0)
+        if len(ids):
+            k = len(ids)
+            r = self.offset_max * np.sqrt(self.rng.random(k))  # uniform over the disc
+            a = self.rng.uniform(0.0, 2 * np.pi, k)
+            on = self.rng.random(k) < self.offset_prob
+            self.offset[ids] = np.where(on[:, None], np.stack([r * np.cos(a), r * np.sin(a)], -1), 0.0)
+            self.gate[ids] = self.rng.random(k) >= self.gate_closed_prob
+            self.left[ids] = self.rng.integers(self.hold_min, self.hold_max, size=k)
+        return self.offset, self.gate
+
+
 class SkillEnv(VecEnv):
-    def __init__(self, env: VecEnv, latent_cfg: dict, seed: int = 0) -> None:
+    def __init__(self, env: VecEnv, latent_cfg: dict, seed: int = 0, guidance_cfg: dict | None = None) -> None:
         self.env = env
         self.thresholds = OracleThresholds.from_config(latent_cfg.get("oracle"))
         self.sampler = LatentSampler.from_config(latent_cfg, env.num_envs, seed=seed, device=env.device)
         self.tracker = SkillTracker(env.num_envs, self.thresholds, device=env.device)
         self.skill = torch.zeros(env.num_envs, dtype=torch.long)
+        self.guidance = None
+        g = dict(guidance_cfg or {})
+        if g and (g["offset_prob"] > 0 or g["gate_closed_prob"] > 0) and hasattr(env, "set_guidance"):
+            self.guidance = GuidanceSampler(env.num_envs, env.cfg.guidance_offset_max, g["offset_prob"], g["gate_closed_prob"],
+                                            int(g["hold_min"]), int(g["hold_max"]), seed=seed + 1)
+            self.guidance.reset(np.arange(env.num_envs))
         self._set_latent()
 
     num_envs = property(lambda self: self.env.num_envs)
@@ -72,6 +115,9 @@ class SkillEnv(VecEnv):
         self.skill = oracle_skill(**state, thresholds=self.thresholds)
         self.tracker.observe(state)
         self.env.set_latent(self.sampler.step(self.skill))
+        if self.guidance is not None:
+            offset, gate = self.guidance.step()
+            self.env.set_guidance(offset=offset, gate=gate)
 
     def get_observations(self):
         return self.env.get_observations()
@@ -83,5 +129,7 @@ class SkillEnv(VecEnv):
         done_ids = dones.bool().nonzero(as_tuple=False).squeeze(-1)
         if done_ids.numel():
             self.sampler.reset(done_ids)
+            if self.guidance is not None:
+                self.guidance.reset(done_ids.numpy())
         self._set_latent()
         return self.env.get_observations(), rewards, dones, extras

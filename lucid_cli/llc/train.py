@@ -244,7 +244,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
             "rebuild the motion library with the env's sim.amp_history and feature function"
         )
     layout = obs_layout(env)
-    tracked = SkillEnv(env, llc["latent"], seed=seed)
+    tracked = SkillEnv(env, llc["latent"], seed=seed, guidance_cfg=llc.get("guidance"))
     critic_group = "critic" if "critic" in layout["groups"] else "policy"
     train_cfg = runner_config(llc, amp_obs_dim, seed, critic_group)
 
