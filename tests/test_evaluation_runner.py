@@ -131,3 +131,32 @@ def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
     build_report({"profile": "smoke", "artifacts": {"evaluate": {"stage": "evaluate", "key": "k" * 64, "path": str(tmp_path)}}},
                  out, console=Console(quiet=True))
     assert (out / "fig2_filmstrip_scene.png").is_file()
+
+
+def test_wm_errors_average_per_env_rmse_with_the_standard_error_across_envs():
+    """Fig. 4's statistic: RMSE per env over its first episode, then mean and SE across envs."""
+    from types import SimpleNamespace
+
+    from lucid_cli.evaluation.runner import WMErrors
+    from lucid_cli.hlc.distribution import HLAction
+
+    class Shift:  # predicts s_{t+1} = s_t + 1
+        def eval(self):
+            return self
+
+        def predict(self, s_c, s_f, skill, offset, gate):
+            return {"s_c": s_c + 1.0}
+
+    errs = WMErrors(Shift(), ["a", "b"])
+    a = HLAction(torch.zeros(2, dtype=torch.long), torch.zeros(2, 2), torch.zeros(2, 2), torch.ones(2))
+    s = torch.zeros(2, 2)
+    # env 0 is off by 1 then 3 in dim a (RMSE sqrt(5)); env 1 by 2 then ends, its next step ignored
+    for miss, done in (([1.0, 2.0], [False, True]), ([3.0, 100.0], [False, False])):
+        nxt = s + 1.0
+        nxt[:, 0] += torch.tensor(miss)
+        errs.add(s, s, a, SimpleNamespace(s_c_next=nxt, done=torch.tensor(done)))
+    res = errs.summary()
+    per_env = torch.tensor([5.0 ** 0.5, 2.0])
+    assert res["n_envs"] == 2 and res["steps"] == 3
+    assert res["rmse"][0] == pytest.approx(float(per_env.mean()), abs=1e-5) and res["rmse"][1] == 0.0
+    assert res["se"][0] == pytest.approx(float(per_env.std() / 2 ** 0.5), abs=1e-5)

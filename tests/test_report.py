@@ -108,7 +108,9 @@ def test_missing_inputs_are_listed_with_the_command_and_the_rest_is_written(tmp_
     missing = readme.split("## Missing inputs")[1].split("## Provenance")[0]
     assert "`lucid ablate wm --profile smoke`" in missing and "wm/wm_dense" in missing
     assert "`lucid run --stage wm_pretrain --profile smoke`" in missing
-    assert not (out / "fig4_wm_rmse.png").exists() and (out / "fig3_extension.png").exists()
+    # Fig. 4 comes from the evaluate artifact (the final WM); Fig. 5 needs wm_pretrain
+    assert (out / "fig4_wm_rmse.png").exists() and not (out / "fig5_wm_rollout.png").exists()
+    assert (out / "fig3_extension.png").exists()
     t3 = (out / "table2.md").read_text()
     dense = [l for l in t3.splitlines() if l.startswith("| LUCID-dense")]
     assert "reported in the paper" in dense[0] and "90.8 ± 0.7" in dense[0]
@@ -130,7 +132,7 @@ def test_provenance_names_the_artifact_key_of_every_measured_row(tmp_path):
     items = {p["item"]: p for p in prov["numbers"]}
     assert items["Table 1 · LUCID (ours)"]["key"] == "e" * 64
     assert items["Table 2 · MF-HLC-sparse"]["ablations"] == ["mf_sparse"]
-    assert items["Fig. 4 · one-step RMSE"]["stage"] == "wm_pretrain"
+    assert items["Fig. 4 · one-step RMSE"]["stage"] == "evaluate" and items["Fig. 4 · one-step RMSE"]["field"] == "wm_rmse.json"
     assert prov["missing"] == []
 
 
@@ -144,14 +146,21 @@ def test_fig5_reads_the_world_model_evaluation_as_wm_eval_writes_it(tmp_path):
         "open_loop": {"horizon": [1, 2, 3, 4], "rmse": [0.1, 0.2, 0.3, 0.4], "persistence_rmse": [0.3, 0.4, 0.5, 0.6]},
         "example": {"real": real, "one_step": real[1:], "open_loop": real[1:]},
     }))
+    import shutil
+
+    old_eval = tmp_path / "evaluate"  # an evaluate artifact without the final WM's errors
+    shutil.copytree(FIX / "evaluate_main", old_eval)
+    (old_eval / "wm_rmse.json").unlink()
     inputs = fixture_inputs()
     inputs["artifacts"]["wm_pretrain"]["path"] = str(wm_dir)
+    inputs["artifacts"]["evaluate"]["path"] = str(old_eval)
     out = tmp_path / "r"
     build_report(inputs, out, console=Console(quiet=True))
     for name in ("fig4_wm_rmse.png", "fig5_wm_rollout.png", "fig5_wm_horizon.png"):
         assert (out / name).is_file(), name
     prov = json.loads((out / "provenance.json").read_text())
     assert any("no per-env standard error" in p["item"] for p in prov["numbers"])
+    assert "Fig. 4 is the pretrained world model" in (out / "README.md").read_text()  # the fallback is said
 
 
 def test_report_stage_body_builds_from_its_upstream_artifacts(tmp_path):

@@ -85,13 +85,70 @@ class OraclePolicy:
 
 
 class HLCPolicy:
-    """A trained HLC actor, deterministic (mode of each action head)."""
+    """A trained HLC actor, deterministic (mode of each action head). With `wm_errors`, every
+    macro step of each env's first episode also scores that step's one-step world-model
+    prediction (WMErrors: the paper's Fig. 4 statistic)."""
 
-    def __init__(self, actor, env=None, tasks=None):
+    def __init__(self, actor, env=None, tasks=None, wm_errors: "WMErrors | None" = None):
         self.actor = actor.eval()
+        self.wm_errors = wm_errors
+        self._last = None
+        if wm_errors is not None:
+            wm_errors.close_batch()  # a new policy plays a new batch of episodes
 
     def act(self, s_c, s_f, oracle):
-        return self.actor.act(s_c, s_f, deterministic=True)
+        a = self.actor.act(s_c, s_f, deterministic=True)
+        self._last = (s_c, s_f, a)
+        return a
+
+    def observe(self, out) -> None:
+        if self.wm_errors is not None and self._last is not None:
+            self.wm_errors.add(*self._last, out)
+
+
+class WMErrors:
+    """Per-env one-step RMSE of a world model over evaluation rollouts, per s^c dimension.
+
+    add(s_c, s_f, action, step) scores wm.predict(s_t, a_t) against the step's s_{t+1} for the
+    envs still in their first episode; an env stops counting once its episode ends. summary()
+    gives the mean over envs of each env's RMSE and the standard error across envs (the paper's
+    Fig. 4: "bars average per-environment RMSE, whiskers the standard error across environments").
+    """
+
+    def __init__(self, wm, dims: list[str]):
+        self.wm, self.dims = wm.eval(), list(dims)
+        self.sq: list[torch.Tensor] = []     # per finished batch: (B, d_c) summed squared errors
+        self.count: list[torch.Tensor] = []  # (B,) steps scored
+        self._sq = self._n = self._live = None
+
+    @torch.no_grad()
+    def add(self, s_c, s_f, action, out) -> None:
+        if self._sq is None:
+            self._sq, self._n = torch.zeros_like(s_c), torch.zeros(len(s_c))
+            self._live = torch.ones(len(s_c), dtype=torch.bool)
+        pred = self.wm.predict(s_c, s_f, action.skill, action.offset, action.gate)["s_c"]
+        live = self._live.clone()
+        self._sq[live] += (pred[live] - out.s_c_next[live]) ** 2
+        self._n[live] += 1
+        self._live &= ~out.done.bool()
+
+    def close_batch(self) -> None:
+        if self._sq is not None:
+            self.sq.append(self._sq)
+            self.count.append(self._n)
+        self._sq = self._n = self._live = None
+
+    def summary(self) -> dict:
+        self.close_batch()
+        if not self.sq:
+            return {}
+        sq, n = torch.cat(self.sq), torch.cat(self.count)
+        keep = n > 0
+        rmse = (sq[keep] / n[keep, None]).sqrt()  # (envs, d_c)
+        e = int(keep.sum())
+        se = rmse.std(0, unbiased=True) / math.sqrt(e) if e > 1 else torch.zeros(rmse.shape[1])
+        return {"dims": self.dims, "rmse": [round(float(v), 6) for v in rmse.mean(0)],
+                "se": [round(float(v), 6) for v in se], "n_envs": e, "steps": int(n.sum())}
 
 
 class FSMPolicy:

@@ -17,7 +17,7 @@ import torch
 from lucid_cli.errors import LucidError, NotBuiltError
 from lucid_cli.evaluation.handoff import HandoffTeleport
 from lucid_cli.evaluation.probe import drive_commands, probe_record
-from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, HLCPolicy, OraclePolicy, evaluate_methods
+from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, HLCPolicy, OraclePolicy, WMErrors, evaluate_methods
 
 ACTOR_FILES = ("actor.pt", "hlc_actor.pt")  # where hlc_train may keep the actor (Actor.save format)
 
@@ -50,6 +50,16 @@ def load_actor(hlc_art):
                      f"rebuild it with `lucid run --stage hlc_train --force`")
 
 
+def _final_wm_errors(hlc_art) -> WMErrors | None:
+    """A one-step error recorder over the final world model of hlc_train (None without one)."""
+    if "wm.pt" not in hlc_art.manifest.get("files", {}):
+        return None
+    from lucid_cli.sim.macro_state import CONT_NAMES
+    from lucid_cli.wm.model import WorldModel
+
+    return WMErrors(WorldModel.load(hlc_art.file("wm.pt")), list(CONT_NAMES))
+
+
 def _upstream_config(art, section: str, key: str, default):
     """A knob an upstream stage was built with (its manifest's hashed inputs)."""
     return ((art.manifest.get("inputs", {}).get("config", {}).get(section)) or {}).get(key, default)
@@ -73,8 +83,12 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
 
     factories: dict[str, Callable] = {}
     skipped = []
+    wm_errors = _final_wm_errors(hlc_art) if "lucid" in proto.methods and hlc_algo == "wm" else None
+    id_tasks = splits.get("id")
     for m in proto.methods:
-        if m == "lucid" or (m == "mf" and hlc_algo == "mf"):
+        if m == "lucid":
+            factories[m] = lambda env, tasks: HLCPolicy(actor, wm_errors=wm_errors if tasks is id_tasks else None)
+        elif m == "mf" and hlc_algo == "mf":
             factories[m] = lambda env, tasks: HLCPolicy(actor)
         elif m == "mf":
             skipped.append("mf (this config's HLC is the world-model one; `lucid ablate wm` trains the MF-HLC)")
@@ -93,6 +107,9 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
     meta = {"hlc_algo": hlc_algo, "macro_reward": macro.get("reward"), "latent_kind": kind, "skipped": skipped}
     with ctx.progress(runs, "episodes") as advance:
         results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance)
+        wm_rmse = wm_errors.summary() if wm_errors is not None else {}
+        if wm_rmse:  # Fig. 4 as the paper computes it: the final WM on evaluation rollouts
+            (ctx.out / "wm_rmse.json").write_text(json.dumps({"split": "id", "method": "lucid", **wm_rmse}, sort_keys=True) + "\n")
         probe = run_probe(make_env, splits.get("id") or next(iter(splits.values())), ev, kind, seed=ctx.seed)
         (ctx.out / "probe.json").write_text(json.dumps(probe, sort_keys=True) + "\n")
         advance(1, "probe")

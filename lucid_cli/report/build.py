@@ -256,11 +256,22 @@ def wm_figures(c: _Collector, out: Path) -> list[tuple[str, Path]]:
             wm = normalize_wm_eval(raw)
             if wm:
                 break
+    final = c.json("evaluate", "wm_rmse.json", "Fig. 4", record=False)
     if not wm:
-        c.json("wm_pretrain", WM_FILES[0], "Figs. 4-5")  # records it as missing
-        return []
+        c.json("wm_pretrain", WM_FILES[0], "Fig. 5")  # records it as missing
+        wm = {}
     written = []
     one = wm.get("one_step")
+    if final and final.get("rmse"):  # the paper's statistic: the final WM on evaluation rollouts, SE across envs
+        idx = _task_critical(final["dims"])
+        written.append(("Fig. 4: one-step RMSE of the final world model on evaluation rollouts (per-env mean, SE across envs)",
+                        figures.fig4_rmse([final["dims"][i] for i in idx], [final["rmse"][i] for i in idx],
+                                          [final["se"][i] for i in idx], None, out / "fig4_wm_rmse.png")))
+        c.cite("Fig. 4 · one-step RMSE", "evaluate", "wm_rmse.json")
+        one = None
+    elif one:
+        c.notes.append("Fig. 4 is the pretrained world model on held-out prefill transitions: the evaluate artifact has "
+                       "no wm_rmse.json (an MF HLC, or an artifact from before it was written)")
     if one:
         idx = _task_critical(one["dims"])
         pers = one.get("persistence")
