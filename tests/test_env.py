@@ -396,3 +396,22 @@ def test_reference_state_init_mixes_clips_with_and_without_an_object_per_row():
     np.testing.assert_allclose(env._qpos[0, :2], [1.1, 0.5])
     np.testing.assert_allclose(env._qpos[1, adr:adr + 3], [1.5, 0.5, 0.15])  # the task's box, untouched
     np.testing.assert_allclose(env._qpos[1, :2], [2.0, -1.0])                 # root on the task start
+
+
+def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_alone():
+    """llc.<stage>.assist: a capped pelvis push toward the object and an upright torque, only in
+    the assisted share of envs, and no push once the object is reached."""
+    from lucid_cli.sim import humanoid as H
+
+    env = LlcEnv(small_cfg(num_envs=4, assist={"fraction": 0.5, "gain": 2.0, "max_accel": 3.0}), [make_task()])
+    env.step(torch.zeros(4, 28))
+    xfrc = env.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID]
+    mass = float(env.model.body_subtreemass[H.ROOT_BODY_ID])
+    push = xfrc[:2, :2]
+    toward = np.array([1.5, 0.5]) / np.linalg.norm([1.5, 0.5])        # the box from the start pose
+    assert (push @ toward > 0.9 * np.linalg.norm(push, axis=1)).all()
+    assert (np.linalg.norm(push, axis=1) <= 3.0 * mass + 1e-6).all()
+    assert not xfrc[2:].any() and not xfrc[:2, 2].any() and not xfrc[:2, 5].any()  # no lift, no yaw, no other envs
+    near = LlcEnv(small_cfg(num_envs=2, assist={"fraction": 1.0}), [make_task(robot=(1.4, 0.5))])
+    near.step(torch.zeros(2, 28))
+    assert not near.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID, :2].any()  # arrived: no push

@@ -113,6 +113,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
         env_cfg = EnvConfig.from_config(
             cfg["sim"], num_envs=num_envs, threads=threads, latent_dim=int(llc["latent"]["dim"]),
             reward_weights=dict(stage_cfg["reward_weights"]), seed=ctx.seed,
+            assist=dict(stage_cfg.get("assist") or {}),
         )
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 

@@ -95,6 +95,7 @@ class EnvConfig:
     box_density: float = 100.0
     self_collision: bool = False
     episode_steps: int = 600
+    assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _apply_assist
     start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
     fall_height: float = 0.15
@@ -170,6 +171,10 @@ class LlcEnv(VecEnv):
         self.diverged_total = 0
         self._geom_task = np.full(n, -1)
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
+        self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
+        if self._assisted.any():
+            self._xfrc = self.backend.bind("xfrc_applied")
+            self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
         self._reset_envs(np.arange(n))
         if cfg.seconds_per_object > 0:
             self.max_episode_length = int(MS.episode_horizon(cfg.seconds_per_object, self._T_nmove.max(), cfg.timestep * cfg.substeps))
@@ -213,6 +218,8 @@ class LlcEnv(VecEnv):
         np.clip(a, -1.0, 1.0, out=a)
         self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
+        if self._assisted.any():
+            self._apply_assist(self._S)
         failed = self.backend.step(self.cfg.substeps)
         S = self._read()
         bad = failed | self._invalid(S)
@@ -564,6 +571,29 @@ class LlcEnv(VecEnv):
             use_ids, hist = history
             self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
         return fresh
+
+    def _apply_assist(self, S: dict) -> None:
+        """Training wheels for the first envs (cfg.assist.fraction of them): a horizontal force on
+        the pelvis toward the active object at the walk speed, m * gain * (v* u - v_xy), capped at
+        m * max_accel, while the object is neither reached nor lifted, and a torque that turns the
+        pelvis upright (balance_kp * (up x z) - balance_kd * w_xy). Held over the control step.
+        The virtual assistant of Yu, Turk & Liu (2018, "Learning symmetric and low-energy
+        locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
+        """
+        a, ids = self.cfg.assist, self._assisted
+        d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
+        dist = np.linalg.norm(d, axis=-1)
+        want = self.reward_params.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
+        force = self._mass * float(a.get("gain", 2.0)) * (want - S["root_vel"][ids, :2])
+        cap = self._mass * float(a.get("max_accel", 3.0))
+        force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
+        lifted = S["obj_pos"][ids, 2] - self.obj_start_z[ids] > self.cfg.lift_threshold
+        force[(dist < self.reward_params.near_object) | lifted] = 0.0
+        up = S["bmat"][ids, 0, :, 2]                              # the pelvis z axis, world frame
+        torque = float(a.get("balance_kp", 1500.0)) * np.stack([up[:, 1], -up[:, 0]], -1) \
+            - float(a.get("balance_kd", 150.0)) * S["bang"][ids, 0, :2]
+        self._xfrc[ids, H.ROOT_BODY_ID, :2] = force
+        self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = torque
 
     def _jitter(self, robot, yaw, box_q):
         """The task's start pose and object poses, each moved by a seeded uniform perturbation

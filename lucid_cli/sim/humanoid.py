@@ -56,6 +56,7 @@ KEY_BODY_IDX = tuple(BODY_NAMES.index(b) for b in KEY_BODIES)
 HAND_IDX = (BODY_NAMES.index("right_hand"), BODY_NAMES.index("left_hand"))
 FOOT_IDX = (BODY_NAMES.index("right_foot"), BODY_NAMES.index("left_foot"))
 HEAD_IDX = BODY_NAMES.index("head")
+ROOT_BODY_ID = 1  # the pelvis's MuJoCo body id in every scene (world is 0)
 
 NQ = 7 + NUM_HINGES  # 35
 NV = 6 + NUM_HINGES  # 34
