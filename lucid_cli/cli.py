@@ -59,7 +59,17 @@ def _engine(profile: str, overrides: list[str] | None = None, seed: int | None =
 
 def _fail(e: LucidError) -> None:
     err_console.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
+    raise typer.Exit(getattr(e, "exit_code", 2))
+
+
+def _sigterm_as_interrupt() -> None:
+    """SIGTERM (a scheduler, `kill`) ends a build the way Ctrl-C does: one line, work kept."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
 
 
 def _headline(metrics: dict, n: int = 3) -> str:
@@ -83,6 +93,7 @@ def run(
     force: bool = typer.Option(False, "--force", help="rebuild the named stage (every stage without --stage)"),
 ):
     """Run the DAG (default: every stage) for a profile."""
+    _sigterm_as_interrupt()
     try:
         eng = _engine(profile, set_, seed, ablation)
         t0 = time.time()
@@ -217,6 +228,7 @@ def ablate(
     """Paper ablations: `wm` (MF vs WM HLC, sparse and dense) or `latent` (structured vs unstructured)."""
     from lucid_cli.evaluation.ablation import ablate_command
 
+    _sigterm_as_interrupt()
     try:
         ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed, console=console)
     except LucidError as e:

@@ -19,3 +19,9 @@ class NotBuiltError(StageError):
 
 class ArtifactError(LucidError):
     pass
+
+
+class Interrupted(LucidError):
+    """Ctrl-C or SIGTERM during a build: finished stages and the build's checkpoints are kept."""
+
+    exit_code = 130

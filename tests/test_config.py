@@ -26,3 +26,24 @@ def test_a_reward_weights_map_is_replaced_whole_and_its_term_names_checked():
         load_config("smoke", overrides=["llc.carry.reward_weights={aproach: 1.0}"])
     with pytest.raises(ConfigError, match="maps reward-term names to numbers"):
         load_config("smoke", overrides=["llc.carry.reward_weights={walk: fast}"])
+
+
+@pytest.mark.parametrize("override, message", [
+    ("llc.ppo.learning_rate=.nan", "llc.ppo.learning_rate = nan: must be a finite number"),
+    ("sim.episode_steps=0", "sim.episode_steps = 0: must be >= 1"),
+    ("llc.ppo.num_envs=0", "llc.ppo.num_envs = 0: must be >= 1"),
+    ("llc.ppo.num_envs=null", "llc.ppo.num_envs cannot be null"),
+    ("wm.hidden=[32, a]", r"wm.hidden\[1\] expects int, got str"),
+    ("sim.rsi_fraction=1.5", r"sim.rsi_fraction = 1.5: must lie in \[0, 1\]"),
+    ("llc.policy.action_std=0", "llc.policy.action_std = 0.0: must be > 0"),
+])
+def test_values_no_stage_can_use_are_refused_at_load_naming_the_knob(override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config("smoke", overrides=[override])
+
+
+def test_a_repeated_yaml_key_is_refused_with_file_and_line(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text("llc:\n  ppo: {num_envs: 8}\nwm: {hidden: [8]}\nllc:\n  policy: {action_std: 0.1}\n")
+    with pytest.raises(ConfigError, match=r"p.yaml:4:1: duplicate key 'llc' \(first at line 1\)"):
+        read_yaml(path)

@@ -163,6 +163,17 @@ def test_killed_write_leaves_no_half_artifact(fixture_dag):
     assert len(store.keys("a")) == 1
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_build_says_which_stage_and_how_to_resume(fixture_dag, sig):
+    p = _spawn("run", "--stage", "a", "--profile", "test", "--set", "a.sleep=60")
+    _wait_for(lambda: list((fixture_dag.root / "a").glob(".tmp-*/part1.txt")))
+    p.send_signal(sig)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 130, out
+    assert "interrupted during a (" in out and "rerun" in out and "Traceback" not in out
+    assert Store(fixture_dag.root).keys("a") == []  # nothing half-written was committed
+
+
 def test_corrupt_artifact_is_named_and_refused(fixture_dag):
     lucid("run", "--stage", "b", "--profile", "test")
     m = cli_json("show", "a", "--profile", "test")

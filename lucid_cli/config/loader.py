@@ -8,6 +8,7 @@ the file or override, the full key path and the fix.
 from __future__ import annotations
 
 import copy
+import math
 import difflib
 import os
 from importlib import resources
@@ -30,12 +31,27 @@ def default_config_dir() -> Path:
     return Path(os.environ.get("LUCID_CONFIGS", CONFIG_DIR))
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key repeated in one mapping (PyYAML keeps the last silently,
+    which can drop a whole profile section)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r} (first at line {seen[key] + 1})", key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
 def read_yaml(path: Path) -> dict:
-    """Parse one YAML file; a syntax error names the file and the line."""
+    """Parse one YAML file; a syntax error or a repeated key names the file and the line."""
     if not path.is_file():
         raise ConfigError(f"config file {path} does not exist")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.MarkedYAMLError as e:
         mark = e.problem_mark
         where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
@@ -57,13 +73,21 @@ def _type_name(v: Any) -> str:
 
 def _check_type(path: str, base: Any, new: Any, origin: str) -> Any:
     """Return `new` if it may replace `base`; ints widen to floats, null in base accepts anything."""
-    if base is None or new is None:
+    if base is None:
         return new
+    if new is None:
+        raise ConfigError(f"{origin}: {path} cannot be null; give a {_type_name(base)} like the default {base!r}")
     if isinstance(base, bool) or isinstance(new, bool):
         if isinstance(base, bool) and isinstance(new, bool):
             return new
     elif isinstance(base, float) and isinstance(new, (int, float)):
         return float(new)
+    elif isinstance(base, list) and isinstance(new, list):
+        kinds = {_type_name(x) for x in base}
+        if len(kinds) == 1 and base:  # a homogeneous list keeps its element type
+            want = base[0]
+            return [_check_type(f"{path}[{i}]", want, x, origin) for i, x in enumerate(new)]
+        return new
     elif type(base) is type(new):
         return new
     raise ConfigError(
@@ -107,6 +131,41 @@ def merge(base: dict, overlay: dict, origin: str, prefix: str = "") -> dict:
         else:
             out[key] = _check_type(path, base[key], value, origin)
     return out
+
+
+# Value ranges by knob name (the last part of its path; list knobs apply to every element).
+AT_LEAST_ONE = {"num_envs", "iterations", "episode_steps", "num_steps_per_env", "num_mini_batches", "num_learning_epochs",
+                "batch_size", "substeps", "k_steps", "pretrain_updates", "transitions", "imagine_horizon", "seq_len",
+                "updates_per_iter", "demo_batch", "replay_size", "amp_history", "dim", "n_skills", "max_boxes",
+                "hidden", "actor_hidden", "critic_hidden", "disc_hidden", "latent_embed_hidden", "save_interval",
+                "objects_per_episode", "hold_min", "hold_max", "resample_min", "resample_max", "mf_rollout", "mf_epochs",
+                "mf_minibatches", "eval_horizon", "critic_bins"}
+UNIT_INTERVAL = {"rsi_fraction", "fraction", "offset_prob", "gate_closed_prob", "holdout", "gamma", "lam", "lambda_ret",
+                 "slow_critic_rate", "style_weight", "task_weight"}
+POSITIVE = {"timestep", "learning_rate", "actor_lr", "critic_lr", "seconds_per_object", "threshold", "action_std",
+            "walk_speed", "sigma_z"}
+
+
+def check_values(cfg: dict, prefix: str = "") -> None:
+    """Refuse values no stage can use (NaN or infinite floats, sizes below 1, shares outside
+    [0, 1], non-positive rates), naming the knob; run on the merged config."""
+    for key, value in cfg.items():
+        path = f"{prefix}{key}"
+        if isinstance(value, dict):
+            check_values(value, f"{path}.")
+            continue
+        items = value if isinstance(value, list) else [value]
+        for v in items:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"config value {path} = {v}: must be a finite number")
+            if key in AT_LEAST_ONE and v < 1:
+                raise ConfigError(f"config value {path} = {value}: must be >= 1")
+            if key in UNIT_INTERVAL and not 0.0 <= v <= 1.0:
+                raise ConfigError(f"config value {path} = {value}: must lie in [0, 1]")
+            if key in POSITIVE and v <= 0:
+                raise ConfigError(f"config value {path} = {value}: must be > 0")
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -172,6 +231,7 @@ def load_config(
         cfg = merge(cfg, {"seed": seed}, "--seed")
     cfg.setdefault("profile", profile)
     cfg["profile"] = profile
+    check_values(cfg)
     return cfg
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from rich.console import Console
 
 from lucid_cli import __version__
-from lucid_cli.errors import ArtifactError, LucidError, NotBuiltError, StageError
+from lucid_cli.errors import ArtifactError, Interrupted, LucidError, NotBuiltError, StageError
 from lucid_cli.pipeline.context import Context, config_view
 from lucid_cli.pipeline.executor import Executor, LocalExecutor
 from lucid_cli.pipeline.keys import explain_change, key_of, stage_inputs
@@ -63,6 +63,15 @@ def _finite(obj):
     if hasattr(obj, "item"):  # numpy / torch scalars
         return _finite(obj.item())
     return obj
+
+
+def _resume_hint(work: Path) -> str:
+    """What a rerun resumes from: the newest checkpoint file in the stage's work folder."""
+    files = [p for p in Path(work).glob("*") if p.is_file() and p.suffix in (".pt", ".npz", ".json") and p.name != "last_error.txt"]
+    if not files:
+        return "no checkpoint was written yet, so a rerun starts this stage again"
+    newest = max(files, key=lambda p: p.stat().st_mtime)
+    return f"rerun the same command to resume from {newest.name} in {work}"
 
 
 class Engine:
@@ -153,7 +162,9 @@ class Engine:
                 metrics = self.executor.execute(stage, ctx)
         except BaseException as e:
             shutil.rmtree(tmp, ignore_errors=True)
-            if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            if isinstance(e, KeyboardInterrupt):
+                raise Interrupted(f"interrupted during {name} ({key[:12]}); {_resume_hint(work)}") from None
+            if isinstance(e, SystemExit):
                 raise
             (work / "last_error.txt").write_text(traceback.format_exc())
             if isinstance(e, NotBuiltError):
