@@ -7,7 +7,8 @@ seed: 0                       # master seed; the same config and seed give the s
 profile: demo                 # set by --profile; recorded, not hashed
 
 run:                          # untracked knobs: never part of an artifact key
-  progress: true              # show rich progress bars
+  progress: true              # show rich progress bars (a plain line every progress_every_s when output is not a terminal)
+  progress_every_s: 60        # s between plain progress lines when piped or logged to a file
   threads: 0                  # mujoco.batch worker threads (0 = one per core); results are bit-identical at any count
   device: cpu                 # torch device for learners: cpu | cuda
   torch_threads: 1            # torch intra-op threads in stage bodies (0 = torch's default); 1 is 5-20x faster for small nets on 2 shared cores

@@ -231,3 +231,21 @@ def test_bench_pipeline_json(fixture_dag):
     ops = {r["operation"]: r for r in out["results"]}
     assert set(ops) == {"status", "cached run"} and out["stages"] == 4
     assert all(r["best_ms"] > 0 for r in ops.values())
+
+
+def test_piped_progress_prints_plain_lines_with_rate_and_eta():
+    import io
+
+    from rich.console import Console
+
+    from lucid_cli.pipeline.context import _plain_progress
+
+    buf = io.StringIO()
+    ticks = iter([0.0, 10.0, 30.0, 61.0, 62.0, 130.0])
+    with _plain_progress(Console(file=buf, width=200), "llc_carry AMP-PPO", 4, every_s=60.0, clock=lambda: next(ticks)) as advance:
+        advance(1)                 # t=10: too soon
+        advance(1)                 # t=30: too soon
+        advance(1, "iter 3")       # t=61: printed
+        advance(1)                 # t=62: the last one is always printed
+    lines = buf.getvalue().splitlines()
+    assert lines == ["  llc_carry AMP-PPO 3/4 (3.0/min, ETA 00:00:20) iter 3", "  llc_carry AMP-PPO 4/4 (3.9/min, ETA 00:00:00)"]

@@ -179,3 +179,18 @@ def test_report_stage_body_builds_from_its_upstream_artifacts(tmp_path):
     assert metrics["missing_inputs"] >= 1 and metrics["numbers_traced"] > 0
     readme = (tmp_path / "README.md").read_text()
     assert "`lucid ablate wm --profile smoke`" in readme and (tmp_path / "fig4_wm_rmse.png").is_file()
+
+
+def test_a_new_report_leaves_no_figure_of_an_earlier_one_and_keeps_other_files(tmp_path):
+    out = _build(tmp_path, "r")
+    (out / "notes.txt").write_text("mine")
+    inputs = fixture_inputs(drop=("wm_pretrain",))
+    old = tmp_path / "evaluate"
+    import shutil
+
+    shutil.copytree(FIX / "evaluate_main", old)
+    (old / "wm_rmse.json").unlink()
+    inputs["artifacts"]["evaluate"]["path"] = str(old)
+    build_report(inputs, out, console=Console(quiet=True))  # no world-model figures this time
+    assert not list(out.glob("fig4_*.png")) and not list(out.glob("fig5_*.png"))
+    assert (out / "notes.txt").read_text() == "mine"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,27 @@ def config_view(cfg: dict, paths: Iterable[str]) -> dict:
     return view
 
 
+@contextmanager
+def _plain_progress(console: Console, label: str, total: int, every_s: float, clock=time.monotonic) -> Iterator[callable]:
+    """Progress for logs: `label done/total (rate/min, ETA) info` at most every `every_s` seconds."""
+    t0 = last = clock()
+    state = {"done": 0}
+
+    def advance(n: int = 1, info: str = "") -> None:
+        nonlocal last
+        state["done"] += n
+        now = clock()
+        if now - last < every_s and state["done"] < total:
+            return
+        last = now
+        done, rate = state["done"], state["done"] / max(now - t0, 1e-9)
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        eta_s = "?" if eta == float("inf") else time.strftime("%H:%M:%S", time.gmtime(min(eta, 359999)))
+        console.print(f"  {label} {done}/{total} ({rate * 60:.1f}/min, ETA {eta_s}) {info}".rstrip(), highlight=False)
+
+    yield advance
+
+
 @dataclass
 class Context:
     stage: str
@@ -45,7 +67,13 @@ class Context:
 
     @contextmanager
     def progress(self, total: int, description: str) -> Iterator[callable]:
-        """A rich progress bar with rate and ETA; yields `advance(n=1, **fields)`."""
+        """A rich progress bar with rate and ETA; yields `advance(n=1, info="")`. Without a
+        terminal (piped, nohup), a plain line every run.progress_every_s seconds instead."""
+        run = self.cfg.get("run", {})
+        if run.get("progress", True) and not self.console.is_terminal:
+            with _plain_progress(self.console, f"{self.stage} {description}", total, float(run.get("progress_every_s", 60))) as advance:
+                yield advance
+            return
         bar = Progress(
             TextColumn(f"  [cyan]{self.stage}[/] {description}"),
             BarColumn(),

@@ -76,6 +76,10 @@ METHOD_LABELS = {"mf": "MF-HLC (ours)", "fsm": "TokenHSI-style FSM (ours)", "ora
 TASK_CRITICAL = ("goal", "lift", "hand", "progress")
 
 
+# Every file build_report writes; only these are cleared from out_dir before a new report.
+OUTPUT_PATTERNS = ("table[0-9]*.md", "table[0-9]*.tex", "fig[0-9]*.png", "filmstrip_*.png", "README.md", "provenance.json")
+
+
 def default_command(role: str, profile: str) -> str:
     """The command that makes a role's artifact (the CLI builds ablation variants by overlay)."""
     if role.startswith("wm/"):
@@ -346,6 +350,9 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     """Write every table and figure the inputs allow into out_dir; return the files written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for pattern in OUTPUT_PATTERNS:  # an earlier report's files must not outlive their inputs
+        for old in out.glob(pattern):
+            old.unlink()
     console = console or Console()
     c = _Collector(inputs)
     tables = [table1(c), table2(c), table3(c)]
