@@ -14,7 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from lucid_cli.errors import LucidError
+from lucid_cli.errors import ArtifactError, LucidError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
 bench_app = typer.Typer(no_args_is_help=True, help="Throughput benchmarks, printed as ratios measured in one run.")
@@ -177,9 +177,9 @@ def verify():
         for k in store.keys(s):
             count += 1
             try:
-                m = json.loads((store.dir(s, k) / "manifest.json").read_text())
+                m = store.read_manifest(s, k)
                 problems = Artifact(s, k, store.dir(s, k), m).problems(full=True)
-            except (json.JSONDecodeError, KeyError):
+            except ArtifactError:
                 problems = ["manifest.json is corrupt"]
             if problems:
                 bad += 1

@@ -249,3 +249,15 @@ def test_piped_progress_prints_plain_lines_with_rate_and_eta():
         advance(1)                 # t=62: the last one is always printed
     lines = buf.getvalue().splitlines()
     assert lines == ["  llc_carry AMP-PPO 3/4 (3.0/min, ETA 00:00:20) iter 3", "  llc_carry AMP-PPO 4/4 (3.9/min, ETA 00:00:00)"]
+
+
+@pytest.mark.parametrize("damage", [b"\xff\xfe\x00garbage", b"[1, 2, 3]", b'{"files": {"value.json": 7}}'])
+def test_a_manifest_of_random_bytes_or_the_wrong_shape_is_named_not_a_traceback(fixture_dag, damage):
+    lucid("run", "--stage", "a", "--profile", "test")
+    key = cli_json("show", "a", "--profile", "test")["key"]
+    (fixture_dag.root / "a" / key / "manifest.json").write_bytes(damage)
+    assert states()["a"]["state"] == "corrupt"
+    res = lucid("verify", code=1)
+    assert "manifest.json is corrupt" in res.output
+    res = lucid("run", "--stage", "b", "--profile", "test", code=2)
+    assert "corrupt manifest" in res.output and "Traceback" not in res.output

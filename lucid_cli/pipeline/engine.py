@@ -104,8 +104,8 @@ class Engine:
         ref = self.store.get_ref(self.profile, name)
         if ref and ref != key and self.store.has(name, ref):
             try:
-                old = json.loads((self.store.dir(name, ref) / "manifest.json").read_text())
-            except json.JSONDecodeError:
+                old = self.store.read_manifest(name, ref)
+            except ArtifactError:
                 old = {}
             why = explain_change(old.get("inputs", {}), self.inputs[name]) or ["inputs changed"]
             return StageStatus(name, key, "stale", why=why, created=old.get("created", ""), metrics=old.get("metrics", {}))

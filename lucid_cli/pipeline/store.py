@@ -92,20 +92,28 @@ class Store:
     def has(self, stage: str, key: str) -> bool:
         return (self.dir(stage, key) / MANIFEST).is_file()
 
-    def load(self, stage: str, key: str, verify: bool = False) -> Artifact:
-        """Open a finished artifact; a damaged one is named and refused, never used."""
-        path = self.dir(stage, key)
-        mpath = path / MANIFEST
+    def read_manifest(self, stage: str, key: str) -> dict:
+        """The manifest of a finished artifact, refused unless it has the shape commit writes
+        (a mapping whose `files` maps names to {size: int, sha256: str})."""
+        mpath = self.dir(stage, key) / MANIFEST
         if not mpath.is_file():
             raise ArtifactError(f"artifact {stage}/{key[:12]} does not exist; run `lucid run --stage {stage}`")
         try:
             manifest = json.loads(mpath.read_text())
-            manifest["files"]
-        except (json.JSONDecodeError, KeyError, TypeError):
-            raise ArtifactError(
-                f"artifact {stage}/{key[:12]} has a corrupt manifest; rebuild it with "
-                f"`lucid run --stage {stage} --force`"
-            ) from None
+            files = manifest["files"]
+            ok = isinstance(files, dict) and all(
+                isinstance(m, dict) and isinstance(m.get("size"), int) and isinstance(m.get("sha256"), str) for m in files.values())
+        except (ValueError, KeyError, TypeError):  # undecodable bytes, bad JSON, not a mapping
+            ok = False
+        if not ok:
+            raise ArtifactError(f"artifact {stage}/{key[:12]} has a corrupt manifest; rebuild it with "
+                                f"`lucid run --stage {stage} --force`")
+        return manifest
+
+    def load(self, stage: str, key: str, verify: bool = False) -> Artifact:
+        """Open a finished artifact; a damaged one is named and refused, never used."""
+        path = self.dir(stage, key)
+        manifest = self.read_manifest(stage, key)
         art = Artifact(stage, key, path, manifest)
         bad = art.problems(full=verify)
         if bad:
