@@ -261,3 +261,23 @@ def test_a_manifest_of_random_bytes_or_the_wrong_shape_is_named_not_a_traceback(
     assert "manifest.json is corrupt" in res.output
     res = lucid("run", "--stage", "b", "--profile", "test", code=2)
     assert "corrupt manifest" in res.output and "Traceback" not in res.output
+
+
+def test_a_store_path_naming_a_file_is_one_line(tmp_path, monkeypatch, fixture_dag):
+    f = tmp_path / "not_a_folder"
+    f.write_text("x")
+    monkeypatch.setenv("LUCID_STORE", str(f))
+    res = lucid("status", "--profile", "test", code=2)
+    assert "is a file, not a folder" in res.output and "Traceback" not in res.output
+
+
+def test_a_fully_cached_run_writes_nothing_so_a_read_only_store_serves_it(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test")
+
+    def snapshot():
+        return {p: p.stat().st_mtime_ns for p in fixture_dag.root.rglob("*") if ".lock-" not in p.name}
+
+    before = snapshot()
+    res = lucid("run", "--stage", "c", "--profile", "test")
+    assert res.output.count("cached, no work") == 3
+    assert snapshot() == before  # (chmod cannot show it: tests may run as root)

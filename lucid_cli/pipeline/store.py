@@ -77,6 +77,8 @@ class Artifact:
 class Store:
     def __init__(self, root: Path | str):
         self.root = Path(root)
+        if self.root.exists() and not self.root.is_dir():
+            raise ArtifactError(f"store {self.root} is a file, not a folder; point LUCID_STORE at a folder")
 
     # -- paths ---------------------------------------------------------------------------
     def dir(self, stage: str, key: str) -> Path:
@@ -149,10 +151,16 @@ class Store:
 
     def set_ref(self, profile: str, stage: str, key: str) -> None:
         p = self.ref_path(profile, stage)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(f".{p.name}.{uuid.uuid4().hex}")
-        tmp.write_text(key + "\n")
-        os.replace(tmp, p)
+        if self.get_ref(profile, stage) == key:
+            return  # unchanged: a fully cached run writes nothing (and works on a read-only store)
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            tmp = p.with_name(f".{p.name}.{uuid.uuid4().hex}")
+            tmp.write_text(key + "\n")
+            os.replace(tmp, p)
+        except OSError as e:
+            raise ArtifactError(f"store {self.root} is not writable ({e.strerror}); "
+                                f"fix its permissions or point LUCID_STORE elsewhere") from None
 
     def all_refs(self) -> dict[tuple[str, str], str]:
         out = {}
