@@ -209,6 +209,25 @@ def test_bad_files_fail_with_one_clear_line(tmp_path, case):
     assert want in msg
 
 
+@pytest.mark.parametrize("case", ["bvh_braces", "bvh_offset", "npz_objects"])
+def test_malformed_files_the_parsers_trip_on_are_named_clip_errors(tmp_path, case):
+    if case == "npz_objects":
+        path = tmp_path / "obj.npz"
+        np.savez(path, poses=np.array([np.zeros(3), "x"], dtype=object), trans=np.zeros((2, 3)), mocap_framerate=30.0)
+    else:
+        path = _write_bvh(tmp_path / f"{case}.bvh")
+        text = path.read_text()
+        text = text.replace("}", "}}", 1) if case == "bvh_braces" else text.replace("OFFSET 0", "OFFSET zero", 1)
+        path.write_text(text)
+    with pytest.raises(ClipError) as e:
+        load_clip(path, "locomotion", 30.0)
+    assert path.name in str(e.value) and "\n" not in str(e.value)
+    lib, skipped = build_library({"fps": 30, "sources": [str(_write_bvh(tmp_path / "good.bvh")), str(path)], "skip_bad": True,
+                                  "clips_per_skill": 1, "walk_speeds": [1.0], "box_sizes": [0.4], "surface_heights": [0.0]},
+                                 control_dt=1 / 30)
+    assert len(lib.clips) == 1 and path.name in skipped[0]["error"]  # skip_bad covers it too
+
+
 def test_skip_bad_keeps_going_and_lists_the_skipped(tmp_path):
     good = _write_bvh(tmp_path / "good.bvh")
     cfg = {"fps": 30, "sources": [str(good), f"fetch:{tmp_path / 'missing.npz'}"], "skip_bad": True,

@@ -42,7 +42,10 @@ def load_clip(path: str | Path, skill: str = "locomotion", fps: float = 30.0) ->
     loaders = {".txt": load_deepmimic, ".json": load_deepmimic, ".npz": load_amass, ".bvh": load_bvh}
     if ext not in loaders:
         raise ClipError(f"{p}: unknown motion format {ext!r}; use .txt (DeepMimic), .npz (AMASS) or .bvh")
-    return loaders[ext](p, skill=skill, fps=fps)
+    try:
+        return loaders[ext](p, skill=skill, fps=fps)
+    except (ValueError, IndexError, KeyError, TypeError, OSError) as e:  # a malformed file the parser tripped on
+        raise ClipError(f"{p}: malformed {ext} file ({type(e).__name__}: {e}); repair or drop the clip") from None
 
 
 def _finish(name, skill, src_fps, qpos, fps, path) -> Clip:
