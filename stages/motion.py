@@ -5,6 +5,7 @@ VERSION = 3  # 2: balanced lifts with the box mass, body-box clearance; 3: natur
 DEPENDS: list[str] = []
 CONFIG = ["motion", "sim.timestep", "sim.substeps", "sim.amp_history"]
 SEEDED = False
+FILES = ["motion.sources"]  # mocap files among the sources: their content joins the key
 
 
 def run(ctx):

@@ -230,14 +230,38 @@ def test_malformed_files_the_parsers_trip_on_are_named_clip_errors(tmp_path, cas
 
 def test_skip_bad_keeps_going_and_lists_the_skipped(tmp_path):
     good = _write_bvh(tmp_path / "good.bvh")
-    cfg = {"fps": 30, "sources": [str(good), f"fetch:{tmp_path / 'missing.npz'}"], "skip_bad": True,
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"not a zip")
+    cfg = {"fps": 30, "sources": [str(good), f"fetch:{broken}"], "skip_bad": True,
            "clips_per_skill": 1, "walk_speeds": [1.0], "box_sizes": [0.4], "surface_heights": [0.0]}
     lib, skipped = build_library(cfg, control_dt=1 / 30)
     assert [c.source for c in lib.clips] == [str(good)]
-    assert len(skipped) == 1 and "missing.npz" in skipped[0]["error"] and skipped[0]["source"].startswith("fetch:")
+    assert len(skipped) == 1 and "broken.npz" in skipped[0]["error"] and skipped[0]["source"].startswith("fetch:")
     cfg["skip_bad"] = False
-    with pytest.raises(ClipError, match="not found"):
+    with pytest.raises(ClipError, match="not a readable"):
         build_library(cfg, control_dt=1 / 30)
+
+
+def test_a_missing_source_file_is_an_error_even_with_skip_bad(tmp_path):
+    from lucid_cli.errors import ConfigError
+
+    cfg = {"fps": 30, "sources": [str(_write_bvh(tmp_path / "good.bvh")), f"fetch:{tmp_path / 'gone.npz'}"], "skip_bad": True,
+           "clips_per_skill": 1, "walk_speeds": [1.0], "box_sizes": [0.4], "surface_heights": [0.0]}
+    with pytest.raises(ConfigError, match="motion.sources: file .*gone.npz not found"):
+        build_library(cfg, control_dt=1 / 30)
+
+
+def test_a_mocap_source_joins_the_motion_key_by_content_not_by_path(tmp_path):
+    from lucid_cli.pipeline.keys import file_digest
+    from lucid_cli.pipeline.store import sha256_file
+
+    clip = _write_bvh(tmp_path / "walk.bvh")
+    d = file_digest("motion.sources", ["procedural", f"fetch:{clip}"])
+    assert d == {f"fetch:{clip}": sha256_file(clip)}
+    clip.write_text(clip.read_text().replace("Frames: 30", "Frames: 30 "))  # edited in place, same path
+    assert file_digest("motion.sources", ["procedural", f"fetch:{clip}"]) != d
+    clip.unlink()
+    assert file_digest("motion.sources", [f"fetch:{clip}"])[f"fetch:{clip}"].startswith("missing:")
 
 
 def test_amass_joint_positions_are_retargeted_by_ik(tmp_path):

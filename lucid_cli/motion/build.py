@@ -11,6 +11,7 @@ from lucid_cli.motion.library import MotionLibrary
 from lucid_cli.motion.loaders import deepmimic_path, load_clip
 from lucid_cli.motion.procedural import skill_clips
 from lucid_cli.motion.quality import clip_quality
+from lucid_cli.pipeline.keys import require_file
 
 
 def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
@@ -26,10 +27,23 @@ def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
             for name in cfg.get("deepmimic_clips", ["walk"]):
                 out.append((f"deepmimic:{name}", lambda n=name: [load_clip(deepmimic_path(n), "locomotion", fps)]))
         else:
-            # "path" (a locomotion clip) or "skill:path"
+            # "path" (a locomotion clip) or "skill:path"; relative to the checkout, as the key hashes it
             skill, _, path = src.partition(":") if src.split(":", 1)[0] in SKILLS else ("locomotion", "", src)
-            out.append((src, lambda p=path, s=skill: [load_clip(Path(p).expanduser(), s, fps)]))
+            out.append((src, lambda p=path, s=skill: [load_clip(require_file("motion.sources", p, MISSING_FIX), s, fps)]))
     return out
+
+
+MISSING_FIX = "fix the path (relative paths start at the checkout) or drop the entry"
+
+
+def check_sources_exist(cfg: dict) -> None:
+    """A named mocap file that is absent is a config error, even with skip_bad (which covers
+    files that exist but cannot be read as clips)."""
+    for src in cfg["sources"]:
+        if src in ("procedural", "deepmimic"):
+            continue
+        path = src.partition(":")[2] if src.split(":", 1)[0] in SKILLS else src
+        require_file("motion.sources", path, MISSING_FIX)
 
 
 def build_library(cfg: dict, control_dt: float | None = None, progress=None) -> tuple[MotionLibrary, list[dict]]:
@@ -45,6 +59,7 @@ def build_library(cfg: dict, control_dt: float | None = None, progress=None) -> 
                           f"{1.0 / control_dt:g} so demo windows match the env's")
     if not cfg["sources"]:
         raise ConfigError("motion.sources is empty: list procedural, deepmimic or mocap file paths")
+    check_sources_exist(cfg)
     clips: list[Clip] = []
     skipped: list[dict] = []
     for label, loader in _sources(cfg):

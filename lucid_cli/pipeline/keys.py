@@ -50,17 +50,28 @@ def resolve_file(value: str) -> Path | None:
     return (_CHECKOUT if (_CHECKOUT / "configs").is_dir() else Path.cwd()) / path
 
 
-def require_file(knob: str, value: str) -> Path | None:
+def require_file(knob: str, value: str, fix: str | None = None) -> Path | None:
     """resolve_file, refusing a path that names no file (the stage that reads it calls this)."""
     path = resolve_file(value)
     if path is not None and not path.is_file():
-        raise ConfigError(f"{knob}: file {path} not found; fix the path or set {knob}=none")
+        raise ConfigError(f"{knob}: file {path} not found; {fix or f'fix the path or set {knob}=none'}")
     return path
 
 
-def file_digest(knob: str, value: str) -> str | None:
-    """sha256 of the file a knob names (None when it names none). A missing file hashes as
-    "missing:<path>": `status` still shows the DAG, and the stage refuses to run (require_file)."""
+def source_path(entry: str) -> str | None:
+    """The file part of a list entry such as motion.sources': "path" or "skill:path"; None for a
+    keyword entry (no "/" and no extension, e.g. "procedural")."""
+    head, sep, rest = entry.partition(":")
+    path = rest if sep and head.isidentifier() else entry
+    return path if ("/" in path or Path(path).suffix) else None
+
+
+def file_digest(knob: str, value):
+    """sha256 of the file a knob names (None when it names none); for a list knob, {entry:
+    digest} over its file entries (source_path). A missing file hashes as "missing:<path>":
+    `status` still shows the DAG, and the stage refuses to run (require_file)."""
+    if isinstance(value, list):
+        return {e: file_digest(knob, source_path(e)) for e in value if source_path(e) is not None}
     path = resolve_file(value)
     if path is None:
         return None
