@@ -204,6 +204,7 @@ hlc:
   slow_critic_weight: 1.0     # weight of the slow-critic regularizer (DreamerV3)
   checkpoint_every: 10        # iterations between checkpoints of both models (resume point)
   mf_rollout: 16              # mf only: real macro steps per env per PPO iteration
+  mf_budget: own              # mf only: own = hlc.iterations; lucid = as many iterations as give LUCID's real transitions (prefill + its collection)
   mf_epochs: 4                # mf only: PPO epochs per iteration
   mf_minibatches: 4           # mf only
   mf_clip: 0.2                # mf only: PPO ratio clip (Schulman et al.)

@@ -19,7 +19,7 @@ profile: smoke
 run: {progress: false}
 llc: {latent: {kind: structured}, init_from: none}
 macro: {reward: sparse}
-hlc: {algo: wm}
+hlc: {algo: wm, mf_budget: own}
 evaluate: {seeds: [0, 1]}
 """
 
@@ -80,20 +80,21 @@ def _setup(tmp_path, monkeypatch):
     return factory, log, cfg
 
 
-def test_wm_ablation_trains_four_hlcs_on_one_llc_and_latent_reuses_the_default(tmp_path, monkeypatch):
+def test_wm_ablation_trains_its_hlcs_on_one_llc_and_latent_reuses_the_default(tmp_path, monkeypatch):
     factory, log, cfg = _setup(tmp_path, monkeypatch)
     rows = run_ablation("wm", "smoke", factory, console=Console(quiet=True))
     assert [r["variant"] for r in rows] == list(VARIANTS["wm"])
-    assert {r["variant"]: r["id.SR2"][0] for r in rows} == {"mf_sparse": 55.0, "mf_dense": 50.0, "wm_sparse": 75.0, "wm_dense": 70.0}
+    assert {r["variant"]: r["id.SR2"][0] for r in rows} == {"mf_sparse": 55.0, "mf_dense": 50.0, "wm_sparse": 75.0, "wm_dense": 70.0,
+                                                           "mf_sparse_budget": 55.0}
     builds = log.read_text().split()
-    assert builds.count("llc_export") == 1 and builds.count("hlc_train") == 4 and builds.count("evaluate") == 4
+    assert builds.count("llc_export") == 1 and builds.count("hlc_train") == 5 and builds.count("evaluate") == 5
 
     rows = run_ablation("latent", "smoke", factory, console=Console(quiet=True))
     assert [r["variant"] for r in rows] == ["structured", "unstructured"]
     assert rows[0]["id.SR1"][0] == 75.0 and rows[1]["id.SR1"][0] == 15.0  # the default reward is sparse
     builds = log.read_text().split()
     # structured == the default config == wm_sparse (the paper's main LUCID): cached; unstructured retrains the LLC chain
-    assert builds.count("llc_export") == 2 and builds.count("hlc_train") == 5 and builds.count("evaluate") == 5
+    assert builds.count("llc_export") == 2 and builds.count("hlc_train") == 6 and builds.count("evaluate") == 6
 
     from lucid_cli.report.collect import collect_inputs
 

@@ -153,3 +153,14 @@ def test_evaluation_seeds_start_from_different_poses_and_training_from_the_tasks
     train = _env(ctx, 2)
     train.reset()
     assert np.allclose(train.env.state()["qpos"][:, :2], TASK["robot"]["init_pos"][:2])  # no jitter in training
+
+
+def test_mf_at_lucids_budget_learns_from_as_many_real_transitions_as_lucid():
+    from lucid_cli.macro.stages import mf_iterations_at_lucid_budget, real_transitions
+
+    hlc = {"algo": "mf", "iterations": 400, "collect_steps": 1, "mf_rollout": 16}
+    lucid = real_transitions({**hlc, "algo": "wm"}, 400, 64, prefilled=20000)
+    assert lucid == 20000 + 400 * 64
+    its = mf_iterations_at_lucid_budget(hlc, 64, prefilled=20000)
+    mf = real_transitions(hlc, its, 64, prefilled=20000)   # MF ignores the prefill buffer
+    assert its == 45 and lucid <= mf < lucid + 16 * 64      # the smallest MF budget that is not less

@@ -24,6 +24,7 @@ def fixture_inputs(drop=()):
         "wm/mf_dense": _ref("evaluate_mf_dense", ablations=["mf_dense"]),
         "wm/wm_sparse": _ref("evaluate_main", ablations=["wm_sparse"], key="e" * 64),
         "wm/wm_dense": _ref("evaluate_wm_dense", ablations=["wm_dense"]),
+        "wm/mf_sparse_budget": _ref("evaluate_mf_sparse_budget", ablations=["mf_sparse_budget"]),
         "latent/structured": _ref("evaluate_main", key="e" * 64),
         "latent/unstructured": _ref("evaluate_unstructured", ablations=["unstructured"]),
     }

@@ -21,6 +21,7 @@ VARIANTS: dict[str, dict[str, list[str]]] = {
         "mf_dense": ["mf_dense"],
         "wm_sparse": ["wm_sparse"],
         "wm_dense": ["wm_dense"],
+        "mf_sparse_budget": ["mf_sparse_budget"],  # ours: MF at LUCID's real-sample budget
     },
     "latent": {  # paper Table 3 (structured is the default interface)
         "structured": [],

@@ -104,7 +104,8 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
         else:
             raise LucidError(f"evaluate.methods has unknown method {m!r}; use lucid, mf, fsm or oracle")
     runs = len(factories) * sum(1 for t in splits.values() if t) * len(proto.seeds) + 1
-    meta = {"hlc_algo": hlc_algo, "macro_reward": macro.get("reward"), "latent_kind": kind, "skipped": skipped}
+    meta = {"hlc_algo": hlc_algo, "macro_reward": macro.get("reward"), "latent_kind": kind, "skipped": skipped,
+            "real_transitions": hlc_art.manifest.get("metrics", {}).get("real_transitions")}
     with ctx.progress(runs, "episodes") as advance:
         results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance)
         wm_rmse = wm_errors.summary() if wm_errors is not None else {}

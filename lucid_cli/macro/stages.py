@@ -167,6 +167,21 @@ def run_wm_pretrain(ctx) -> dict:
     }
 
 
+def real_transitions(hlc: dict, iterations: int, num_envs: int, prefilled: int) -> int:
+    """Real macro transitions an HLC learned from: the prefill buffer plus `collect_steps` per env
+    per iteration for LUCID; `mf_rollout` per env per iteration for the MF baseline (no prefill)."""
+    if hlc["algo"] == "mf":
+        return iterations * int(hlc["mf_rollout"]) * num_envs
+    return prefilled + iterations * int(hlc.get("collect_steps", 1)) * num_envs
+
+
+def mf_iterations_at_lucid_budget(hlc: dict, num_envs: int, prefilled: int) -> int:
+    """MF iterations whose real transitions match what LUCID's hlc_train uses (paper: a
+    model-based method is compared at equal real samples)."""
+    lucid = real_transitions({**hlc, "algo": "wm"}, int(hlc["iterations"]), num_envs, prefilled)
+    return max(1, math.ceil(lucid / (int(hlc["mf_rollout"]) * num_envs)))
+
+
 def run_hlc_train(ctx) -> dict:
     from lucid_cli.hlc.train import save_history, train_hlc
     from lucid_cli.wm.buffer import MacroBuffer
@@ -177,6 +192,11 @@ def run_hlc_train(ctx) -> dict:
     meta = _load_meta(src)
     wm = WorldModel.load(src.file("wm.pt"))
     buf = MacroBuffer.load(src.file("buffer.npz"))
+    prefilled = len(buf)
+    if hlc["algo"] == "mf" and hlc["mf_budget"] == "lucid":
+        hlc = {**hlc, "iterations": mf_iterations_at_lucid_budget(hlc, int(hlc["num_envs"]), prefilled)}
+    elif hlc["mf_budget"] not in ("own", "lucid"):
+        raise LucidError(f"hlc.mf_budget is {hlc['mf_budget']!r}; use own or lucid")
     env = _env(ctx, int(hlc["num_envs"]))
     layout = MacroLayout.from_dict(meta["layout"])
     if layout != env.layout:
@@ -217,6 +237,7 @@ def run_hlc_train(ctx) -> dict:
         "entropy": pick("actor/entropy"),
         "beta_bc_final": pick("beta_bc"),
         "buffer_size": len(res.buffer),
+        "real_transitions": real_transitions(hlc, len(res.history), int(hlc["num_envs"]), prefilled),
         "wall_s": wall,
         "control_steps": env.control_steps * env.num_envs,
     }

@@ -67,7 +67,7 @@ from rich.console import Console
 from lucid_cli.report import figures, paper
 from lucid_cli.report.tables import MEASURED, PAPER, Row, Table, to_latex, to_markdown, to_rich
 
-WM_VARIANTS = ("mf_sparse", "mf_dense", "wm_sparse", "wm_dense")
+WM_VARIANTS = ("mf_sparse", "mf_dense", "wm_sparse", "wm_dense", "mf_sparse_budget")
 LATENT_VARIANTS = ("structured", "unstructured")
 ROLES = ("evaluate", "wm_pretrain") + tuple(f"wm/{v}" for v in WM_VARIANTS) + tuple(f"latent/{v}" for v in LATENT_VARIANTS)
 METHOD_ORDER = ("lucid", "mf", "fsm", "oracle")
@@ -169,13 +169,16 @@ def _ablation_table(c: _Collector, name: str, title: str, caption: str, variants
     splits, metrics = ["id", "ood"], ["SR1", "SR2"]
     t = Table(name, title, caption, splits, metrics)
     for v in variants:
-        t.rows.append(Row(labels[v], PAPER, _paper_cells(paper_values[v], splits, metrics)))
+        if v in paper_values:  # our extra variants have no paper row
+            t.rows.append(Row(labels[v], PAPER, _paper_cells(paper_values[v], splits, metrics)))
         role = f"{prefix}/{v}"
         results = c.json(role, "results.json", title)
         if results is None:
             t.rows.append(Row(labels[v], MEASURED, _measured_cells(None, splits, metrics), note="missing"))
             continue
-        t.rows.append(Row(labels[v], MEASURED, _measured_cells(results["methods"].get("lucid"), splits, metrics)))
+        real = results.get("real_transitions")
+        t.rows.append(Row(labels[v], MEASURED, _measured_cells(results["methods"].get("lucid"), splits, metrics),
+                          note="" if real is None else f"{real} real transitions"))
         c.cite(f"{title} · {labels[v]}", role, "results.json methods.lucid.{id,ood}.{SR1,SR2}")
     return t
 

@@ -46,6 +46,7 @@ TABLE2_LABELS = {
     "mf_dense": "MF-HLC-dense",
     "wm_sparse": "LUCID (sparse)",
     "wm_dense": "LUCID-dense",
+    "mf_sparse_budget": "MF-HLC-sparse at LUCID's real budget",  # ours, not in the paper
 }
 
 # Paper Table 3 (latent-interface ablation).
