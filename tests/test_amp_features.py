@@ -93,3 +93,34 @@ def test_features_invariant_to_heading_and_horizontal_shift():
     b = amp_features_from_qpos(moved, vel)
     np.testing.assert_allclose(a, b, atol=1e-5)
     assert not np.allclose(a[0], a[1])
+
+
+def test_the_envs_window_after_a_reference_reset_is_the_librarys_demo_window_of_that_frame(tmp_path):
+    """The discriminator compares env windows (newest first) with library demo windows (stored
+    oldest first, flipped by llc.stages.motion_sources): for a reset onto a clip frame, the two
+    must be the same numbers in the same order, through the production samplers."""
+    import torch
+
+    from lucid_cli.llc.stages import motion_sources
+    from lucid_cli.motion.library import MotionLibrary
+    from lucid_cli.motion.procedural import locomotion_clip
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from scenes import TWO_BOX_TASK
+
+    lib = MotionLibrary([locomotion_clip(30.0, 1.0, 0, "walk")])
+    lib.save(tmp_path)
+    history = 3
+    demo, rsi = motion_sources(tmp_path, ["locomotion"], seed=0, history=history)
+    env = LlcEnv(EnvConfig(num_envs=4, max_boxes=2, max_furniture=2, threads=1, task_mode="fixed", latent_dim=8,
+                           amp_history=history, rsi_fraction=1.0), [TWO_BOX_TASK], rsi_sampler=rsi)
+    clip = lib.clips[0]
+    for i in range(4):
+        # which frame did the reset draw? the one whose joint angles the env now holds
+        frame = int(np.argmin(np.abs(clip.qpos[:, 7:] - env.state()["qpos"][i, 7:35]).sum(axis=1)))
+        want = lib.window(0, frame, history)[::-1]                     # newest first, as demo() flips it
+        got = env.amp_hist[i]
+        assert np.allclose(got, want, atol=2e-3), (i, frame, np.abs(got - want).max())
+    w = demo(5).reshape(5, history, AMP_FEATURE_DIM)
+    frames = [[int(np.argmin(np.abs(lib.features[0] - w[k, j].numpy()).sum(axis=1))) for j in range(history)] for k in range(5)]
+    assert all(f[0] >= f[1] >= f[2] for f in frames) and any(f[0] > f[2] for f in frames)  # newest step first
+    assert torch.is_tensor(w)
