@@ -100,6 +100,8 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     Actor.load(ctx.out / "actor.pt")
     WorldModel.load(ctx.out / "wm.pt")
     assert len((ctx.out / "history.jsonl").read_text().splitlines()) == 3
+    assert list((ctx.out / "tb").glob("events.out.tfevents.*"))  # the curves stay in the artifact
+    assert list((tmp_path / "wm" / "out" / "tb").glob("events.out.tfevents.*"))
     cfg["hlc"]["iterations"] = 4  # a rerun on the same work folder resumes where it stopped
     again = run_hlc_train(ctx)
     assert again["resumed_from"] == 3 and again["iterations"] == 4

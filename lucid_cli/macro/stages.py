@@ -58,7 +58,8 @@ def _tb(ctx):
         from torch.utils.tensorboard import SummaryWriter
     except ImportError:  # tensorboard is a dependency; a broken install should not stop training
         return None
-    return SummaryWriter(str(Path(ctx.work) / "tb"))
+    # in the artifact, not the work folder (deleted on commit): the curves stay with what they describe
+    return SummaryWriter(str(Path(ctx.out) / "tb"))
 
 
 def run_prefill(ctx) -> dict:
