@@ -190,11 +190,22 @@ def verify():
 
 
 @app.command()
-def clean(dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed")):
-    """Remove artifacts no ref points to, and leftovers of crashed writes."""
+def clean(
+    dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed"),
+    older_than: Optional[float] = typer.Option(None, "--older-than", help="first forget runs (their roots) last used more than DAYS ago"),
+):
+    """Remove artifacts that no run uses (no profile's latest ref, no recorded run's roots), and
+    leftovers of crashed writes. Every `lucid run`/`ablate` records the artifacts it used."""
     from lucid_cli.pipeline import Store
 
-    paths = Store(_store_root()).garbage()
+    try:
+        store = Store(_store_root())
+    except LucidError as e:
+        _fail(e)
+    if older_than is not None and not dry_run:
+        for d in store.forget_runs(older_than * 86400.0):
+            console.print(f"forgot run {d.name} (last used more than {older_than:g} days ago)")
+    paths = store.garbage()
     for p in paths:
         console.print(f"{'would remove' if dry_run else 'removed'} {p}")
         if not dry_run:

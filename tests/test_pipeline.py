@@ -216,16 +216,6 @@ def test_not_built_stage_fails_clearly_and_shows_in_status(fixture_dag):
     assert s["d"]["state"] == "not built" and s["c"]["state"] == "cached"
 
 
-def test_clean_keeps_referenced_artifacts(fixture_dag):
-    lucid("run", "--stage", "b", "--profile", "test")
-    lucid("run", "--stage", "b", "--profile", "test", "--set", "b.scale=5.0")
-    store = Store(fixture_dag.root)
-    assert len(store.keys("b")) == 2
-    assert "would remove" in lucid("clean", "--dry-run").output and len(store.keys("b")) == 2
-    lucid("clean")
-    assert store.keys("b") == [store.get_ref("test", "b")]
-
-
 def test_bench_pipeline_json(fixture_dag):
     out = cli_json("bench", "pipeline", "--profile", "test", "--repeats", "1")
     ops = {r["operation"]: r for r in out["results"]}
@@ -281,3 +271,17 @@ def test_a_fully_cached_run_writes_nothing_so_a_read_only_store_serves_it(fixtur
     res = lucid("run", "--stage", "c", "--profile", "test")
     assert res.output.count("cached, no work") == 3
     assert snapshot() == before  # (chmod cannot show it: tests may run as root)
+
+
+def test_clean_keeps_what_any_run_used_not_only_each_profiles_latest(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "b.scale=3.0")  # an earlier variant of the profile
+    lucid("run", "--stage", "c", "--profile", "test")                           # the profile's latest
+    store = Store(fixture_dag.root)
+    assert len(store.keys("b")) == 2 and len(store.keys("c")) == 2
+    lucid("clean")
+    assert len(store.keys("b")) == 2 and len(store.keys("c")) == 2               # both runs' artifacts stay
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "b.scale=3.0")
+    assert fixture_dag.runs() == ["a", "b", "c", "b", "c"]                       # ... so the variant is still cached
+    assert "0 path(s) to remove" in lucid("clean", "--dry-run").output
+    lucid("clean", "--older-than", "-1")                                         # forget every run
+    assert store.keys("b") == [store.get_ref("test", "b")]                       # the profile's latest ref still holds

@@ -84,10 +84,17 @@ class Engine:
         self.console = console or Console()
         self.inputs: dict[str, dict] = {}
         self.keys: dict[str, str] = {}
+        # this run's identity for `clean`: the whole config but the untracked `run` knobs
+        self.run_id = key_of({k: v for k, v in cfg.items() if k != "run"})[:16]
         for name in registry.order:  # keys of all stages, hashed before anything runs
             stage = registry.stages[name]
             self.inputs[name] = stage_inputs(stage, cfg, self.keys)
             self.keys[name] = key_of(self.inputs[name])
+
+    def _use(self, name: str, key: str) -> None:
+        """This run uses artifact name/key: the profile's latest ref, and a root `clean` keeps."""
+        self.store.set_root(self.run_id, name, key)
+        self.store.set_ref(self.profile, name, key)
 
     # -- status --------------------------------------------------------------------------
     def status_of(self, name: str) -> StageStatus:
@@ -131,7 +138,7 @@ class Engine:
         key = self.keys[name]
         if self.store.has(name, key) and not force:
             art = self.store.load(name, key)
-            self.store.set_ref(self.profile, name, key)
+            self._use(name, key)
             self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  cached, no work")
             return art
         if not stage.built:
@@ -140,7 +147,7 @@ class Engine:
         with self.store.lock(name, key, on_wait=lambda: (waited.append(1), self.console.print(f"[yellow]…[/] {name:<14} {key[:12]}  another run is building it; waiting"))):
             if self.store.has(name, key) and (not force or waited):
                 art = self.store.load(name, key)
-                self.store.set_ref(self.profile, name, key)
+                self._use(name, key)
                 self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built by the other run")
                 return art
             return self._build(stage, key, done)
@@ -192,7 +199,7 @@ class Engine:
         }
         art = self.store.commit(tmp, name, key, manifest)
         shutil.rmtree(work, ignore_errors=True)  # checkpoints are no longer needed
-        self.store.set_ref(self.profile, name, key)
+        self._use(name, key)
         self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built in {wall:.1f}s")
         return art
 

@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import shutil
+import time
 import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -134,7 +135,7 @@ class Store:
     def stages(self) -> list[str]:
         if not self.root.is_dir():
             return []
-        return sorted(p.name for p in self.root.iterdir() if p.is_dir() and p.name != "refs")
+        return sorted(p.name for p in self.root.iterdir() if p.is_dir() and p.name not in ("refs", "roots"))
 
     def find(self, prefix: str) -> Artifact:
         """An artifact by key prefix across all stages."""
@@ -161,6 +162,39 @@ class Store:
         except OSError as e:
             raise ArtifactError(f"store {self.root} is not writable ({e.strerror}); "
                                 f"fix its permissions or point LUCID_STORE elsewhere") from None
+
+    def set_root(self, run: str, stage: str, key: str) -> None:
+        """Record that the run `run` (a digest of its whole config) uses this artifact: `clean`
+        keeps every artifact some run's roots name, not only each profile's latest."""
+        p = self.root / "roots" / run / stage
+        if p.is_file() and p.read_text().strip() == key:
+            return
+        try:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            tmp = p.with_name(f".{p.name}.{uuid.uuid4().hex}")
+            tmp.write_text(key + "\n")
+            os.replace(tmp, p)
+        except OSError as e:
+            raise ArtifactError(f"store {self.root} is not writable ({e.strerror}); "
+                                f"fix its permissions or point LUCID_STORE elsewhere") from None
+
+    def roots(self) -> dict[tuple[str, str], tuple[str, float]]:
+        """{(run, stage): (key, when the run first used it)} over every recorded run."""
+        out = {}
+        for p in (self.root / "roots").glob("*/*"):
+            if p.is_file() and not p.name.startswith("."):
+                out[(p.parent.name, p.name)] = (p.read_text().strip(), p.stat().st_mtime)
+        return out
+
+    def forget_runs(self, older_than_s: float) -> list[Path]:
+        """Drop the roots of runs whose newest use is older than `older_than_s` seconds; return them."""
+        now, newest = time.time(), {}
+        for (run, _), (_, t) in self.roots().items():
+            newest[run] = max(newest.get(run, 0.0), t)
+        gone = [self.root / "roots" / run for run, t in newest.items() if now - t > older_than_s]
+        for d in gone:
+            shutil.rmtree(d, ignore_errors=True)
+        return gone
 
     def all_refs(self) -> dict[tuple[str, str], str]:
         out = {}
@@ -211,8 +245,10 @@ class Store:
         return Artifact(stage, key, final, manifest)
 
     def garbage(self) -> list[Path]:
-        """Artifacts no ref names, plus leftover temp folders of crashed (not live) writes."""
+        """Artifacts no ref and no run's roots name, plus leftover temp folders of crashed (not
+        live) writes. A running build has rooted its inputs before it starts, so they stay."""
         referenced = {(s, k) for (_, s), k in self.all_refs().items()}
+        referenced |= {(s, k) for (_, s), (k, _) in self.roots().items()}
         out = []
         for s in self.stages():
             for k in self.keys(s):
