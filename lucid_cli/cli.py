@@ -340,10 +340,11 @@ def _print_bench(title: str, rows: list[dict], as_json: bool, payload: dict | No
         print(json.dumps(payload if payload is not None else {"results": rows}, indent=2))
         return
     t = Table(title=title)
-    for col in rows[0]:
+    cols = list(dict.fromkeys(c for r in rows for c in r))  # rows may carry extra columns
+    for col in cols:
         t.add_column(col, justify="right")
     for r in rows:
-        t.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in r.values()])
+        t.add_row(*["" if c not in r else f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols])
     console.print(t)
 
 

@@ -219,7 +219,9 @@ def test_not_built_stage_fails_clearly_and_shows_in_status(fixture_dag):
 def test_bench_pipeline_json(fixture_dag):
     out = cli_json("bench", "pipeline", "--profile", "test", "--repeats", "1")
     ops = {r["operation"]: r for r in out["results"]}
-    assert set(ops) == {"status", "cached run"} and out["stages"] == 4
+    assert {"status", "cached run"} <= set(ops) and out["stages"] == 4
+    rehash = next(r for r in out["results"] if r["operation"].startswith("input re-hash"))
+    assert rehash["mb_per_s"] > 0
     assert all(r["best_ms"] > 0 for r in ops.values())
 
 
@@ -285,3 +287,13 @@ def test_clean_keeps_what_any_run_used_not_only_each_profiles_latest(fixture_dag
     assert "0 path(s) to remove" in lucid("clean", "--dry-run").output
     lucid("clean", "--older-than", "-1")                                         # forget every run
     assert store.keys("b") == [store.get_ref("test", "b")]                       # the profile's latest ref still holds
+
+
+def test_a_stage_refuses_an_input_whose_bytes_changed_even_at_the_same_size(fixture_dag):
+    lucid("run", "--stage", "b", "--profile", "test")
+    key = cli_json("show", "a", "--profile", "test")["key"]
+    target = fixture_dag.root / "a" / key / "value.json"
+    target.write_text(target.read_text().replace("1", "2"))       # same size: the cheap check passes
+    res = lucid("run", "--stage", "b", "--profile", "test", "--force", code=2)
+    assert f"would read a/{key[:12]}, which is corrupt" in res.output and "value.json" in res.output
+    assert fixture_dag.runs() == ["a", "b"]                        # b was not rebuilt from the damage

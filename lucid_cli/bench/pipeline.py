@@ -18,6 +18,9 @@ from lucid_cli.config import load_config
 from lucid_cli.pipeline import Engine, Registry, Store
 
 
+HASH_MB = 64  # MiB re-hashed to time input verification (the demo's inputs are a few MB per stage)
+
+
 def _best_ms(fn, repeats: int) -> float:
     best = float("inf")
     for _ in range(repeats):
@@ -40,11 +43,18 @@ def bench_pipeline(profile: str = "demo", repeats: int = 5) -> dict:
             store.commit(d, name, eng.keys[name], {"key": eng.keys[name], "stage": name, "inputs": eng.inputs[name], "metrics": {}})
         status_ms = _best_ms(lambda: Engine(registry, store, cfg, console=quiet).status(), repeats)
         cached_ms = _best_ms(lambda: Engine(registry, store, cfg, console=quiet).run(), repeats)
+        # what a build pays before its body runs: re-hashing the files it will read
+        d = store.new_tmp("rehash")
+        (d / "payload.bin").write_bytes(os.urandom(HASH_MB << 20))
+        art = store.commit(d, "rehash", "0" * 64, {"key": "0" * 64, "stage": "rehash", "inputs": {}, "metrics": {}})
+        rehash_ms = _best_ms(lambda: art.problems(full=True), repeats)
     return {
         "profile": profile,
         "stages": len(registry.order),
         "results": [
             {"operation": "status", "stages": len(registry.order), "best_ms": status_ms},
             {"operation": "cached run", "stages": len(registry.order), "best_ms": cached_ms},
+            {"operation": f"input re-hash before a build ({HASH_MB} MiB)", "stages": 1, "best_ms": rehash_ms,
+             "mb_per_s": HASH_MB / (rehash_ms / 1e3)},
         ],
     }

@@ -155,6 +155,11 @@ class Engine:
     def _build(self, stage, key: str, done: dict[str, Artifact]) -> Artifact:
         name = stage.name
         inputs = {d: done[d] for d in stage.depends}
+        for d, art in inputs.items():  # re-hash what the body will read: damage must not spread
+            bad = art.problems(full=True)
+            if bad:
+                raise ArtifactError(f"stage {name} would read {d}/{art.key[:12]}, which is corrupt ({bad[0]}); "
+                                    f"rebuild it with `lucid run --stage {d} --force`")
         tmp = self.store.new_tmp(name)
         work = self.store.work_dir(name, key)
         work.mkdir(parents=True, exist_ok=True)
