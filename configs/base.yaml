@@ -1,17 +1,17 @@
 # Every knob of every stage. Profiles (profiles/*.yaml), ablations (ablations/*.yaml) and
 # `--set a.b.c=VALUE` may only change keys defined here, to a value of the same type.
-# A stage's artifact key covers exactly the sections its module lists in CONFIG; `run` is
-# never hashed (it changes how, not what).
+# A stage's artifact key covers exactly the sections its module lists in CONFIG; of `run` (how,
+# not what) only torch_threads is hashed: it changes float reduction order.
 
 seed: 0                       # master seed; the same config and seed give the same artifacts (cpu backend)
 profile: demo                 # set by --profile; recorded, not hashed
 
-run:                          # untracked knobs: never part of an artifact key
+run:                          # how, not what: not part of artifact keys, except torch_threads
   progress: true              # show rich progress bars (a plain line every progress_every_s when output is not a terminal)
   progress_every_s: 60        # s between plain progress lines when piped or logged to a file
   threads: 0                  # mujoco.batch worker threads (0 = one per core); results are bit-identical at any count
   device: cpu                 # torch device for learners: cpu | cuda
-  torch_threads: 1            # torch intra-op threads in stage bodies (0 = torch's default); 1 is 5-20x faster for small nets on 2 shared cores
+  torch_threads: 1            # torch intra-op threads in stage bodies (0 = torch's default); 1 is 5-20x faster for small nets on 2 shared cores; part of every key (it changes float reduction order)
 
 sim:
   backend: cpu                # cpu = mujoco.batch threads; warp = MuJoCo Warp (GPU, or slowly on CPU)

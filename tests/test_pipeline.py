@@ -297,3 +297,12 @@ def test_a_stage_refuses_an_input_whose_bytes_changed_even_at_the_same_size(fixt
     res = lucid("run", "--stage", "b", "--profile", "test", "--force", code=2)
     assert f"would read a/{key[:12]}, which is corrupt" in res.output and "value.json" in res.output
     assert fixture_dag.runs() == ["a", "b"]                        # b was not rebuilt from the damage
+
+
+def test_torch_threads_join_every_key_and_mujoco_threads_do_not(fixture_dag):
+    one = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test", "--set", "run.torch_threads=1")["stages"]}
+    two = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test", "--set", "run.torch_threads=2")["stages"]}
+    assert all(one[s] != two[s] for s in one)  # float reduction order changes learned weights
+    mj = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test", "--set", "run.threads=2")["stages"]}
+    default = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test")["stages"]}
+    assert mj == default                       # mujoco.batch is bit-identical at any thread count

@@ -33,6 +33,9 @@ def stage_inputs(stage: Stage, cfg: dict, upstream_keys: dict[str, str]) -> dict
         "seed": cfg.get("seed") if stage.seeded else None,
         "depends": {d: upstream_keys[d] for d in stage.depends},
     }
+    # torch's intra-op thread count changes float reduction order, hence learned weights: it is an
+    # input (mujoco.batch's `run.threads` is bit-identical at any count and is not)
+    inputs["torch_threads"] = (cfg.get("run") or {}).get("torch_threads")
     if stage.files:  # only stages that name files carry the field, so other keys are unchanged
         inputs["files"] = {path: file_digest(path, get_path(cfg, path)) for path in stage.files}
     return inputs
@@ -89,6 +92,8 @@ def explain_change(old: dict, new: dict) -> list[str]:
         why.append(f"stage version {old.get('version')} -> {new.get('version')}")
     if old.get("seed") != new.get("seed"):
         why.append(f"seed {old.get('seed')} -> {new.get('seed')}")
+    if old.get("torch_threads") != new.get("torch_threads"):
+        why.append(f"run.torch_threads {old.get('torch_threads')} -> {new.get('torch_threads')}")
     a, b = flatten(old.get("config", {})), flatten(new.get("config", {}))
     for path in sorted(set(a) | set(b)):
         if a.get(path, "<absent>") != b.get(path, "<absent>"):
