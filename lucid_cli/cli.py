@@ -16,7 +16,7 @@ from rich.table import Table
 
 from lucid_cli.errors import ArtifactError, LucidError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
+app = typer.Typer(no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
 bench_app = typer.Typer(no_args_is_help=True, help="Throughput benchmarks, printed as ratios measured in one run.")
 app.add_typer(bench_app, name="bench")
 checkpoint_app = typer.Typer(no_args_is_help=True, help="Carry an LLC stage's training between machines (pretrained/).")
@@ -77,30 +77,54 @@ def _headline(metrics: dict, n: int = 3) -> str:
     return ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}" for k, v in flat[:n])
 
 
-ProfileOpt = typer.Option("demo", "--profile", "-p", help="configs/profiles/<name>.yaml")
+def _complete_profiles(incomplete: str) -> list[str]:
+    from lucid_cli.config import list_profiles
+
+    return [p for p in list_profiles() if p.startswith(incomplete)]
+
+
+def _complete_ablations(incomplete: str) -> list[str]:
+    from lucid_cli.config import default_config_dir
+
+    return sorted(p.stem for p in (default_config_dir() / "ablations").glob("*.yaml") if p.stem.startswith(incomplete))
+
+
+def _complete_stages(incomplete: str) -> list[str]:
+    from lucid_cli.pipeline import Registry
+
+    return [s for s in Registry.discover(os.environ.get("LUCID_STAGES", "stages")).order if s.startswith(incomplete)]
+
+
+ProfileOpt = typer.Option("demo", "--profile", "-p", help="configs/profiles/<name>.yaml", autocompletion=_complete_profiles)
 SetOpt = typer.Option(None, "--set", help="override a knob: KEY=VALUE (repeatable)")
 SeedOpt = typer.Option(None, "--seed", help="master seed")
-AblOpt = typer.Option(None, "--ablation", help="configs/ablations/<name>.yaml overlay (repeatable)")
+AblOpt = typer.Option(None, "--ablation", help="configs/ablations/<name>.yaml overlay (repeatable)", autocompletion=_complete_ablations)
 
 
 @app.command()
 def run(
-    stage: Optional[str] = typer.Option(None, "--stage", "-s", help="build this stage and whatever upstream is missing or stale"),
+    stage: Optional[str] = typer.Option(None, "--stage", "-s", help="build this stage and whatever upstream is missing or stale", autocompletion=_complete_stages),
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
     ablation: Optional[List[str]] = AblOpt,
     force: bool = typer.Option(False, "--force", help="rebuild the named stage (every stage without --stage)"),
+    as_json: bool = typer.Option(False, "--json", help="print only a JSON summary: each stage's key and folder"),
 ):
     """Run the DAG (default: every stage) for a profile."""
     _sigterm_as_interrupt()
     try:
-        eng = _engine(profile, set_, seed, ablation)
+        eng = _engine(profile, set_, seed, ablation, quiet=as_json)
         t0 = time.time()
         done = eng.run(stage, force=force)
-        console.print(f"[bold]done[/]: {len(done)} stage(s) in {time.time() - t0:.1f}s, profile {profile}, store {_store_root()}")
     except LucidError as e:
         _fail(e)
+    wall = time.time() - t0
+    if as_json:
+        print(json.dumps({"profile": profile, "store": str(_store_root()), "wall_s": round(wall, 3),
+                          "stages": [{"name": n, "key": a.key, "path": str(a.path)} for n, a in done.items()]}, indent=2))
+        return
+    console.print(f"[bold]done[/]: {len(done)} stage(s) in {wall:.1f}s, profile {profile}, store {_store_root()}")
 
 
 @app.command()
@@ -165,14 +189,16 @@ def show(
 
 
 @app.command()
-def verify():
+def verify(as_json: bool = typer.Option(False, "--json", help="print the result as JSON")):
     """Re-hash every artifact in the store and name any corrupt one."""
     from lucid_cli.pipeline import Store
     from lucid_cli.pipeline.store import Artifact
 
-    store = Store(_store_root())
-    bad = 0
-    count = 0
+    try:
+        store = Store(_store_root())
+    except LucidError as e:
+        _fail(e)
+    corrupt, count = [], 0
     for s in store.stages():
         for k in store.keys(s):
             count += 1
@@ -182,10 +208,14 @@ def verify():
             except ArtifactError:
                 problems = ["manifest.json is corrupt"]
             if problems:
-                bad += 1
-                err_console.print(f"[red]corrupt[/] {s}/{k[:12]}: {'; '.join(problems)}; rebuild with `lucid run --stage {s} --force`")
-    console.print(f"verified {count} artifact(s): {count - bad} ok, {bad} corrupt")
-    if bad:
+                corrupt.append({"stage": s, "key": k, "problems": problems})
+                if not as_json:
+                    err_console.print(f"[red]corrupt[/] {s}/{k[:12]}: {'; '.join(problems)}; rebuild with `lucid run --stage {s} --force`")
+    if as_json:
+        print(json.dumps({"artifacts": count, "corrupt": corrupt}, indent=2))
+    else:
+        console.print(f"verified {count} artifact(s): {count - len(corrupt)} ok, {len(corrupt)} corrupt")
+    if corrupt:
         raise typer.Exit(1)
 
 
@@ -193,6 +223,7 @@ def verify():
 def clean(
     dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed"),
     older_than: Optional[float] = typer.Option(None, "--older-than", help="first forget runs (their roots) last used more than DAYS ago"),
+    as_json: bool = typer.Option(False, "--json", help="print what was (or would be) removed as JSON"),
 ):
     """Remove artifacts that no run uses (no profile's latest ref, no recorded run's roots), and
     leftovers of crashed writes. Every `lucid run`/`ablate` records the artifacts it used."""
@@ -204,12 +235,17 @@ def clean(
         _fail(e)
     if older_than is not None and not dry_run:
         for d in store.forget_runs(older_than * 86400.0):
-            console.print(f"forgot run {d.name} (last used more than {older_than:g} days ago)")
+            if not as_json:
+                console.print(f"forgot run {d.name} (last used more than {older_than:g} days ago)")
     paths = store.garbage()
     for p in paths:
-        console.print(f"{'would remove' if dry_run else 'removed'} {p}")
+        if not as_json:
+            console.print(f"{'would remove' if dry_run else 'removed'} {p}")
         if not dry_run:
             shutil.rmtree(p, ignore_errors=True)
+    if as_json:
+        print(json.dumps({"dry_run": dry_run, "removed" if not dry_run else "would_remove": [str(p) for p in paths]}, indent=2))
+        return
     console.print(f"{len(paths)} path(s) {'to remove' if dry_run else 'removed'}")
 
 
@@ -231,7 +267,7 @@ def report(
 
 @app.command()
 def ablate(
-    which: str = typer.Argument(..., help="wm | latent"),
+    which: str = typer.Argument(..., help="wm | latent", autocompletion=lambda incomplete: [w for w in ("wm", "latent") if w.startswith(incomplete)]),
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,

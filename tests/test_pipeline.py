@@ -306,3 +306,10 @@ def test_torch_threads_join_every_key_and_mujoco_threads_do_not(fixture_dag):
     mj = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test", "--set", "run.threads=2")["stages"]}
     default = {r["name"]: r["key"] for r in cli_json("status", "--profile", "test")["stages"]}
     assert mj == default                       # mujoco.batch is bit-identical at any thread count
+
+
+def test_run_verify_and_clean_speak_json(fixture_dag):
+    out = cli_json("run", "--stage", "b", "--profile", "test")
+    assert [s["name"] for s in out["stages"]] == ["a", "b"] and all(len(s["key"]) == 64 for s in out["stages"])
+    assert cli_json("verify") == {"artifacts": 2, "corrupt": []}
+    assert cli_json("clean", "--dry-run") == {"dry_run": True, "would_remove": []}
