@@ -404,13 +404,16 @@ def bench_pipeline(
 def bench_sim(
     envs: List[int] = typer.Option([16, 64, 256], "--envs", help="env counts (repeatable)"),
     steps: int = typer.Option(200, help="control steps per measurement"),
+    backend: str = typer.Option("cpu", "--backend", help="cpu (mujoco.batch) | warp (MuJoCo Warp; a GPU, or slowly the CPU)"),
     as_json: bool = typer.Option(False, "--json"),
 ):
-    """Full env control steps/s vs raw mujoco.batch physics on the same model, as a ratio."""
+    """Full env control steps/s vs raw physics on the same model (same backend), as a ratio."""
     from lucid_cli.bench.sim import bench_sim as bench
 
     try:
-        res = bench(envs_list=tuple(envs), steps=steps)
+        if backend not in ("cpu", "warp"):
+            raise LucidError(f"--backend {backend!r}: use cpu or warp")
+        res = bench(envs_list=tuple(envs), steps=steps, backend=backend)
     except LucidError as e:
         _fail(e)
     _print_bench("lucid bench sim (control steps/s)", res["results"], as_json, res)

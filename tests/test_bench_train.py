@@ -12,3 +12,14 @@ def test_bench_train_reports_the_ratio_to_raw_physics():
     assert row["samples"] == cfg["llc"]["ppo"]["num_envs"] * cfg["llc"]["ppo"]["num_steps_per_env"]
     assert row["raw_physics_steps_per_s"] > row["total_samples_per_s"] > 0
     assert row["ratio_to_raw_physics"] == pytest.approx(row["total_samples_per_s"] / row["raw_physics_steps_per_s"])
+
+
+def test_bench_sim_runs_the_warp_backend_against_its_own_raw_physics():
+    """The prepared GPU check (tools/gpu_check.sh) runs this at 1024-8192 envs; here warp's CPU device."""
+    import pytest
+
+    pytest.importorskip("mujoco_warp")
+    from lucid_cli.bench.sim import bench_sim
+
+    row = bench_sim(envs_list=(2,), steps=4, rounds=2, backend="warp")["results"][0]
+    assert row["backend"] == "warp" and row["env_steps_per_s"] > 0 and row["raw_steps_per_s"] > 0

@@ -55,9 +55,39 @@ def _raw_batch(env: LlcEnv, nthread: int):
     return b, b.state.copy()
 
 
+class _RawWarp:
+    """The raw side on the warp backend: a second set of worlds of the same scene, stepped with
+    nothing around them (state pushed and pulled as the env's backend does)."""
+
+    def __init__(self, env: LlcEnv):
+        from lucid_cli.sim.backends import make_backend
+
+        n = env.num_envs
+        self.b = make_backend("warp", env.model, n)
+        ids = np.arange(n)
+        write_geometry(self.b.model_field, env.layout, ids, [env.slots[t] for t in env.task_index])
+        self.b.set_const(ids)
+        for name, src in (("qpos", env._qpos), ("mocap_pos", env._mocap_pos), ("mocap_quat", env._mocap_quat), ("ctrl", env._ctrl)):
+            self.b.bind(name)[:] = src
+        self.b.forward()
+        self.nthread = 0
+        self.start = {k: self.b.bind(k).copy() for k in ("qpos", "qvel")}
+
+    def bind(self, name):
+        return self.b.bind(name)
+
+    def step(self, nstep: int) -> None:
+        self.b.step(nstep)
+
+    def restart(self, rows: np.ndarray) -> None:
+        for k, v in self.start.items():
+            self.b.bind(k)[rows] = v[rows]
+
+
 def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, rounds: int = 10,
-              sim: dict | None = None, seed: int = 0) -> dict:
-    """Control steps/s of the full env and of raw mujoco.batch for each env count.
+              sim: dict | None = None, seed: int = 0, backend: str = "cpu") -> dict:
+    """Control steps/s of the full env and of raw physics (mujoco.batch, or MuJoCo Warp with
+    backend="warp") for each env count.
 
     Returns {"results": [{"envs", "env_steps_per_s", "raw_steps_per_s", "ratio"}, ...]}.
     `sim` is a configs/base.yaml `sim:` section (defaults: EnvConfig's).
@@ -65,9 +95,12 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
     results = []
     for n in envs_list:
         cfg = EnvConfig.from_config(sim or {}, num_envs=int(n), threads=int(threads), seed=seed,
-                                    episode_steps=300, rsi_fraction=0.0)
+                                    episode_steps=300, rsi_fraction=0.0, backend=backend)
         env = LlcEnv(cfg, [BENCH_TASK])
-        raw, start = _raw_batch(env, int(threads))
+        if backend == "warp":
+            raw = _RawWarp(env)
+        else:
+            raw, start = _raw_batch(env, int(threads))
         rng = np.random.default_rng(seed)
         actions = [rng.uniform(-1, 1, (n, H.NUM_HINGES)).astype(np.float32) for _ in range(32)]
         targets = [H.action_to_target(a) for a in actions]
@@ -81,7 +114,10 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
                 raw.step(nstep=cfg.substeps)
                 fallen = qpos[:, 2] < 0.5
                 if fallen.any():
-                    raw.state[fallen] = start[fallen]
+                    if backend == "warp":
+                        raw.restart(fallen)
+                    else:
+                        raw.state[fallen] = start[fallen]
             t1 = time.perf_counter()
             for k in range(per_round):
                 env.step(torch.from_numpy(actions[k % 32]))
@@ -92,7 +128,7 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
         counted = n * per_round * rounds
         env_rate, raw_rate = counted / env_time, counted / raw_time
         results.append({"envs": int(n), "env_steps_per_s": env_rate, "raw_steps_per_s": raw_rate,
-                        "ratio": env_rate / raw_rate, "threads": raw.nthread,
+                        "ratio": env_rate / raw_rate, "backend": backend, "threads": raw.nthread,
                         "diverged": env.diverged_total})
     return {"results": results}
 
