@@ -313,3 +313,14 @@ def test_run_verify_and_clean_speak_json(fixture_dag):
     assert [s["name"] for s in out["stages"]] == ["a", "b"] and all(len(s["key"]) == 64 for s in out["stages"])
     assert cli_json("verify") == {"artifacts": 2, "corrupt": []}
     assert cli_json("clean", "--dry-run") == {"dry_run": True, "would_remove": []}
+
+
+def test_a_full_disk_is_named_as_such():
+    import errno
+    from pathlib import Path
+
+    from lucid_cli.pipeline.engine import _disk_full
+
+    assert _disk_full(OSError(errno.ENOSPC, "No space left on device"), Path("/tmp/x"))
+    assert not _disk_full(RuntimeError("unexpected pos 62144 vs 62096"), Path("/tmp/x"))  # space is free here
+    assert not _disk_full(ValueError("shape mismatch"), Path("/tmp/x"))

@@ -65,6 +65,18 @@ def _finite(obj):
     return obj
 
 
+def _disk_full(e: BaseException, where: Path) -> bool:
+    """A write that failed for want of space (errno 28, or torch's zip writer: "unexpected pos")."""
+    if isinstance(e, OSError) and e.errno == 28:
+        return True
+    if "unexpected pos" in str(e) or "No space left" in str(e):
+        try:
+            return shutil.disk_usage(where.parent).free < (64 << 20)
+        except OSError:
+            return True
+    return False
+
+
 def _resume_hint(work: Path) -> str:
     """What a rerun resumes from: the newest checkpoint file in the stage's work folder."""
     files = [p for p in Path(work).glob("*") if p.is_file() and p.suffix in (".pt", ".npz", ".json") and p.name != "last_error.txt"]
@@ -182,6 +194,8 @@ class Engine:
             if isinstance(e, NotBuiltError):
                 raise
             detail = str(e) if isinstance(e, LucidError) else f"{type(e).__name__}: {e}"
+            if _disk_full(e, tmp):
+                detail += f" (the disk holding {self.store.root} looks full: free space there, then rerun)"
             raise StageError(
                 f"stage {name} failed: {detail} (traceback in {work / 'last_error.txt'}; "
                 f"finished stages are kept, rerun to retry)"
