@@ -324,3 +324,15 @@ def test_a_full_disk_is_named_as_such():
     assert _disk_full(OSError(errno.ENOSPC, "No space left on device"), Path("/tmp/x"))
     assert not _disk_full(RuntimeError("unexpected pos 62144 vs 62096"), Path("/tmp/x"))  # space is free here
     assert not _disk_full(ValueError("shape mismatch"), Path("/tmp/x"))
+
+
+def test_clean_removes_work_folders_of_finished_artifacts_and_keeps_resume_points(fixture_dag):
+    lucid("run", "--stage", "a", "--profile", "test")
+    key = cli_json("show", "a", "--profile", "test")["key"]
+    done = fixture_dag.root / "a" / f".work-{key}"
+    unfinished = fixture_dag.root / "a" / (".work-" + "f" * 64)
+    for d in (done, unfinished):
+        d.mkdir()
+        (d / "model_5.pt").write_text("x")
+    lucid("clean")
+    assert not done.exists() and unfinished.exists()

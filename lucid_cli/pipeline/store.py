@@ -257,6 +257,11 @@ class Store:
             for p in sorted((self.root / s).glob(".t*-*")):  # .tmp-* and .trash-*
                 if not _writer_alive(p):
                     out.append(p)
+            # a work folder outlives its artifact only if a run died between commit and cleanup;
+            # the work folders of unfinished keys are resume points and stay
+            for p in sorted((self.root / s).glob(".work-*")):
+                if self.has(s, p.name[len(".work-"):]):
+                    out.append(p)
         return out
 
 
