@@ -200,6 +200,11 @@ def verify(as_json: bool = typer.Option(False, "--json", help="print the result 
         _fail(e)
     corrupt, count = [], 0
     for s in store.stages():
+        for d in store.headless(s):
+            count += 1
+            corrupt.append({"stage": s, "key": d.name, "problems": ["manifest.json is missing"]})
+            if not as_json:
+                err_console.print(f"[red]corrupt[/] {s}/{d.name[:12]}: manifest.json is missing; `lucid clean` removes it")
         for k in store.keys(s):
             count += 1
             try:

@@ -336,3 +336,13 @@ def test_clean_removes_work_folders_of_finished_artifacts_and_keeps_resume_point
         (d / "model_5.pt").write_text("x")
     lucid("clean")
     assert not done.exists() and unfinished.exists()
+
+
+def test_an_artifact_whose_manifest_was_deleted_is_shown_by_verify_and_removed_by_clean(fixture_dag):
+    lucid("run", "--stage", "a", "--profile", "test")
+    key = cli_json("show", "a", "--profile", "test")["key"]
+    (fixture_dag.root / "a" / key / "manifest.json").unlink()
+    res = lucid("verify", code=1)
+    assert "manifest.json is missing" in res.output
+    lucid("clean")
+    assert not (fixture_dag.root / "a" / key).exists()

@@ -132,6 +132,13 @@ class Store:
             return []
         return sorted(p.name for p in d.iterdir() if not p.name.startswith(".") and (p / MANIFEST).is_file())
 
+    def headless(self, stage: str) -> list[Path]:
+        """Artifact folders whose manifest.json is gone: not artifacts any more, and never used."""
+        d = self.root / stage
+        if not d.is_dir():
+            return []
+        return sorted(p for p in d.iterdir() if p.is_dir() and not p.name.startswith(".") and not (p / MANIFEST).is_file())
+
     def stages(self) -> list[str]:
         if not self.root.is_dir():
             return []
@@ -257,6 +264,7 @@ class Store:
             for p in sorted((self.root / s).glob(".t*-*")):  # .tmp-* and .trash-*
                 if not _writer_alive(p):
                     out.append(p)
+            out.extend(self.headless(s))
             # a work folder outlives its artifact only if a run died between commit and cleanup;
             # the work folders of unfinished keys are resume points and stay
             for p in sorted((self.root / s).glob(".work-*")):
