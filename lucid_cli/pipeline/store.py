@@ -158,22 +158,16 @@ class Store:
         return p.read_text().strip() if p.is_file() else None
 
     def set_ref(self, profile: str, stage: str, key: str) -> None:
-        p = self.ref_path(profile, stage)
-        if self.get_ref(profile, stage) == key:
-            return  # unchanged: a fully cached run writes nothing (and works on a read-only store)
-        try:
-            p.parent.mkdir(parents=True, exist_ok=True)
-            tmp = p.with_name(f".{p.name}.{uuid.uuid4().hex}")
-            tmp.write_text(key + "\n")
-            os.replace(tmp, p)
-        except OSError as e:
-            raise ArtifactError(f"store {self.root} is not writable ({e.strerror}); "
-                                f"fix its permissions or point LUCID_STORE elsewhere") from None
+        self._point(self.ref_path(profile, stage), key)
 
     def set_root(self, run: str, stage: str, key: str) -> None:
         """Record that the run `run` (a digest of its whole config) uses this artifact: `clean`
         keeps every artifact some run's roots name, not only each profile's latest."""
-        p = self.root / "roots" / run / stage
+        self._point(self.root / "roots" / run / stage, key)
+
+    def _point(self, p: Path, key: str) -> None:
+        """Write a pointer file atomically; an unchanged one is not rewritten, so a fully cached
+        run writes nothing (and works on a read-only store)."""
         if p.is_file() and p.read_text().strip() == key:
             return
         try:
