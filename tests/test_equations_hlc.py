@@ -152,17 +152,21 @@ def test_offset_to_u_inverts_the_squash_and_stays_finite_at_the_bound():
     assert torch.isfinite(edge).all() and edge[0, 0] > 7 and edge[0, 1] < -7
 
 
-def test_hlaction_detach_index_and_cat_keep_fields_aligned():
-    """Batch plumbing of a^H: every field is indexed / concatenated together."""
+def test_hlaction_index_keeps_fields_aligned():
+    """Batch plumbing of a^H: every field is indexed together."""
     a = HLAction(torch.tensor([0, 1, 2]), torch.arange(6.0).reshape(3, 2), torch.arange(6.0).reshape(3, 2) / 10,
                  torch.tensor([1.0, 0.0, 1.0]))
     i = a.index(torch.tensor([2, 0]))
     assert i.skill.tolist() == [2, 0] and i.u.tolist() == [[4, 5], [0, 1]] and i.gate.tolist() == [1.0, 1.0]
     assert torch.allclose(i.offset, torch.tensor([[0.4, 0.5], [0.0, 0.1]]))
-    c = HLAction.cat([a, i])
-    assert c.skill.tolist() == [0, 1, 2, 2, 0] and c.u.shape == (5, 2) and c.offset.shape == (5, 2) and c.gate.shape == (5,)
-    g = HLAction(a.skill, a.u.clone().requires_grad_(True), a.offset, a.gate).detach()
-    assert not g.u.requires_grad and torch.equal(g.u, a.u)
+
+
+def test_offset_entropy_is_per_row_not_pooled_over_the_batch():
+    """entropy_parts()["offset"] sums the 2 offset dims of each row; pooling the batch would
+    make one row's entropy bonus depend on the others."""
+    d = _dist([[0.0] * 5, [0.0] * 5], [[0.0, 0.0], [0.0, 0.0]], [[-1.0, -1.0], [1.0, 1.0]], [0.0, 0.0])
+    off = d.entropy_parts()["offset"]
+    assert off.shape == (2,) and off[1] > off[0]
 
 
 # --- actor and critic ------------------------------------------------------------------------

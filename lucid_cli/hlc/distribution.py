@@ -28,15 +28,8 @@ class HLAction:
     offset: torch.Tensor  # (B, 2) metres, offset_max * tanh(u)
     gate: torch.Tensor    # (B,) float 0/1
 
-    def detach(self) -> "HLAction":
-        return HLAction(self.skill.detach(), self.u.detach(), self.offset.detach(), self.gate.detach())
-
     def index(self, idx) -> "HLAction":
         return HLAction(self.skill[idx], self.u[idx], self.offset[idx], self.gate[idx])
-
-    @staticmethod
-    def cat(actions: list["HLAction"], dim: int = 0) -> "HLAction":
-        return HLAction(*(torch.cat([getattr(a, f) for a in actions], dim) for f in ("skill", "u", "offset", "gate")))
 
 
 def offset_to_u(offset: torch.Tensor, offset_max: float) -> torch.Tensor:
@@ -49,7 +42,6 @@ class ActionDist:
         n = skill_logits.shape[-1]
         probs = (1 - UNIMIX) * torch.softmax(skill_logits, -1) + UNIMIX / n
         self.skill = Categorical(probs=probs)
-        self.skill_logits = skill_logits
         std = (STD_MAX - STD_MIN) * torch.sigmoid(offset_std_raw + 2.0) + STD_MIN
         self.offset = Normal(offset_mean, std)
         self.gate = Bernoulli(probs=(1 - UNIMIX) * torch.sigmoid(gate_logit) + UNIMIX / 2)
