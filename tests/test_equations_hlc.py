@@ -272,3 +272,45 @@ def test_slow_critic_is_a_frozen_copy_updated_by_ema():
     for b, s, f in zip(before, slow.parameters(), fast.parameters()):
         assert torch.allclose(s, 0.75 * b + 0.25 * f, atol=1e-6)
     assert torch.equal(slow.norm.mean, fast.norm.mean) and torch.equal(slow.norm.count, fast.norm.count)
+
+
+def test_actor_gate_logit_is_the_last_output_with_the_papers_five_skills():
+    """With N = 5 the gate logit sits at index N + 4 = 9 (the last), not among the skill logits."""
+    actor = Actor(2, 1, 5, 0.5, [4])
+    with torch.no_grad():
+        actor.net[-1].weight.zero_()
+        actor.net[-1].bias.copy_(torch.tensor([0.0, -50.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 50.0]))
+    d = actor(torch.zeros(1, 2), torch.zeros(1, 1))
+    assert float(d.gate.probs[0]) > 0.99  # from the +50 at index 9; index 1's -50 would close it
+
+
+def test_twohot_ce_is_per_element_for_time_by_batch_logits():
+    """Imagined values come as (Q, B, bins): the softmax runs over the bins, not the batch axis."""
+    th = TwoHot(5, -2.0, 2.0)
+    torch.manual_seed(0)
+    logits, target = torch.randn(2, 3, 5), torch.randn(2, 3)
+    flat = twohot_ce(logits.reshape(6, 5), target.reshape(6), th).reshape(2, 3)
+    assert torch.allclose(twohot_ce(logits, target, th), flat, atol=1e-6)
+
+
+def test_losses_report_their_values_under_the_logged_names():
+    """history.jsonl and TensorBoard read these names; a rename silently empties their curves."""
+    critic = Critic(2, 1, [4], bins=5)
+    _, c = critic_loss(critic, make_slow(critic), torch.zeros(3, 2), torch.zeros(3, 1), torch.zeros(3), torch.ones(3))
+    assert set(c) == {"critic/loss", "critic/ce", "critic/slow_reg"}
+    actor = Actor(2, 1, 5, 0.5, [4])
+    dist = actor(torch.zeros(3, 2), torch.zeros(3, 1))
+    _, a = actor_loss(dist, dist.sample(), torch.zeros(3), torch.ones(3), entropy_coef=0.0)
+    assert {"actor/loss", "actor/entropy"} <= set(a)
+
+
+def test_actor_load_refuses_a_checkpoint_that_would_run_code(tmp_path):
+    """Actor.load reads tensors only (weights_only): a pickled object is refused, not executed."""
+    import pickle
+
+    actor = Actor(2, 1, 3, 0.5, [4])
+    actor.save(tmp_path / "a.pt")
+    ck = torch.load(tmp_path / "a.pt", weights_only=True)
+    torch.save({**ck, "payload": pickle.loads(pickle.dumps(range(3)))}, tmp_path / "b.pt")
+    with pytest.raises(Exception):
+        Actor.load(tmp_path / "b.pt")
