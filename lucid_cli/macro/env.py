@@ -17,7 +17,6 @@ nothing more (and imagination stops there).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import torch

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Callable
 
 from lucid_cli.errors import ConfigError, LucidError
@@ -26,9 +25,8 @@ def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
         elif src == "deepmimic":
             for name in cfg.get("deepmimic_clips", ["walk"]):
                 out.append((f"deepmimic:{name}", lambda n=name: [load_clip(deepmimic_path(n), "locomotion", fps)]))
-        else:
-            # "path" (a locomotion clip) or "skill:path"; relative to the checkout, as the key hashes it
-            skill, _, path = src.partition(":") if src.split(":", 1)[0] in SKILLS else ("locomotion", "", src)
+        else:  # relative to the checkout, as the key hashes it
+            skill, path = _file_source(src)
             out.append((src, lambda p=path, s=skill: [load_clip(require_file("motion.sources", p, MISSING_FIX), s, fps)]))
     return out
 
@@ -36,14 +34,21 @@ def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
 MISSING_FIX = "fix the path (relative paths start at the checkout) or drop the entry"
 
 
+def _file_source(src: str) -> tuple[str, str] | None:
+    """(skill, path) of a mocap entry: "path" (a locomotion clip) or "skill:path"; None for the
+    keywords procedural and deepmimic."""
+    if src in ("procedural", "deepmimic"):
+        return None
+    head, sep, rest = src.partition(":")
+    return (head, rest) if sep and head in SKILLS else ("locomotion", src)
+
+
 def check_sources_exist(cfg: dict) -> None:
     """A named mocap file that is absent is a config error, even with skip_bad (which covers
     files that exist but cannot be read as clips)."""
     for src in cfg["sources"]:
-        if src in ("procedural", "deepmimic"):
-            continue
-        path = src.partition(":")[2] if src.split(":", 1)[0] in SKILLS else src
-        require_file("motion.sources", path, MISSING_FIX)
+        if (entry := _file_source(src)) is not None:
+            require_file("motion.sources", entry[1], MISSING_FIX)
 
 
 def build_library(cfg: dict, control_dt: float | None = None, progress=None) -> tuple[MotionLibrary, list[dict]]:

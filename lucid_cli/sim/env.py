@@ -172,7 +172,8 @@ class LlcEnv(VecEnv):
         self._geom_task = np.full(n, -1)
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
         self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
-        if self._assisted.any():
+        self._assist_on = bool(self._assisted.any())  # decided once, not per step
+        if self._assist_on:
             self._xfrc = self.backend.bind("xfrc_applied")
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
         self._reset_envs(np.arange(n))
@@ -218,7 +219,7 @@ class LlcEnv(VecEnv):
         np.clip(a, -1.0, 1.0, out=a)
         self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
-        if self._assisted.any():
+        if self._assist_on:
             self._apply_assist(self._S)
         failed = self.backend.step(self.cfg.substeps)
         S = self._read()
