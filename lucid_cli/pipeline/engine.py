@@ -79,7 +79,7 @@ def _disk_full(e: BaseException, where: Path) -> bool:
 
 def _resume_hint(work: Path) -> str:
     """What a rerun resumes from: the newest checkpoint file in the stage's work folder."""
-    files = [p for p in Path(work).glob("*") if p.is_file() and p.suffix in (".pt", ".npz", ".json") and p.name != "last_error.txt"]
+    files = [p for p in Path(work).glob("*") if p.is_file() and p.suffix in (".pt", ".npz", ".json")]
     if not files:
         return "no checkpoint was written yet, so a rerun starts this stage again"
     newest = max(files, key=lambda p: p.stat().st_mtime)
