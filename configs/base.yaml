@@ -28,6 +28,10 @@ sim:
   fall_height_head: 0.3       # m; the head's fall threshold
   amp_history: 10             # control steps per discriminator window (ASE 10; the CPU profiles use 2: cheaper, and a 10-step window is separated at once)
   rsi_fraction: 0.5           # share of resets to a reference-motion frame (ASE RSI)
+  gait:                       # leg gait prior (sim/gait.py): the LLC's action becomes a residual on a looped stride; a deviation (docs/DEVIATIONS.md)
+    speed: 0.0                # m/s of the procedural walk whose stride is looped; 0 = off (the paper's action space)
+    stop_radius: 0.45         # m; the stride blends out while the guidance waypoint is this close
+    blend_seconds: 0.5        # s to blend between standing (0) and the stride (1)
   self_collision: false       # humanoid limbs collide with each other (off: cheaper; the AMP prior keeps poses plausible)
   task_mode: random           # random = each reset draws a task; fixed = env i keeps task i mod n (evaluation)
   lift_threshold: 0.1         # m; object centre above its start counts as lifted (TokenHSI/HumanVLA 0.1-0.2)
@@ -141,7 +145,7 @@ llc:
     objects_per_episode: 1    # boxes of each task's move list an episode uses (1 = single-object carry)
     # training wheels (ours, off in the paper: Yu et al. 2018's virtual assistant): the first `fraction`
     # of envs get a pelvis push toward the object at the walk speed and an upright torque (sim/env.py _apply_assist)
-    assist: {fraction: 0.0, gain: 2.0, max_accel: 3.0, balance_kp: 1500.0, balance_kd: 150.0}  # share of envs, 1/s, m/s^2, N m/rad, N m s/rad
+    assist: {fraction: 0.0, gain: 2.0, max_accel: 3.0, balance_kp: 1500.0, balance_kd: 150.0, decay_steps: 0}  # share of envs, 1/s, m/s^2, N m/rad, N m s/rad, control steps to fade out (0 = never)
   rearrange:                  # stage 2: adds transport and placement
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}   # task-reward weights w_j of paper Eq. 4

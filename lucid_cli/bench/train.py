@@ -95,7 +95,7 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
         t0 = time.perf_counter()
         with torch_threads(cfg["run"]["torch_threads"]):  # as the engine runs stage bodies
             metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / "work", tmp / "out",
-                                  default_action=default_pose_action())
+                                  default_action=default_pose_action(cfg["sim"]))
         wall = time.perf_counter() - t0
     if not envs:
         raise LucidError("bench train: the env was never built")

@@ -88,11 +88,15 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
     return demo, rsi
 
 
-def default_pose_action():
-    """The action whose PD targets are the humanoid's default standing pose."""
+def default_pose_action(sim: dict):
+    """The action whose PD targets are the humanoid's default standing pose (zero with the gait
+    prior, whose reference already is that pose while standing)."""
     import torch
 
     from lucid_cli.sim import humanoid as H
+
+    if float((sim.get("gait") or {}).get("speed", 0.0)) > 0:
+        return torch.zeros(H.NUM_HINGES)
 
     hinges = H.default_qpos()[7:]
     return torch.as_tensor((hinges - H.pd_offset()) / H.pd_scale(), dtype=torch.float32)
@@ -121,7 +125,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     warm = ctx.inputs[previous].file("policy.pt") if previous else require_file("llc.init_from", llc["init_from"])
     cfg = {**cfg, "seed": ctx.seed}
     metrics = train_stage(stage_name, cfg, env_factory, demo, warm, ctx.work, ctx.out, ctx.progress,
-                          default_action=default_pose_action())
+                          default_action=default_pose_action(cfg["sim"]))
     if previous:
         metrics["warm_start"] = f"{previous}/{ctx.inputs[previous].key[:12]}"
     elif warm is not None:

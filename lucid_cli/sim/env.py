@@ -44,6 +44,7 @@ from tensordict import TensorDict
 
 from lucid_cli.errors import LucidError
 from lucid_cli.motion.amp_features import AMP_FEATURE_DIM, amp_features
+from lucid_cli.sim import gait as G
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 from lucid_cli.sim import macro_state as MS
@@ -95,6 +96,7 @@ class EnvConfig:
     box_density: float = 100.0
     self_collision: bool = False
     episode_steps: int = 600
+    gait: dict = field(default_factory=dict)  # sim.gait: speed (0 = off), stop_radius, blend_seconds; see sim/gait.py
     assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _apply_assist
     start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
@@ -171,11 +173,20 @@ class LlcEnv(VecEnv):
         self.diverged_total = 0
         self._geom_task = np.full(n, -1)
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
+        dt = cfg.timestep * cfg.substeps
+        speed = float(cfg.gait.get("speed", 0.0))
+        self._gait = G.gait_cycle(speed, dt) if speed > 0 else None
+        self._gait_speed = speed
+        self._gait_stop = float(cfg.gait.get("stop_radius", 0.45))
+        self._gait_rate = dt / max(float(cfg.gait.get("blend_seconds", 0.5)), dt)
+        self._phase, self._gait_w = np.zeros(n), np.zeros(n)
+        self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
         if self._assist_on:
             self._xfrc = self.backend.bind("xfrc_applied")
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
+            self._assist_steps = 0
         self._reset_envs(np.arange(n))
         if cfg.seconds_per_object > 0:
             self.max_episode_length = int(MS.episode_horizon(cfg.seconds_per_object, self._T_nmove.max(), cfg.timestep * cfg.substeps))
@@ -217,7 +228,11 @@ class LlcEnv(VecEnv):
         a = np.asarray(actions.detach().cpu(), dtype=np.float64)
         np.nan_to_num(a, copy=False, nan=0.0)  # a NaN action must not reach the PD targets
         np.clip(a, -1.0, 1.0, out=a)
-        self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
+        if self._gait is None:
+            self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
+        else:  # a residual on the gait reference, kept inside the joint ranges
+            ref = self._gait.reference(self._phase, self._gait_w)
+            self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._assist_on:
             self._apply_assist(self._S)
@@ -242,6 +257,8 @@ class LlcEnv(VecEnv):
         self.amp_hist[:, 0] = feats
         amp_obs = torch.from_numpy(self.amp_hist.reshape(self.num_envs, -1).copy())
 
+        if self._gait is not None:
+            self._advance_gait(S)
         ids = np.flatnonzero(done)
         if len(ids):
             S = self._patch(S, ids, self._reset_envs(ids))
@@ -504,8 +521,13 @@ class LlcEnv(VecEnv):
         obs[:, 277] = self.placed.sum(axis=1) / np.maximum(self._n_move, 1)
         obs[:, 278] = self.episode_length_buf.numpy() / self.horizon
         np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+        if self._gait is not None:  # the gait's fields close the policy group
+            angle = 2 * np.pi * self._phase[:, None]
+            gait = np.concatenate([np.sin(angle), np.cos(angle), self._gait_w[:, None]], axis=1)
+            obs = np.concatenate([obs[:, :POLICY_DIM], gait.astype(np.float32), obs[:, POLICY_DIM:]], axis=1)
         critic = torch.from_numpy(obs)
-        return TensorDict({"policy": critic[:, :POLICY_DIM], "latent": self.latent.clone(),
+        policy_dim = POLICY_DIM + (G.OBS_DIM if self._gait is not None else 0)
+        return TensorDict({"policy": critic[:, :policy_dim], "latent": self.latent.clone(),
                            "critic": critic}, batch_size=[n])
 
     # ---------------------------------------------------------------- resets
@@ -553,6 +575,9 @@ class LlcEnv(VecEnv):
             self._mocap_pos[ids[:, None], L.furn_mocap_ids] = self._T_furn_pos[tix]
             self._mocap_quat[ids[:, None], L.furn_mocap_ids] = self._T_furn_quat[tix]
         self._hinge_ctrl[ids] = qpos[:, 7:]  # PD targets hold the initial pose
+        if self._gait is not None:  # the stride frame nearest the start pose; walking if it moves
+            self._phase[ids] = self._gait.phase_of(qpos[:, 7:])
+            self._gait_w[ids] = np.clip(np.linalg.norm(qvel[:, :2], axis=-1) / self._gait_speed, 0.0, 1.0)
         self.backend.forward(ids)
 
         self.episode_length_buf[torch.from_numpy(ids)] = 0
@@ -582,6 +607,11 @@ class LlcEnv(VecEnv):
         locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
         """
         a, ids = self.cfg.assist, self._assisted
+        # decay_steps > 0: the assist fades linearly to nothing over that many control steps of
+        # this env object (Yu et al.'s curriculum, on a fixed schedule; a resumed run restarts it)
+        decay = float(a.get("decay_steps", 0))
+        fade = max(0.0, 1.0 - self._assist_steps / decay) if decay > 0 else 1.0
+        self._assist_steps += 1
         d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
         dist = np.linalg.norm(d, axis=-1)
         want = self.reward_params.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
@@ -593,8 +623,21 @@ class LlcEnv(VecEnv):
         up = S["bmat"][ids, 0, :, 2]                              # the pelvis z axis, world frame
         torque = float(a.get("balance_kp", 1500.0)) * np.stack([up[:, 1], -up[:, 0]], -1) \
             - float(a.get("balance_kd", 150.0)) * S["bang"][ids, 0, :2]
-        self._xfrc[ids, H.ROOT_BODY_ID, :2] = force
-        self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = torque
+        self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
+        self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
+
+    def _advance_gait(self, S: dict) -> None:
+        """One control step of the gait: the phase moves on a frame; the blend weight ramps toward
+        walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
+        self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
+        far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
+        self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
+
+    @property
+    def obs_layout(self) -> list[tuple[str, int]]:
+        """The policy group's fields in order, as [(name, size), ...] (llc.export reads it)."""
+        fields_ = [(name, size) for name, (_, size) in OBS_LAYOUT.items()]
+        return fields_ + ([("gait", G.OBS_DIM)] if self._gait is not None else [])
 
     def _jitter(self, robot, yaw, box_q):
         """The task's start pose and object poses, each moved by a seeded uniform perturbation
