@@ -7,8 +7,8 @@ The phase advances with time; the blend weight ramps toward 1 while the guidance
 farther than `stop_radius` and toward 0 within it. The policy sees (sin, cos) of the phase and the
 weight. Why: measured on this machine (docs/BENCHMARKS.md, "Gait prior"), the looped stride played
 open loop from its own state walks 1-2 steps before falling, and with a pelvis balance torque walks
-the stride's speed for 10 s; AMP from a residual-free action space did not start walking in 8M
-samples. It is the kinematic-reference-plus-residual design of DReCon (Bergamin et al. 2019) with
+the stride's speed for 10 s; AMP in the plain action space had not started walking after 5.4M samples
+plus up to 2M of each walk-first variant. It is the kinematic-reference-plus-residual design of DReCon (Bergamin et al. 2019) with
 a phase oscillator instead of motion matching. A deviation from the paper: docs/DEVIATIONS.md.
 """
 

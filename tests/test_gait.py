@@ -1,0 +1,85 @@
+"""The leg gait prior (sim.gait): the stride, the residual action space, the phase and the blend."""
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+from lucid_cli.errors import LucidError  # noqa: E402
+from lucid_cli.llc.export import obs_layout  # noqa: E402
+from lucid_cli.sim import gait as G  # noqa: E402
+from lucid_cli.sim import humanoid as H  # noqa: E402
+from lucid_cli.sim.env import POLICY_DIM, LlcEnv  # noqa: E402
+from tests.test_env import make_task, small_cfg  # noqa: E402
+
+DT = 4 / 120.0  # the control step of sim.timestep and sim.substeps
+
+
+def test_the_stride_is_one_period_of_the_walk_and_phase_of_inverts_it():
+    cyc = G.gait_cycle(0.8, DT)
+    assert 0.8 <= cyc.frames * DT <= 1.4  # two steps of 0.4-0.7 s
+    legs = cyc.stride[:, G.LEG_SLICE]
+    # looping closes: the jump from the last frame to the first is an ordinary frame-to-frame step
+    steps = np.abs(np.diff(legs, axis=0)).max(axis=1)
+    assert np.abs(legs[0] - legs[-1]).max() <= 2.0 * steps.max()
+    assert np.ptp(legs, axis=0).max() > 0.3  # the legs do swing (a stand pose would pass the above)
+    k = np.arange(cyc.frames)
+    assert np.allclose(cyc.phase_of(cyc.stride), k / cyc.frames)
+
+
+def test_a_walk_speed_outside_the_clips_is_refused_by_name():
+    with pytest.raises(LucidError, match="sim.gait.speed"):
+        G.gait_cycle(3.0, DT)
+
+
+def test_reference_blends_only_the_legs_from_the_stand_pose_to_the_stride():
+    cyc = G.gait_cycle(0.8, DT)
+    phase = np.array([0.0, 0.0, 0.25, 0.25])
+    ref = cyc.reference(phase, np.array([0.0, 1.0, 1.0, 0.5]))
+    assert np.allclose(ref[0], cyc.stand)                                # weight 0: standing
+    assert np.allclose(ref[1, G.LEG_SLICE], cyc.stride[0, G.LEG_SLICE])   # weight 1: the stride
+    assert np.allclose(ref[:, :G.LEG_SLICE.start], cyc.stand[:G.LEG_SLICE.start])  # upper body stands
+    assert np.allclose(ref[3], 0.5 * (ref[2] + cyc.stand))               # linear in the weight
+
+
+def test_gait_env_acts_as_a_residual_on_the_reference_and_shows_phase_and_weight():
+    env = LlcEnv(small_cfg(num_envs=2, gait={"speed": 0.8}), [make_task()])
+    obs = env.get_observations()
+    assert obs["policy"].shape[1] == POLICY_DIM + G.OBS_DIM
+    assert obs_layout(env)["policy_fields"][-1]["name"] == "gait"
+    phase, weight = env._phase.copy(), env._gait_w.copy()
+    env.step(torch.zeros(2, 28))
+    ctrl = env.backend.bind("ctrl")[:, :H.NUM_HINGES]
+    assert np.allclose(ctrl, env._gait.reference(phase, weight))        # zero action = the reference
+    assert np.allclose(env._phase, (phase + 1 / env._gait.frames) % 1)
+    # the box is 1.6 m away, beyond stop_radius: the blend ramps toward walking, by one step's share
+    assert np.allclose(env._gait_w, np.minimum(weight + DT / 0.5, 1.0))
+    p = env.get_observations()["policy"][:, -3:].numpy()
+    angle = 2 * np.pi * env._phase
+    assert np.allclose(p, np.stack([np.sin(angle), np.cos(angle), env._gait_w], axis=1), atol=1e-6)
+
+
+def test_gait_blends_out_within_stop_radius_and_is_off_by_default():
+    near = LlcEnv(small_cfg(num_envs=1, gait={"speed": 0.8, "stop_radius": 5.0}), [make_task()])
+    near._gait_w[:] = 1.0
+    near.step(torch.zeros(1, 28))
+    assert np.allclose(near._gait_w, 1.0 - DT / 0.5)
+    plain = LlcEnv(small_cfg(num_envs=1), [make_task()])
+    assert plain.get_observations()["policy"].shape[1] == POLICY_DIM
+    a = torch.full((1, 28), 0.1)
+    plain.step(a)
+    assert np.allclose(plain.backend.bind("ctrl")[:, :H.NUM_HINGES], H.action_to_target(a.numpy()))
+
+
+def test_training_wheels_fade_to_nothing_over_decay_steps():
+    env = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0, "decay_steps": 2}), [make_task()])
+    xfrc = env.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID]
+    env.step(torch.zeros(1, 28))
+    first = np.abs(xfrc).sum()
+    env.step(torch.zeros(1, 28))
+    assert first > 0 and np.abs(xfrc).sum() > 0  # halfway: still on
+    env.step(torch.zeros(1, 28))
+    assert not xfrc.any()                         # decay_steps done: off
