@@ -226,8 +226,9 @@ def verify(as_json: bool = typer.Option(False, "--json", help="print the result 
 
 @app.command()
 def clean(
-    dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed"),
+    dry_run: bool = typer.Option(False, "--dry-run", help="only list what would be removed, and why"),
     older_than: Optional[float] = typer.Option(None, "--older-than", help="first forget runs (their roots) last used more than DAYS ago"),
+    keep_last: Optional[int] = typer.Option(None, "--keep-last", help="first forget every run but the N most recently used"),
     as_json: bool = typer.Option(False, "--json", help="print what was (or would be) removed as JSON"),
 ):
     """Remove artifacts that no run uses (no profile's latest ref, no recorded run's roots), and
@@ -238,20 +239,28 @@ def clean(
         store = Store(_store_root())
     except LucidError as e:
         _fail(e)
-    if older_than is not None and not dry_run:
-        for d in store.forget_runs(older_than * 86400.0):
-            if not as_json:
-                console.print(f"forgot run {d.name} (last used more than {older_than:g} days ago)")
-    paths = store.garbage()
-    for p in paths:
-        if not as_json:
-            console.print(f"{'would remove' if dry_run else 'removed'} {p}")
-        if not dry_run:
-            shutil.rmtree(p, ignore_errors=True)
+    if keep_last is not None and keep_last < 0:
+        _fail(LucidError(f"--keep-last {keep_last}: give a count of runs >= 0"))
+    runs = store.stale_runs(None if older_than is None else older_than * 86400.0, keep_last)
+    found = store.garbage(forget=runs)
+    if not dry_run:
+        store.forget_runs(runs)
+        for p, _ in found:
+            if p.is_dir():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
+    verb = "would remove" if dry_run else "removed"
     if as_json:
-        print(json.dumps({"dry_run": dry_run, "removed" if not dry_run else "would_remove": [str(p) for p in paths]}, indent=2))
+        print(json.dumps({"dry_run": dry_run, "forgotten_runs" if not dry_run else "would_forget_runs": runs,
+                          "removed" if not dry_run else "would_remove": [{"path": str(p), "why": why} for p, why in found]},
+                         indent=2))
         return
-    console.print(f"{len(paths)} path(s) {'to remove' if dry_run else 'removed'}")
+    for run in runs:
+        console.print(f"{'would forget' if dry_run else 'forgot'} run {run} (outside the retention policy)")
+    for p, why in found:
+        console.print(f"{verb} {p}: {why}")
+    console.print(f"{len(found)} path(s) {'to remove' if dry_run else 'removed'}")
 
 
 @app.command()

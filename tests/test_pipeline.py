@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -156,7 +157,8 @@ def test_killed_write_leaves_no_half_artifact(fixture_dag):
     store = Store(fixture_dag.root)
     assert store.keys("a") == []
     leftovers = store.garbage()
-    assert len(leftovers) == 1 and leftovers[0].name.startswith(".tmp-")
+    assert len(leftovers) == 1 and leftovers[0][0].name.startswith(".tmp-")
+    assert leftovers[0][1] == "left by a write whose process is gone"
     lucid("run", "--stage", "a", "--profile", "test")  # another key (a.sleep is hashed) builds fine
     lucid("clean")
     assert not list((fixture_dag.root / "a").glob(".tmp-*"))
@@ -289,6 +291,43 @@ def test_clean_keeps_what_any_run_used_not_only_each_profiles_latest(fixture_dag
     assert store.keys("b") == [store.get_ref("test", "b")]                       # the profile's latest ref still holds
 
 
+def test_clean_keep_last_forgets_older_runs_and_dry_run_says_why(fixture_dag):
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "b.scale=3.0")  # the older run
+    old_run = Store(fixture_dag.root).roots()
+    past = time.time() - 3600
+    for (run, stage), _ in old_run.items():
+        os.utime(fixture_dag.root / "roots" / run / stage, (past, past))
+    lucid("run", "--stage", "c", "--profile", "test", "--set", "b.scale=4.0")  # the newer run
+    lucid("run", "--stage", "c", "--profile", "test")                           # the newest, the profile's ref
+    store = Store(fixture_dag.root)
+    assert len(store.keys("c")) == 3
+    plan = cli_json("clean", "--keep-last", "2", "--dry-run", "--json")
+    assert plan["would_forget_runs"] == sorted({run for run, _ in old_run})
+    gone = {Path(e["path"]).parent.name for e in plan["would_remove"] if not Path(e["path"]).name.startswith(".")}
+    assert gone == {"b", "c"}                                                     # the old run's own b and c
+    assert {e["why"] for e in plan["would_remove"]} >= {"no profile's latest ref and no recorded run uses it"}
+    assert len(store.keys("c")) == 3                                              # a dry run removes nothing
+    lucid("clean", "--keep-last", "2")
+    assert len(store.keys("c")) == 2 and len(store.keys("b")) == 2
+    assert "--keep-last -1: give a count" in lucid("clean", "--keep-last", "-1", code=2).output
+
+
+def test_clean_removes_lock_files_nobody_holds_but_never_a_held_one(fixture_dag):
+    import fcntl
+
+    lucid("run", "--stage", "b", "--profile", "test")
+    store = Store(fixture_dag.root)
+    locks = sorted(fixture_dag.root.glob("*/.lock-*"))
+    assert locks                                                                   # builds leave their lock files
+    with open(locks[0], "a+") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)                                           # another process building
+        lucid("clean")
+        assert locks[0].exists() and not any(p.exists() for p in locks[1:])
+    lucid("clean")
+    assert not any(p.exists() for p in locks)
+    assert store.keys("a") and store.keys("b")                                     # the artifacts stay
+
+
 def test_a_stage_refuses_an_input_whose_bytes_changed_even_at_the_same_size(fixture_dag):
     lucid("run", "--stage", "b", "--profile", "test")
     key = cli_json("show", "a", "--profile", "test")["key"]
@@ -312,7 +351,9 @@ def test_run_verify_and_clean_speak_json(fixture_dag):
     out = cli_json("run", "--stage", "b", "--profile", "test")
     assert [s["name"] for s in out["stages"]] == ["a", "b"] and all(len(s["key"]) == 64 for s in out["stages"])
     assert cli_json("verify") == {"artifacts": 2, "corrupt": []}
-    assert cli_json("clean", "--dry-run") == {"dry_run": True, "would_remove": []}
+    plan = cli_json("clean", "--dry-run")
+    assert plan["dry_run"] is True and plan["would_forget_runs"] == []
+    assert all(".lock-" in e["path"] for e in plan["would_remove"])  # only the finished builds' lock files
 
 
 def test_a_full_disk_is_named_as_such():

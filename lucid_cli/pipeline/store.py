@@ -187,15 +187,24 @@ class Store:
                 out[(p.parent.name, p.name)] = (p.read_text().strip(), p.stat().st_mtime)
         return out
 
-    def forget_runs(self, older_than_s: float) -> list[Path]:
-        """Drop the roots of runs whose newest use is older than `older_than_s` seconds; return them."""
+    def stale_runs(self, older_than_s: float | None = None, keep_last: int | None = None) -> list[str]:
+        """Runs whose roots a retention policy drops: last used more than `older_than_s` seconds
+        ago, or not among the `keep_last` most recently used runs."""
         now, newest = time.time(), {}
         for (run, _), (_, t) in self.roots().items():
             newest[run] = max(newest.get(run, 0.0), t)
-        gone = [self.root / "roots" / run for run, t in newest.items() if now - t > older_than_s]
-        for d in gone:
-            shutil.rmtree(d, ignore_errors=True)
-        return gone
+        by_age = sorted(newest, key=newest.get, reverse=True)
+        drop = set()
+        if older_than_s is not None:
+            drop |= {r for r in by_age if now - newest[r] > older_than_s}
+        if keep_last is not None:
+            drop |= set(by_age[max(keep_last, 0):])
+        return sorted(drop)
+
+    def forget_runs(self, runs: list[str]) -> None:
+        """Drop the roots of these runs (see stale_runs); their artifacts stay until `clean`."""
+        for run in runs:
+            shutil.rmtree(self.root / "roots" / run, ignore_errors=True)
 
     def all_refs(self) -> dict[tuple[str, str], str]:
         out = {}
@@ -245,26 +254,45 @@ class Store:
             os.rename(tmp, final)
         return Artifact(stage, key, final, manifest)
 
-    def garbage(self) -> list[Path]:
-        """Artifacts no ref and no run's roots name, plus leftover temp folders of crashed (not
-        live) writes. A running build has rooted its inputs before it starts, so they stay."""
+    def garbage(self, forget: tuple[str, ...] | list[str] = ()) -> list[tuple[Path, str]]:
+        """(path, why) of everything `clean` removes: artifacts no ref and no run's roots name
+        (leaving out the roots of the runs in `forget`), leftover temp folders of crashed (not
+        live) writes, headless folders, work folders of finished keys, and lock files nobody holds
+        of finished keys. A running build has rooted its inputs before it starts, so they stay."""
         referenced = {(s, k) for (_, s), k in self.all_refs().items()}
-        referenced |= {(s, k) for (_, s), (k, _) in self.roots().items()}
+        referenced |= {(s, k) for (r, s), (k, _) in self.roots().items() if r not in set(forget)}
         out = []
         for s in self.stages():
             for k in self.keys(s):
                 if (s, k) not in referenced:
-                    out.append(self.dir(s, k))
+                    out.append((self.dir(s, k), "no profile's latest ref and no recorded run uses it"))
             for p in sorted((self.root / s).glob(".t*-*")):  # .tmp-* and .trash-*
                 if not _writer_alive(p):
-                    out.append(p)
-            out.extend(self.headless(s))
+                    out.append((p, "left by a write whose process is gone"))
+            out.extend((p, "its manifest.json is gone") for p in self.headless(s))
             # a work folder outlives its artifact only if a run died between commit and cleanup;
             # the work folders of unfinished keys are resume points and stay
             for p in sorted((self.root / s).glob(".work-*")):
                 if self.has(s, p.name[len(".work-"):]):
-                    out.append(p)
+                    out.append((p, "resume point of an artifact that is finished"))
+            for p in sorted((self.root / s).glob(".lock-*")):
+                if self.has(s, p.name[len(".lock-"):]) and not _lock_held(p):
+                    out.append((p, "lock of a finished artifact that no process holds"))
         return out
+
+
+def _lock_held(path: Path) -> bool:
+    """Whether some process holds the flock on this lock file (we only probe, never keep it)."""
+    try:
+        with open(path, "a+") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return True
+            fcntl.flock(f, fcntl.LOCK_UN)
+            return False
+    except OSError:
+        return False
 
 
 def _writer_alive(tmp: Path) -> bool:
