@@ -57,6 +57,11 @@ def test_stage_completes_and_writes_its_files(tmp_path):
     assert set(metrics["skill_success"]) == {"locomotion", "fetch", "transport", "release", "transit"}
     for key in ("task_reward", "style_reward", "disc_acc_demo", "disc_acc_policy"):
         assert metrics[key] is not None
+
+def test_history_records_the_mean_length_of_finished_episodes(tmp_path):
+    train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    history = json.loads((tmp_path / "o" / "history.json").read_text())
+    assert [round(r["episode_length"]) for r in history] == [5, 5, 5]  # time-outs at max_steps, each counted
     policy = torch.load(tmp_path / "o" / "policy.pt", weights_only=False)
     assert "discriminator_state_dict" in policy and policy["meta"]["obs_layout"]["groups"]["latent"] == LATENT
 

@@ -134,6 +134,9 @@ class StageLogger(Logger):
             "disc_acc_demo": named.get("Disc/acc_demo"),
             "disc_acc_policy": named.get("Disc/acc_policy"),
             "episode_return": (sum(self.rewbuffer) / len(self.rewbuffer)) if self.rewbuffer else None,
+            # mean length (control steps) of the last 100 finished episodes: while every episode
+            # still ends in a fall, this is the signal that the controller stays up longer
+            "episode_length": (sum(self.lenbuffer) / len(self.lenbuffer)) if self.lenbuffer else None,
             "fall_rate": skills["fall_rate"],
             "skill_success": skills["skill_success"],
             "skill_segments": skills["skill_segments"],
@@ -402,14 +405,15 @@ def summarize(history: list[dict], samples_per_iteration: int) -> dict:
 
 
 def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> None:
-    """Rewards per step (left) and per-skill success with the fall rate (right) against samples."""
+    """Rewards per step (left), per-skill success with the fall rate (middle) and the mean
+    episode length (right) against samples."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     its = [r["samples"] for r in history]
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 3.8), dpi=100)
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(15, 3.8), dpi=100)
     for key, label in (("task_reward", "task reward / step"), ("style_reward", "style reward / step")):
         ys = [r[key] if r[key] is not None else math.nan for r in history]
         ax.plot(its, ys, label=label)
@@ -429,6 +433,11 @@ def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> Non
     bx.set_title("training rollouts (moving mean of 20 iterations)")
     bx.grid(alpha=0.3)
     bx.legend(fontsize=8)
+    cx.plot(its, [math.nan if r.get("episode_length") is None else r["episode_length"] for r in history])
+    cx.set_xlabel("samples")
+    cx.set_ylabel("control steps")
+    cx.set_title("mean length of the last 100 episodes")
+    cx.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
