@@ -55,6 +55,22 @@ def test_lambda_returns_stop_at_a_terminal_and_are_per_column():
     assert ret[:, 1].tolist() == pytest.approx([0 + 0.5 * (0.5 * 2 + 0.5 * v1), v1])
 
 
+def test_lambda_returns_restart_the_trace_where_a_real_episode_ended():
+    """done[t] (a row running on into the next episode): V_t bootstraps from v(s_{t+1}) alone,
+    never from the next episode's V_{t+1}; cont still scales it."""
+    reward = torch.tensor([[1.0], [2.0], [3.0]])
+    cont = torch.tensor([[1.0], [0.5], [1.0]])
+    value = torch.tensor([[0.0], [4.0], [6.0], [8.0]])
+    done = torch.tensor([[0.0], [1.0], [0.0]])
+    ret = lambda_returns(reward, cont, value, gamma=0.5, lam=0.5, done=done)
+    v2 = 3 + 0.5 * 8
+    v1 = 2 + 0.5 * 0.5 * 6  # (1 - lam) v + lam v with v = v(s_2): the trace restarted
+    v0 = 1 + 0.5 * (0.5 * 4 + 0.5 * v1)
+    assert ret[:, 0].tolist() == pytest.approx([v0, v1, v2])
+    assert lambda_returns(reward, cont, value, 0.5, 0.5, done=torch.zeros(3, 1)).tolist() == \
+        lambda_returns(reward, cont, value, 0.5, 0.5).tolist()
+
+
 def test_discount_weights_per_column_and_first_step_always_one():
     """d_0 = 1 whatever zeta_0; d_t = prod_{k<t} gamma zeta_k per column."""
     cont = torch.tensor([[0.0, 1.0], [1.0, 0.5], [1.0, 1.0]])

@@ -11,7 +11,8 @@ from lucid_cli.motion.build import build_library
 from lucid_cli.motion.clip import ClipError
 from lucid_cli.motion.loaders import Y_UP_TO_Z_UP, deepmimic_path, load_clip
 from lucid_cli.motion.procedural import locomotion_clip
-from lucid_cli.motion.skeleton import mat_to_quat, quat_to_mat, rot_xyz, skeleton
+from lucid_cli.motion.skeleton import rot_xyz, skeleton
+from lucid_cli.sim.kinematics import mat_to_quat, quat_to_mat
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 

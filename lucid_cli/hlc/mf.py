@@ -18,6 +18,7 @@ import torch
 
 from lucid_cli.hlc.actor_critic import bc_loss, critic_loss, ema_update
 from lucid_cli.hlc.distribution import HLAction
+from lucid_cli.hlc.returns import lambda_returns
 
 
 @dataclass
@@ -33,17 +34,6 @@ class PPOConfig:
     @classmethod
     def from_config(cls, hlc: dict) -> "PPOConfig":
         return cls(**{k: v for k, v in hlc.items() if k in cls.__dataclass_fields__})
-
-
-def real_lambda_returns(reward, cont, done, v_next, gamma: float, lam: float) -> torch.Tensor:
-    """(T, B) each -> V^lambda (T, B); `cont` is 0 where no future value exists, `done` cuts the trace."""
-    T = reward.shape[0]
-    out = torch.empty_like(reward)
-    nxt = v_next[-1]
-    for t in reversed(range(T)):
-        trace = v_next[t] if t == T - 1 else torch.where(done[t] > 0.5, v_next[t], out[t + 1])
-        out[t] = reward[t] + gamma * cont[t] * ((1 - lam) * v_next[t] + lam * trace)
-    return out
 
 
 class PPOTrainer:
@@ -73,7 +63,8 @@ class PPOTrainer:
         with torch.no_grad():
             v = ag.critic.value(st["s_c"], st["s_f"])
             v_next = ag.critic.value(st["s_c_next"], st["s_f_next"])
-            ret = real_lambda_returns(reward, cont, st["done"], v_next, c.gamma, c.lambda_ret)
+            # lambda_returns reads value[t + 1] = v(s_{t+1}); value[0] (here a copy) is never read
+            ret = lambda_returns(reward, cont, torch.cat([v_next[:1], v_next]), c.gamma, c.lambda_ret, done=st["done"])
             scale = ag.scale.update(ret)
             adv = (ret - v) / max(scale, 1e-8)
 

@@ -43,12 +43,17 @@ class TwoHot:
         return symexp((p * self.bins.to(p.device, p.dtype)).sum(-1))
 
 
-def lambda_returns(reward: torch.Tensor, cont: torch.Tensor, value: torch.Tensor, gamma: float, lam: float) -> torch.Tensor:
-    """reward, cont: (Q, B); value: (Q + 1, B) -> V^lambda (Q, B), bootstrapped by V_Q = v_Q."""
+def lambda_returns(reward: torch.Tensor, cont: torch.Tensor, value: torch.Tensor, gamma: float, lam: float,
+                   done: torch.Tensor | None = None) -> torch.Tensor:
+    """reward, cont: (Q, B); value: (Q + 1, B), value[t + 1] = v(s_{t+1}) -> V^lambda (Q, B),
+    bootstrapped by V_Q = v_Q (Eq. 7). `done` (Q, B), for real rollouts whose batch rows run on
+    across episodes: where done[t], the trace restarts from v(s_{t+1}) instead of V_{t+1}."""
     Q = reward.shape[0]
     out = torch.empty_like(reward)
     nxt = value[Q]
     for t in reversed(range(Q)):
+        if done is not None:
+            nxt = torch.where(done[t] > 0.5, value[t + 1], nxt)
         nxt = reward[t] + gamma * cont[t] * ((1 - lam) * value[t + 1] + lam * nxt)
         out[t] = nxt
     return out

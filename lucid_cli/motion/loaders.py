@@ -27,7 +27,8 @@ import mujoco
 import numpy as np
 
 from lucid_cli.motion.clip import Clip, ClipError, resample_qpos
-from lucid_cli.motion.skeleton import Skeleton, euler_xyz, mat_to_quat, quat_to_mat, rot_x, rot_y, skeleton
+from lucid_cli.motion.skeleton import Skeleton, euler_xyz, rot_x, rot_y, skeleton
+from lucid_cli.sim.kinematics import mat_to_quat, quat_to_mat
 from lucid_cli.sim import humanoid as H
 
 Y_UP_TO_Z_UP = rot_x(np.pi / 2)  # (x, y, z) Y-up -> (x, -z, y) Z-up

@@ -23,7 +23,8 @@ import numpy as np
 
 from lucid_cli.errors import ConfigError
 from lucid_cli.motion.clip import Clip, slerp
-from lucid_cli.motion.skeleton import Skeleton, mat_to_quat, quat_to_mat, rot_x, rot_xyz, rot_y, rot_z, skeleton
+from lucid_cli.motion.skeleton import Skeleton, rot_x, rot_xyz, rot_y, rot_z, skeleton
+from lucid_cli.sim.kinematics import mat_to_quat, quat_to_mat
 
 STAND_Z = 0.86  # m; standing pelvis height with softly bent knees
 BOX_DENSITY = 100.0  # kg/m^3 of the movable boxes (sim.box_density, TokenHSI)

@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 
 from lucid_cli.motion.clip import Clip
-from lucid_cli.motion.skeleton import humanoid_model, quat_to_mat
+from lucid_cli.motion.skeleton import humanoid_model
+from lucid_cli.sim.kinematics import quat_to_mat
 from lucid_cli.sim import humanoid as H
 
 CONTACT_HEIGHT = 0.01  # m; a foot corner this close to the floor is in contact

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from lucid_cli.sim import humanoid as H
+from lucid_cli.sim.kinematics import mat_to_quat, quat_to_mat
 
 
 def rot_x(a: float) -> np.ndarray:
@@ -37,20 +38,6 @@ def rot_z(a: float) -> np.ndarray:
 def rot_xyz(angles) -> np.ndarray:
     """Rx(a) Ry(b) Rz(c): the rotation of a joint with sequential hinges x, y, z."""
     return rot_x(angles[0]) @ rot_y(angles[1]) @ rot_z(angles[2])
-
-
-def mat_to_quat(R: np.ndarray) -> np.ndarray:
-    """wxyz quaternion of a rotation matrix (w >= 0)."""
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).reshape(9))
-    return q if q[0] >= 0 else -q
-
-
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a wxyz quaternion."""
-    R = np.empty(9)
-    mujoco.mju_quat2Mat(R, np.asarray(q, dtype=np.float64) / np.linalg.norm(q))
-    return R.reshape(3, 3)
 
 
 def euler_xyz(R: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:

@@ -47,13 +47,24 @@ def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 
 def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices of unit wxyz quaternions."""
+    """(..., 3, 3) rotation matrices of wxyz quaternions, normalised first (a zero one gives I)."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack([
         np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
         np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
         np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
     ], axis=-2)
+
+
+def mat_to_quat(R: np.ndarray) -> np.ndarray:
+    """wxyz quaternion (w >= 0) of one rotation matrix."""
+    import mujoco  # only the motion builders call this; the env's hot paths do not
+
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).reshape(9))
+    return q if q[0] >= 0 else -q
 
 
 def heading(q: np.ndarray) -> np.ndarray:

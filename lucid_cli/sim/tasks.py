@@ -26,6 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 from lucid_cli.errors import LucidError
+from lucid_cli.sim import kinematics as K
 from lucid_cli.sim.layouts import ROBOT_HEIGHT, ROOMS, Layout, LayoutConfig, generate_layout
 from lucid_cli.sim.planner import Footprint, MoveSpec, PlannerConfig, PlanningError, plan_moves
 
@@ -98,8 +99,8 @@ class TaskSpec:
 
 
 def yaw_quat(yaw: float) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of a rotation by `yaw` radians about +z."""
-    return (round(math.cos(yaw / 2), 6), 0.0, 0.0, round(math.sin(yaw / 2), 6))
+    """(w, x, y, z) of a rotation by `yaw` radians about +z, rounded for the task JSON."""
+    return tuple(round(float(v), 6) for v in K.yaw_quat(yaw))
 
 
 def yaw_of(quat_wxyz) -> float:
