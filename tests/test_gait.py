@@ -83,3 +83,20 @@ def test_training_wheels_fade_to_nothing_over_decay_steps():
     assert first > 0 and np.abs(xfrc).sum() > 0  # halfway: still on
     env.step(torch.zeros(1, 28))
     assert not xfrc.any()                         # decay_steps done: off
+
+
+def test_the_stride_walks_under_training_wheels_without_falls_or_divergence():
+    """The upright torque is set before every substep: held over the control step instead, the
+    damper diverged under action noise (docs/BENCHMARKS.md, "Gait prior")."""
+    env = LlcEnv(small_cfg(num_envs=4, episode_steps=400, gait={"speed": 0.8},
+                           assist={"fraction": 1.0, "gain": 0.0, "balance_kp": 1500.0, "balance_kd": 30.0}),
+                 [make_task(robot=(-3.0, 0.5))])
+    start = env.state()["qpos"][:, :2].copy()
+    g = torch.Generator().manual_seed(0)
+    falls = 0
+    for _ in range(120):
+        _, _, _, extras = env.step(0.05 * torch.randn(4, 28, generator=g))
+        falls += int(extras["terminated"].sum() + extras["diverged"].sum())
+    assert falls == 0
+    # from a standing start the stride steps off (it veers: steering is the policy's to learn)
+    assert (np.linalg.norm(env.state()["qpos"][:, :2] - start, axis=1) > 1.0).all()

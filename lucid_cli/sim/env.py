@@ -97,7 +97,7 @@ class EnvConfig:
     self_collision: bool = False
     episode_steps: int = 600
     gait: dict = field(default_factory=dict)  # sim.gait: speed (0 = off), stop_radius, blend_seconds; see sim/gait.py
-    assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _apply_assist
+    assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _assist_push
     start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
     fall_height: float = 0.15
@@ -235,8 +235,13 @@ class LlcEnv(VecEnv):
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._assist_on:
-            self._apply_assist(self._S)
-        failed = self.backend.step(self.cfg.substeps)
+            fade = self._assist_push(self._S)
+            failed = np.zeros(self.num_envs, dtype=bool)
+            for _ in range(self.cfg.substeps):
+                self._assist_balance(fade)
+                failed |= self.backend.step(1)
+        else:
+            failed = self.backend.step(self.cfg.substeps)
         S = self._read()
         bad = failed | self._invalid(S)
 
@@ -598,11 +603,11 @@ class LlcEnv(VecEnv):
             self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
         return fresh
 
-    def _apply_assist(self, S: dict) -> None:
-        """Training wheels for the first envs (cfg.assist.fraction of them): a horizontal force on
-        the pelvis toward the active object at the walk speed, m * gain * (v* u - v_xy), capped at
-        m * max_accel, while the object is neither reached nor lifted, and a torque that turns the
-        pelvis upright (balance_kp * (up x z) - balance_kd * w_xy). Held over the control step.
+    def _assist_push(self, S: dict) -> float:
+        """Training wheels for the first envs (cfg.assist.fraction of them), set once per control
+        step: a horizontal force on the pelvis toward the active object at the walk speed,
+        m * gain * (v* u - v_xy), capped at m * max_accel, while the object is neither reached nor
+        lifted. Returns the fade factor that also scales the upright torque (_assist_balance).
         The virtual assistant of Yu, Turk & Liu (2018, "Learning symmetric and low-energy
         locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
         """
@@ -620,10 +625,18 @@ class LlcEnv(VecEnv):
         force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
         lifted = S["obj_pos"][ids, 2] - self.obj_start_z[ids] > self.cfg.lift_threshold
         force[(dist < self.reward_params.near_object) | lifted] = 0.0
-        up = S["bmat"][ids, 0, :, 2]                              # the pelvis z axis, world frame
-        torque = float(a.get("balance_kp", 1500.0)) * np.stack([up[:, 1], -up[:, 0]], -1) \
-            - float(a.get("balance_kd", 150.0)) * S["bang"][ids, 0, :2]
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
+        return fade
+
+    def _assist_balance(self, fade: float) -> None:
+        """The upright torque balance_kp * (up x z) - balance_kd * w_xy on the assisted pelvises,
+        from the current physics state: set before every physics substep, because a stiff
+        damper held over a whole 33 ms control step overshoots and diverges (measured)."""
+        a, ids = self.cfg.assist, self._assisted
+        up = self._xmat[ids, H.ROOT_BODY_ID].reshape(-1, 3, 3)[:, :, 2]   # the pelvis z axis, world frame
+        w = self._cvel[ids, H.ROOT_BODY_ID, :2]
+        torque = float(a.get("balance_kp", 1500.0)) * np.stack([up[:, 1], -up[:, 0]], -1) \
+            - float(a.get("balance_kd", 30.0)) * w
         self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
 
     def _advance_gait(self, S: dict) -> None:
