@@ -74,15 +74,26 @@ def test_gait_blends_out_within_stop_radius_and_is_off_by_default():
     assert np.allclose(plain.backend.bind("ctrl")[:, :H.NUM_HINGES], H.action_to_target(a.numpy()))
 
 
-def test_training_wheels_fade_to_nothing_over_decay_steps():
-    env = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0, "decay_steps": 2}), [make_task()])
+def test_training_wheels_fade_linearly_over_decay_samples():
+    env = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0, "decay_samples": 1000}), [make_task()])
     xfrc = env.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID]
     env.step(torch.zeros(1, 28))
-    first = np.abs(xfrc).sum()
+    full = xfrc.copy()
+    assert np.abs(full).sum() > 0
+    env.set_assist_fade(500)
+    env._S = env._read()
+    env._assist_push(env._S)
+    env._assist_balance(env._assist_fade)
+    half = xfrc.copy()
+    env.set_assist_fade(1000)
     env.step(torch.zeros(1, 28))
-    assert first > 0 and np.abs(xfrc).sum() > 0  # halfway: still on
-    env.step(torch.zeros(1, 28))
-    assert not xfrc.any()                         # decay_steps done: off
+    assert not xfrc.any()                                   # decay_samples reached: off
+    assert env._assist_fade == 0.0 and 0 < np.abs(half).sum()
+    env.set_assist_fade(0)
+    assert env._assist_fade == 1.0
+    never = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0}), [make_task()])
+    never.set_assist_fade(10 ** 9)
+    assert never._assist_fade == 1.0                        # decay_samples 0: never fades
 
 
 def test_the_stride_walks_under_training_wheels_without_falls_or_divergence():

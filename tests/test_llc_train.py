@@ -58,6 +58,23 @@ def test_stage_completes_and_writes_its_files(tmp_path):
     for key in ("task_reward", "style_reward", "disc_acc_demo", "disc_acc_policy"):
         assert metrics[key] is not None
 
+def test_training_wheels_fade_on_the_runs_samples_also_after_a_resume(tmp_path):
+    seen = []
+
+    class Assisted(PointMassEnv):
+        def set_assist_fade(self, samples):
+            seen.append(samples)
+
+    make = lambda n: Assisted(n, latent_dim=LATENT)
+    with pytest.raises(Interrupt):
+        train_stage("llc_carry", _cfg(4), make, demo_windows(500), None, tmp_path / "w", tmp_path / "o",
+                    progress=_interrupting_progress(2))
+    assert seen[:3] == [0, 64, 128]                          # 8 envs x 8 steps per iteration
+    seen.clear()
+    train_stage("llc_carry", _cfg(4), make, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    assert seen[0] == 128 and seen[-1] == 4 * 64             # resumed at iteration 2, not at 0
+
+
 def test_history_records_the_mean_length_of_finished_episodes(tmp_path):
     train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
     history = json.loads((tmp_path / "o" / "history.json").read_text())

@@ -253,7 +253,15 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
 
     bar_state: dict = {}
 
+    samples_per_iteration = int(llc["ppo"]["num_steps_per_env"]) * tracked.num_envs
+
+    def fade_training_wheels(samples: int) -> None:
+        # on the run's sample count, not the env's own steps, so a resumed run fades on schedule
+        if hasattr(env, "set_assist_fade"):
+            env.set_assist_fade(samples)
+
     def on_iteration(record: dict) -> None:
+        fade_training_wheels(record["samples"])
         bar_state["advance"](1, f"task {record['task_reward']:.3f} style {record['style_reward']:.3f}")
 
     with contextlib.redirect_stdout(io.StringIO()):
@@ -285,6 +293,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
         init_action_mean(runner.alg.actor, default_action)
     runner.alg.iteration = runner.current_learning_iteration
     remaining = total_iterations - runner.current_learning_iteration
+    fade_training_wheels(runner.current_learning_iteration * samples_per_iteration)
 
     with progress(total_iterations, "AMP-PPO") as advance:
         bar_state["advance"] = advance

@@ -186,7 +186,7 @@ class LlcEnv(VecEnv):
         if self._assist_on:
             self._xfrc = self.backend.bind("xfrc_applied")
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
-            self._assist_steps = 0
+            self._assist_fade = 1.0
         self._reset_envs(np.arange(n))
         if cfg.seconds_per_object > 0:
             self.max_episode_length = int(MS.episode_horizon(cfg.seconds_per_object, self._T_nmove.max(), cfg.timestep * cfg.substeps))
@@ -612,11 +612,7 @@ class LlcEnv(VecEnv):
         locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
         """
         a, ids = self.cfg.assist, self._assisted
-        # decay_steps > 0: the assist fades linearly to nothing over that many control steps of
-        # this env object (Yu et al.'s curriculum, on a fixed schedule; a resumed run restarts it)
-        decay = float(a.get("decay_steps", 0))
-        fade = max(0.0, 1.0 - self._assist_steps / decay) if decay > 0 else 1.0
-        self._assist_steps += 1
+        fade = self._assist_fade
         d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
         dist = np.linalg.norm(d, axis=-1)
         want = self.reward_params.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
@@ -627,6 +623,13 @@ class LlcEnv(VecEnv):
         force[(dist < self.reward_params.near_object) | lifted] = 0.0
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
         return fade
+
+    def set_assist_fade(self, samples: int) -> None:
+        """Training wheels at full strength scaled by max(0, 1 - samples / assist.decay_samples)
+        (Yu et al.'s curriculum on a fixed schedule of the run's samples; decay_samples 0 = never
+        fade). The trainer calls this every iteration with the samples collected so far."""
+        decay = float(self.cfg.assist.get("decay_samples", 0))
+        self._assist_fade = max(0.0, 1.0 - samples / decay) if decay > 0 else 1.0
 
     def _assist_balance(self, fade: float) -> None:
         """The upright torque balance_kp * (up x z) - balance_kd * w_xy on the assisted pelvises,
