@@ -1,7 +1,7 @@
 """The report/ folder: the paper's tables and figures from this run's artifacts."""
 
 NAME = "report"
-VERSION = 1
+VERSION = 2  # 2: the HLC budget figure (extra_hlc_budget.png)
 DEPENDS = ["evaluate", "wm_pretrain"]
 CONFIG = ["report"]
 SEEDED = False

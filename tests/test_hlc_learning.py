@@ -56,6 +56,8 @@ def test_imagination_training_reaches_the_optimal_policy_and_random_does_not():
     assert learned >= 0.9
     assert rand <= 0.05
     assert len(res.history) == HLC["iterations"] and len(res.buffer) == n0 + 30 * 32  # refreshed with every real transition
+    # real data learned from: the prefill buffer, then 32 envs x 1 collect step per iteration
+    assert [m["real/transitions"] for m in res.history] == [n0 + 32 * (k + 1) for k in range(30)]
     assert res.history[-1]["imagined/return"] > res.history[0]["imagined/return"]
 
 
@@ -65,6 +67,7 @@ def test_model_free_ppo_baseline_learns_from_real_transitions():
     res = train_hlc(env, _pretrained_wm(buf, updates=10), buf, reward, {**HLC, "algo": "mf", "iterations": 15, "mf_epochs": 2}, WM, seed=0)
     actor = res.agent.actor
     assert _success(lambda s_c, s_f, o: actor.act(s_c, s_f, deterministic=True), reward) >= 0.9
+    assert [m["real/transitions"] for m in res.history] == [32 * 8 * (k + 1) for k in range(15)]  # no prefill
 
 
 def test_beta_bc_one_makes_the_skill_head_copy_the_oracle():
@@ -98,3 +101,4 @@ def test_training_checkpoints_and_resumes(tmp_path):
     assert more.resumed_from == 4
     assert [m["iteration"] for m in more.history] == list(range(6))
     assert len(more.buffer) == n0 + 6 * 32  # the checkpointed buffer came back, then grew
+    assert more.history[-1]["real/transitions"] == n0 + 6 * 32  # the count goes on from the checkpoint

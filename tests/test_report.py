@@ -44,7 +44,7 @@ def test_same_artifacts_give_byte_identical_report(tmp_path):
     for name in TEXT_FILES:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
     pngs = sorted(p.name for p in a.glob("*.png"))
-    assert pngs == ["fig3_extension.png", "fig4_wm_rmse.png", "fig5_wm_horizon.png", "fig5_wm_rollout.png", "fig6_latent.png"]
+    assert pngs == ["extra_hlc_budget.png", "fig3_extension.png", "fig4_wm_rmse.png", "fig5_wm_horizon.png", "fig5_wm_rollout.png", "fig6_latent.png"]
     for name in pngs:
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
 
@@ -195,3 +195,12 @@ def test_a_new_report_leaves_no_figure_of_an_earlier_one_and_keeps_other_files(t
     build_report(inputs, out, console=Console(quiet=True))  # no world-model figures this time
     assert not list(out.glob("fig4_*.png")) and not list(out.glob("fig5_*.png"))
     assert (out / "notes.txt").read_text() == "mine"
+
+
+def test_budget_figure_plots_each_hlc_against_its_real_transitions_and_is_skipped_without_curves(tmp_path):
+    out = _build(tmp_path, "r")
+    assert (out / "extra_hlc_budget.png").is_file()
+    assert "extra_hlc_budget.png" in (out / "README.md").read_text()
+    none = _build(tmp_path, "n", drop=("evaluate", "wm/mf_sparse", "wm/mf_dense", "wm/wm_sparse", "wm/wm_dense",
+                                       "wm/mf_sparse_budget"))
+    assert not (none / "extra_hlc_budget.png").exists()

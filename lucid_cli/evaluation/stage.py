@@ -9,6 +9,7 @@ humanoid macro env from the stage's upstream artifacts once lucid_cli.macro.env 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -65,6 +66,18 @@ def _upstream_config(art, section: str, key: str, default):
     return ((art.manifest.get("inputs", {}).get("config", {}).get(section)) or {}).get(key, default)
 
 
+def hlc_curve(history: Path) -> dict:
+    """The HLC's training curve against real data: per iteration, the real macro transitions it
+    had learned from and the success rate of its real training episodes (the report's budget
+    figure: a model-based claim is about real samples)."""
+    if not Path(history).is_file():
+        return {"real_transitions": [], "success": []}
+    rows = [json.loads(line) for line in Path(history).read_text().splitlines() if line.strip()]
+    rows = [r for r in rows if "real/transitions" in r]
+    return {"real_transitions": [int(r["real/transitions"]) for r in rows],
+            "success": [r.get("real/success") for r in rows]}
+
+
 def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict | None = None) -> dict:
     """The stage body; make_env / actor / splits are injectable for tests (default: from ctx).
     Torch's thread count is the engine's (run.torch_threads)."""
@@ -105,7 +118,8 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
             raise LucidError(f"evaluate.methods has unknown method {m!r}; use lucid, mf, fsm or oracle")
     runs = len(factories) * sum(1 for t in splits.values() if t) * len(proto.seeds) + 1
     meta = {"hlc_algo": hlc_algo, "macro_reward": macro.get("reward"), "latent_kind": kind, "skipped": skipped,
-            "real_transitions": hlc_art.manifest.get("metrics", {}).get("real_transitions")}
+            "real_transitions": hlc_art.manifest.get("metrics", {}).get("real_transitions"),
+            "hlc_curve": hlc_curve(Path(hlc_art.path) / "history.jsonl")}
     with ctx.progress(runs, "episodes") as advance:
         results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance)
         wm_rmse = wm_errors.summary() if wm_errors is not None else {}

@@ -102,6 +102,9 @@ def train_hlc(
         agent.observe(torch.as_tensor(buffer.data["s_c"], device=device))  # input statistics from the prefilled buffer
     first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
     collector = Collector(env, reward_fn, first_episode=first_episode)
+    # real macro transitions the HLC has learned from so far: LUCID's start with the prefill
+    # buffer (its WM and imagination start states come from it); the MF baseline's do not
+    seen = history[-1]["real/transitions"] if history else (len(buffer) if algo == "wm" else 0)
     iterations = int(hlc["iterations"])
     collect_steps = int(hlc.get("collect_steps", 1))
     n_start = int(hlc.get("batch_size", 64)) * int(hlc.get("seq_len", 32))
@@ -132,6 +135,8 @@ def train_hlc(
         m["real/reward_per_step"] = cstats.get("reward_per_step", m.get("real/reward_per_step"))
         m.update({f"real/{key}": v for key, v in collector.episode_stats().items()})
         m["buffer/size"] = len(buffer)
+        seen += len(rows["s_c"])
+        m["real/transitions"] = seen
         history.append(m)
         if log is not None:
             log(k, m)

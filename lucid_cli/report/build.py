@@ -77,7 +77,7 @@ TASK_CRITICAL = ("goal", "lift", "hand", "progress")
 
 
 # Every file build_report writes; only these are cleared from out_dir before a new report.
-OUTPUT_PATTERNS = ("table[0-9]*.md", "table[0-9]*.tex", "fig[0-9]*.png", "filmstrip_*.png", "README.md", "provenance.json")
+OUTPUT_PATTERNS = ("table[0-9]*.md", "table[0-9]*.tex", "fig[0-9]*.png", "extra_*.png", "filmstrip_*.png", "README.md", "provenance.json")
 
 
 def default_command(role: str, profile: str) -> str:
@@ -191,6 +191,18 @@ def table2(c: _Collector) -> Table:
 def table3(c: _Collector) -> Table:
     return _ablation_table(c, "table3", "Table 3", "Latent-interface ablation: each HLC trained and evaluated on its own frozen LLC.",
                            LATENT_VARIANTS, paper.TABLE3_LABELS, paper.TABLE3, "latent")
+
+
+def budget_figure(c: _Collector, out: Path) -> Path | None:
+    """Table 2's HLCs, success of their real training episodes against real transitions, from
+    each variant's results.json `hlc_curve` (copied there by evaluate from hlc_train)."""
+    curves = {}
+    for v in WM_VARIANTS:
+        results = c.json(f"wm/{v}", "results.json", "HLC budget figure", record=False)
+        curve = (results or {}).get("hlc_curve") or {}
+        if curve.get("real_transitions"):
+            curves[paper.TABLE2_LABELS[v]] = (curve["real_transitions"], curve["success"])
+    return figures.hlc_budget(curves, out / "extra_hlc_budget.png") if curves else None
 
 
 def fig3(c: _Collector, out: Path) -> Path | None:
@@ -371,6 +383,9 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     if f3:
         figs.append(("Fig. 3: SR_k against the number of objects", f3))
     figs += wm_figures(c, out)
+    fb = budget_figure(c, out)
+    if fb is not None:
+        figs.append(("Extra (not in the paper): HLC success in real training episodes against the real macro transitions it learned from", fb))
     f6, probe_lines = fig6(c, out)
     if f6:
         figs.append(("Fig. 6: latent controllability", f6))

@@ -6,12 +6,14 @@ the same data give the same bytes on the same matplotlib build.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+
 import numpy as np  # noqa: E402
 
 from lucid_cli.report.paper import LIFT_THRESHOLD  # noqa: E402
@@ -59,6 +61,22 @@ def fig3_extension(curves: dict[str, dict[int, tuple[float, float | None]]], pap
     ax.set_ylabel("SR$_k$ (%)")
     ax.set_title("Success rate against the number of objects")
     ax.legend(fontsize=6, loc="upper right")
+    return _save(fig, path)
+
+
+def hlc_budget(curves: dict[str, tuple[list[int], list[float | None]]], path: Path) -> Path:
+    """Success of each HLC's real training episodes (%) against the real macro transitions it had
+    learned from (log x): the equal-real-samples view of Table 2 (not a figure of the paper)."""
+    _style()
+    fig, ax = plt.subplots(figsize=(5.2, 3.2))
+    for label, (x, y) in curves.items():
+        ax.plot(x, [math.nan if v is None else 100.0 * v for v in y], label=label, lw=1.2)
+    ax.set_xscale("log")
+    ax.set_xlabel("real macro transitions learned from")
+    ax.set_ylabel("success of real training episodes (%)")
+    ax.set_ylim(-2, 102)
+    ax.set_title("HLC learning against real data")
+    ax.legend(fontsize=6, loc="upper left")
     return _save(fig, path)
 
 
