@@ -230,3 +230,14 @@ def test_trunk_depth_follows_hidden_and_ends_in_layernorm_silu():
     delta_n, _, _ = wm.heads(torch.zeros(1, 2), torch.zeros(1, 1), encode_action(torch.tensor([0]), torch.zeros(1, 2), torch.ones(1), 3, 0.5))
     z = torch.nn.functional.silu((torch.tensor([0.0, 1, 2, 3]) - 1.5) / math.sqrt(1.25 + 1e-5))
     assert torch.allclose(delta_n[0], z[[0, 3]], atol=1e-5)
+
+
+def test_rmse_and_its_standard_error_per_dimension():
+    """RMSE = sqrt(mean err^2) per column; its SE by the delta method, sd(err^2) / sqrt(n) / (2 RMSE)."""
+    from lucid_cli.wm.eval import _rmse, _rmse_se
+
+    err = torch.tensor([[1.0, -2.0], [-3.0, 2.0]])
+    assert _rmse(err) == pytest.approx([math.sqrt(5.0), 2.0])
+    # squared errors (1, 9) and (4, 4): sample sd sqrt(32) and 0
+    assert _rmse_se(err) == pytest.approx([math.sqrt(32.0) / math.sqrt(2.0) / (2 * math.sqrt(5.0)), 0.0])
+    assert _rmse_se(torch.tensor([[2.0, 0.0]])) == pytest.approx([0.0, 0.0], abs=1e-6)  # one row: no spread
