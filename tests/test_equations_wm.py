@@ -234,10 +234,14 @@ def test_trunk_depth_follows_hidden_and_ends_in_layernorm_silu():
 
 def test_rmse_and_its_standard_error_per_dimension():
     """RMSE = sqrt(mean err^2) per column; its SE by the delta method, sd(err^2) / sqrt(n) / (2 RMSE)."""
+    import statistics
+
     from lucid_cli.wm.eval import _rmse, _rmse_se
 
-    err = torch.tensor([[1.0, -2.0], [-3.0, 2.0]])
-    assert _rmse(err) == pytest.approx([math.sqrt(5.0), 2.0])
-    # squared errors (1, 9) and (4, 4): sample sd sqrt(32) and 0
-    assert _rmse_se(err) == pytest.approx([math.sqrt(32.0) / math.sqrt(2.0) / (2 * math.sqrt(5.0)), 0.0])
-    assert _rmse_se(torch.tensor([[2.0, 0.0]])) == pytest.approx([0.0, 0.0], abs=1e-6)  # one row: no spread
+    cols = [[1.0, -3.0, 2.0], [0.1, -0.2, 0.2]]  # 3 rows x 2 dims; the second RMSE is below 1
+    err = torch.tensor(cols).T
+    rmse = [math.sqrt(sum(e * e for e in c) / 3) for c in cols]
+    assert _rmse(err) == pytest.approx(rmse)
+    se = [statistics.stdev([e * e for e in c]) / math.sqrt(3) / (2 * r) for c, r in zip(cols, rmse)]
+    assert _rmse_se(err) == pytest.approx(se, rel=1e-5)
+    assert _rmse_se(torch.tensor([[2.0, 0.5]])) == pytest.approx([0.0, 0.0], abs=1e-6)  # one row: no spread

@@ -82,6 +82,51 @@ def test_beta_bc_one_makes_the_skill_head_copy_the_oracle():
     assert float((pred == b["oracle"]).float().mean()) > 0.95
 
 
+def test_a_crash_between_buffer_and_checkpoint_writes_resumes_with_the_matching_buffer(tmp_path):
+    """The buffer of a newer iteration written but its checkpoint not yet: the resume must take
+    the buffer the checkpoint names, not the newer one (nor a half-written temp file)."""
+    reward = MacroReward(ChainMacroEnv.layout, "dense")
+    env, buf = _prefilled(reward)
+    n0 = len(buf)
+    cfg = {**HLC, "iterations": 2, "checkpoint_every": 2, "updates_per_iter": 1}
+    train_hlc(env, _pretrained_wm(buf, updates=10), buf, reward, cfg, WM, seed=0, work_dir=tmp_path)
+    newer = MacroBuffer(3, 3)
+    newer.add({k: v[:5] for k, v in _prefilled(reward, seed=1)[1].tensors().items()})
+    newer.save(tmp_path / "buffer-4.npz")                  # the crash: the next buffer landed, its checkpoint did not
+    (tmp_path / "buffer.tmp.npz").write_bytes(b"half")     # and a torn temp file
+    fresh_env, fresh_buf = _prefilled(reward)
+    again = train_hlc(fresh_env, _pretrained_wm(fresh_buf, updates=10), fresh_buf, reward, cfg, WM, seed=0, work_dir=tmp_path)
+    assert again.resumed_from == 2 and len(again.buffer) == n0 + 2 * 32
+
+
+class CountingChain(ChainMacroEnv):
+    """The chain env with the macro env's throughput counter."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.control_steps = 0
+
+    def step(self, skill, offset, gate):
+        self.control_steps += 1
+        return super().step(skill, offset, gate)
+
+
+def test_the_control_step_count_goes_on_after_a_resume(tmp_path):
+    reward = MacroReward(ChainMacroEnv.layout, "dense")
+    _, buf = _prefilled(reward)
+    cfg = {**HLC, "iterations": 2, "checkpoint_every": 2, "updates_per_iter": 1}
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    straight = CountingChain(32)
+    train_hlc(straight, _pretrained_wm(buf, updates=10), buf, reward, {**cfg, "iterations": 4}, WM, seed=0, work_dir=tmp_path / "a")
+    first = CountingChain(32)
+    train_hlc(first, _pretrained_wm(_prefilled(reward)[1], updates=10), _prefilled(reward)[1], reward, cfg, WM, seed=0, work_dir=tmp_path / "b")
+    resumed = CountingChain(32)
+    train_hlc(resumed, _pretrained_wm(_prefilled(reward)[1], updates=10), _prefilled(reward)[1], reward, {**cfg, "iterations": 4}, WM,
+              seed=0, work_dir=tmp_path / "b")
+    assert first.control_steps == 2 and resumed.control_steps == straight.control_steps == 4
+
+
 def test_training_checkpoints_and_resumes(tmp_path):
     reward = MacroReward(ChainMacroEnv.layout, "dense")
     env, buf = _prefilled(reward)
@@ -101,4 +146,5 @@ def test_training_checkpoints_and_resumes(tmp_path):
     assert more.resumed_from == 4
     assert [m["iteration"] for m in more.history] == list(range(6))
     assert len(more.buffer) == n0 + 6 * 32  # the checkpointed buffer came back, then grew
+    assert sorted(p.name for p in tmp_path.glob("buffer*.npz")) == ["buffer-6.npz"]  # one resume point, one buffer
     assert more.history[-1]["real/transitions"] == n0 + 6 * 32  # the count goes on from the checkpoint

@@ -132,6 +132,8 @@ def test_trained_wm_beats_persistence_on_held_out_synthetic_transitions(tmp_path
     assert ol["horizon"][0] == 1 and len(ol["rmse"]) >= 6
     assert ol["rmse"][0] == pytest.approx(one["rmse"], rel=1e-4)  # horizon 1 is the one-step error
     assert all(m < p for m, p in zip(ol["rmse"], ol["persistence_rmse"]))
+    assert evaluate_wm(wm, held)["open_loop"]["horizon"] == list(range(1, 13))  # the default: 12 macro steps
+    assert evaluate_wm(wm, held, horizon=3)["open_loop"]["horizon"] == [1, 2, 3]
     wm.save(tmp_path / "wm.pt")
     back = WorldModel.load(tmp_path / "wm.pt")
     b = held.tensors()

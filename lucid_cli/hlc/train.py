@@ -91,7 +91,9 @@ def train_hlc(
         sd = torch.load(ckpt, map_location=device, weights_only=False)
         agent.load_state_dict(sd["agent"])
         trainer.load_state_dict(sd["wm_trainer"])
-        buffer = MacroBuffer.load(work_dir / "buffer.npz", capacity=buffer.capacity)
+        buffer = MacroBuffer.load(work_dir / sd.get("buffer_file", "buffer.npz"), capacity=buffer.capacity)
+        if hasattr(env, "control_steps"):  # the throughput count goes on from the checkpoint
+            env.control_steps = int(sd.get("control_steps", 0))
         rng.bit_generator.state = sd["rng"]
         torch.set_rng_state(sd["torch_rng"].cpu())
         history, start = sd["history"], int(sd["iteration"])
@@ -143,15 +145,26 @@ def train_hlc(
         if advance is not None:
             advance(1, f"SR {m.get('real/success', 0):.2f} R {m.get('real/return', 0):.2f} beta {beta:.2f}")
         if ckpt is not None and ((k + 1) % every == 0 or k + 1 == iterations):
-            # write both under temporary names, then rename: a crash never leaves a half checkpoint
-            buffer.save(work_dir / "buffer.tmp.npz")
-            torch.save({
+            _checkpoint(work_dir, ckpt, k + 1, buffer, {
                 "agent": agent.state_dict(), "wm_trainer": trainer.state_dict(), "rng": rng.bit_generator.state,
                 "torch_rng": torch.get_rng_state(), "history": history, "iteration": k + 1,
-            }, work_dir / "hlc_train.tmp.pt")
-            (work_dir / "buffer.tmp.npz").replace(work_dir / "buffer.npz")
-            (work_dir / "hlc_train.tmp.pt").replace(ckpt)
+                "control_steps": int(getattr(env, "control_steps", 0)),
+            })
     return TrainResult(agent, wm, buffer, history, start)
+
+
+def _checkpoint(work_dir: Path, ckpt: Path, iteration: int, buffer: MacroBuffer, state: dict) -> None:
+    """One resume point as a unit: the buffer goes to a file of its own iteration, then the
+    checkpoint that names it replaces the old one (atomic rename), then older buffers go. A crash
+    at any point leaves a checkpoint whose buffer file exists and matches it."""
+    name = f"buffer-{iteration}.npz"
+    buffer.save(work_dir / "buffer.tmp.npz")
+    (work_dir / "buffer.tmp.npz").replace(work_dir / name)
+    torch.save({**state, "buffer_file": name}, work_dir / "hlc_train.tmp.pt")
+    (work_dir / "hlc_train.tmp.pt").replace(ckpt)
+    for old in work_dir.glob("buffer*.npz"):
+        if old.name not in (name, "buffer.tmp.npz"):
+            old.unlink(missing_ok=True)
 
 
 def save_history(history: list[dict], path: Path) -> None:
