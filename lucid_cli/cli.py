@@ -269,14 +269,20 @@ def report(
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
     out: Path = typer.Option(Path("report"), "--out", help="folder the report is written to"),
+    as_json: bool = typer.Option(False, "--json", help="print only a JSON summary: the files written"),
 ):
     """Regenerate every paper table and figure from the artifacts (never trains)."""
+    from rich.console import Console as _Console
+
     from lucid_cli.report import report_command
 
     try:
-        report_command(profile=profile, out_dir=out, store_root=_store_root(), overrides=set_, seed=seed, console=console)
+        files = report_command(profile=profile, out_dir=out, store_root=_store_root(), overrides=set_, seed=seed,
+                               console=_Console(quiet=True) if as_json else console)
     except LucidError as e:
         _fail(e)
+    if as_json:
+        print(json.dumps({"profile": profile, "out": str(out.resolve()), "files": sorted(str(p) for p in files)}, indent=2))
 
 
 @app.command()
@@ -285,15 +291,21 @@ def ablate(
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
+    as_json: bool = typer.Option(False, "--json", help="print only a JSON summary: one row per variant"),
 ):
     """Paper ablations: `wm` (MF vs WM HLC, sparse and dense) or `latent` (structured vs unstructured)."""
+    from rich.console import Console as _Console
+
     from lucid_cli.evaluation.ablation import ablate_command
 
     _sigterm_as_interrupt()
     try:
-        ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed, console=console)
+        rows = ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed,
+                              console=_Console(quiet=True) if as_json else console)
     except LucidError as e:
         _fail(e)
+    if as_json:
+        print(json.dumps({"which": which, "profile": profile, "variants": rows}, indent=2, default=str))
 
 
 @checkpoint_app.command("save")

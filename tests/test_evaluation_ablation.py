@@ -126,3 +126,20 @@ def test_ablate_command_uses_the_store_and_stages_from_the_environment(tmp_path,
     rows = ablate_command("latent", "smoke", console=Console(quiet=True))
     assert [r["variant"] for r in rows] == ["structured", "unstructured"]
     assert (tmp_path / "store2" / "evaluate").is_dir()
+
+
+def test_ablate_json_prints_one_row_per_variant_and_nothing_else(tmp_path, monkeypatch):
+    import json
+
+    from typer.testing import CliRunner
+
+    from lucid_cli.cli import app
+
+    _, _, cfg = _setup(tmp_path, monkeypatch)
+    monkeypatch.setenv("LUCID_CONFIGS", str(cfg))
+    monkeypatch.setenv("LUCID_STAGES", "abl_stages")
+    monkeypatch.setenv("LUCID_STORE", str(tmp_path / "store3"))
+    res = CliRunner().invoke(app, ["ablate", "latent", "--profile", "smoke", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["which"] == "latent" and [r["variant"] for r in out["variants"]] == ["structured", "unstructured"]

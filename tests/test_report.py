@@ -204,3 +204,16 @@ def test_budget_figure_plots_each_hlc_against_its_real_transitions_and_is_skippe
     none = _build(tmp_path, "n", drop=("evaluate", "wm/mf_sparse", "wm/mf_dense", "wm/wm_sparse", "wm/wm_dense",
                                        "wm/mf_sparse_budget"))
     assert not (none / "extra_hlc_budget.png").exists()
+
+
+def test_report_json_lists_the_files_written(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from lucid_cli.cli import app
+
+    monkeypatch.setenv("LUCID_STORE", str(tmp_path / "empty-store"))
+    res = CliRunner().invoke(app, ["report", "--profile", "smoke", "--out", str(tmp_path / "rep"), "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["out"] == str((tmp_path / "rep").resolve())
+    assert str(tmp_path / "rep" / "README.md") in out["files"]  # with nothing built, the README lists what is missing
