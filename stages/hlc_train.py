@@ -1,7 +1,7 @@
 """Joint world-model and high-level-controller training (paper Algorithm 1)."""
 
 NAME = "hlc_train"
-VERSION = 3  # 2: episodes last macro.seconds_per_object per object (the evaluation budget); 3: real/transitions in the history
+VERSION = 3  # 2: episodes last macro.seconds_per_object per object (the evaluation budget); 3: real/transitions in the history, hlc/ TensorBoard tags against real transitions
 DEPENDS = ["tasks", "llc_export", "wm_pretrain"]
 CONFIG = ["sim", "macro", "wm", "hlc"]
 

@@ -75,6 +75,20 @@ def test_training_wheels_fade_on_the_runs_samples_also_after_a_resume(tmp_path):
     assert seen[0] == 128 and seen[-1] == 4 * 64             # resumed at iteration 2, not at 0
 
 
+def test_tensorboard_curves_are_namespaced_and_plotted_against_samples(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from lucid_cli.llc.train import tb_tag
+
+    train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    ea = EventAccumulator(str(next((tmp_path / "o" / "tb").glob("events.out.tfevents.*"))))
+    ea.Reload()
+    ours = [t for t in ea.Tags()["scalars"] if t.split("/")[0] in ("llc", "sim")]
+    assert "llc/reward/task" in ours and "llc/disc/acc_demo" in ours and "llc/episode_length" in ours
+    assert [e.step for e in ea.Scalars("llc/reward/task")] == [64, 128, 192]  # samples, 8 envs x 8 steps
+    assert tb_tag("/sim/falls") == "sim/falls" and tb_tag("/reward/walk") == "sim/reward/walk"
+
+
 def test_history_records_the_mean_length_of_finished_episodes(tmp_path):
     train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
     history = json.loads((tmp_path / "o" / "history.json").read_text())

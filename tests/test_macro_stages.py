@@ -101,6 +101,13 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     WorldModel.load(ctx.out / "wm.pt")
     assert len((ctx.out / "history.jsonl").read_text().splitlines()) == 3
     assert list((ctx.out / "tb").glob("events.out.tfevents.*"))  # the curves stay in the artifact
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(next((ctx.out / "tb").glob("events.out.tfevents.*"))))
+    ea.Reload()
+    assert {t.split("/")[0] for t in ea.Tags()["scalars"]} == {"hlc", "wm"}
+    n = cfg["hlc"]["num_envs"]
+    assert [e.step for e in ea.Scalars("hlc/actor/loss")] == [120 + n, 120 + 2 * n, 120 + 3 * n]  # real transitions
     assert list((tmp_path / "wm" / "out" / "tb").glob("events.out.tfevents.*"))
     cfg["hlc"]["iterations"] = 4  # a rerun on the same work folder resumes where it stopped
     again = run_hlc_train(ctx)

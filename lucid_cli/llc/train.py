@@ -110,6 +110,16 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
 
 
 # --- logger and runner --------------------------------------------------------------------
+def tb_tag(key: str) -> str:
+    """Our TensorBoard namespace: env terms ("/sim/falls", "/reward/walk") under sim/, the
+    learner's ("Reward/task", "Disc/acc_demo") under llc/, lower case. rsl-rl's own tags
+    (Train/, Loss/, Perf/, Policy/) are its logger's and stay as they are, against iterations."""
+    if key.startswith("/"):
+        key = key[1:]
+        return key.lower() if key.startswith("sim/") else f"sim/{key.lower()}"
+    return f"llc/{key.lower()}"
+
+
 class StageLogger(Logger):
     """rsl-rl's logger without the console dump; keys with a '/' go to TensorBoard as named,
     each iteration is recorded in `history` and advances the progress bar."""
@@ -143,14 +153,17 @@ class StageLogger(Logger):
             "losses": plain,
         }
         self.history.append(record)
-        if self.writer is not None:
+        if self.writer is not None:  # our curves: llc/ and sim/ tags against samples
+            step = record["samples"]
             for key, value in named.items():
-                self.writer.add_scalar(key, value, it)
+                self.writer.add_scalar(tb_tag(key), value, step)
             for name, value in skills["skill_success"].items():
                 if value is not None:
-                    self.writer.add_scalar(f"Skill/success_{name}", value, it)
+                    self.writer.add_scalar(f"llc/skill/success_{name}", value, step)
             if skills["fall_rate"] is not None:
-                self.writer.add_scalar("Skill/fall_rate", skills["fall_rate"], it)
+                self.writer.add_scalar("llc/skill/fall_rate", skills["fall_rate"], step)
+            if record["episode_length"] is not None:
+                self.writer.add_scalar("llc/episode_length", record["episode_length"], step)
         with contextlib.redirect_stdout(io.StringIO()):
             super().log(it, start_it, total_it, collect_time, learn_time, plain, *args, **kwargs)
         self.on_iteration(record)

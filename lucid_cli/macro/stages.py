@@ -206,10 +206,13 @@ def run_hlc_train(ctx) -> dict:
     tb = _tb(ctx)
 
     def log(k, m):
+        # hlc/ and wm/ tags against the real macro transitions learned from (a model-based
+        # method's x-axis); wm/ terms are Algorithm 1's world-model updates
         if tb is not None:
+            step = int(m.get("real/transitions", k))
             for key, v in m.items():
-                if isinstance(v, (int, float)) and v is not None:
-                    tb.add_scalar(key, v, k)
+                if isinstance(v, (int, float)) and v is not None and key != "iteration":
+                    tb.add_scalar(key if key.startswith("wm/") else f"hlc/{key}", v, step)
 
     t0 = time.perf_counter()
     with ctx.progress(int(hlc["iterations"]), f"Algorithm 1 ({hlc['algo']}, {macro['reward']})") as advance:
