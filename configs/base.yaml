@@ -113,7 +113,9 @@ llc:
     init_action: default_pose         # fresh actor's mean action: default_pose (PD targets of the env's standing pose) | zero (ASE; knees at mid-range)
     latent_embed_hidden: [512, 256]   # ASE's style MLP on z, unstructured latent only (ASE)
   ppo:
-    learning_rate: 2.0e-5     # Adam, constant (ASE)
+    learning_rate: 2.0e-5     # Adam, constant (ASE); with schedule adaptive the starting value
+    schedule: fixed           # fixed (ASE) | adaptive (rsl-rl: the lr follows the KL per minibatch toward desired_kl)
+    desired_kl: 0.01          # adaptive only: target KL between the rollout policy and the updated one (rsl-rl default)
     num_steps_per_env: 32     # horizon per iteration (ASE)
     num_envs: 4096            # parallel LLC envs (ASE-scale; CPU profiles use far fewer)
     num_mini_batches: 4       # minibatch = envs * steps / this

@@ -89,6 +89,18 @@ def test_tensorboard_curves_are_namespaced_and_plotted_against_samples(tmp_path)
     assert tb_tag("/sim/falls") == "sim/falls" and tb_tag("/reward/walk") == "sim/reward/walk"
 
 
+@pytest.mark.parametrize("desired_kl, moves", [(1e-9, "down"), (1e3, "up")])
+def test_adaptive_schedule_moves_the_learning_rate_with_the_kl(tmp_path, desired_kl, moves):
+    # KL is measured from the second minibatch on (the first runs under the rollout policy)
+    cfg = _cfg(3, schedule="adaptive", desired_kl=desired_kl, learning_rate=1e-3, num_learning_epochs=3, num_mini_batches=2)
+    train_stage("llc_carry", cfg, _env, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    ckpt = torch.load(max((tmp_path / "w").glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1])), weights_only=False)
+    lr = ckpt["optimizer_state_dict"]["param_groups"][0]["lr"]
+    disc_lr = ckpt["disc_optimizer_state_dict"]["param_groups"][0]["lr"]
+    assert (lr < 1e-3) if moves == "down" else (lr > 1e-3)
+    assert disc_lr == 1e-3  # the discriminator keeps its own, constant rate
+
+
 def test_history_records_the_mean_length_of_finished_episodes(tmp_path):
     train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
     history = json.loads((tmp_path / "o" / "history.json").read_text())

@@ -11,7 +11,8 @@ Added here:
   ASE's diversity loss; the discriminator (and ASE encoder) trained on the same minibatch
   schedule against demo windows and a replay of older policy windows;
 - save/load of the discriminator and its optimiser with every checkpoint.
-Learning-rate schedule is constant (ASE); the multi-GPU, RND and symmetry paths are not used.
+Learning-rate schedule constant (ASE) or rsl-rl's adaptive KL rule (`llc.ppo.schedule`); the
+multi-GPU, RND and symmetry paths are not used.
 """
 
 from __future__ import annotations
@@ -80,8 +81,8 @@ class AMPPPO(PPO):
         **ppo_kwargs,
     ) -> None:
         ppo_kwargs.setdefault("schedule", "fixed")
-        if ppo_kwargs["schedule"] != "fixed":
-            raise ValueError("AMPPPO uses a constant learning rate (ASE); set algorithm.schedule to 'fixed'")
+        if ppo_kwargs["schedule"] not in ("fixed", "adaptive"):
+            raise ValueError(f"AMPPPO schedule {ppo_kwargs['schedule']!r}: use fixed (ASE) or adaptive (rsl-rl's KL rule)")
         super().__init__(actor, critic, storage, **ppo_kwargs)
         self.unstructured = latent_kind == "unstructured"
         self.style_weight, self.task_weight, self.reward_scale = style_weight, task_weight, reward_scale
@@ -151,6 +152,18 @@ class AMPPPO(PPO):
         super().process_env_step(obs, total, dones, extras)
 
     # --- learning -----------------------------------------------------------------------
+    def _adapt_learning_rate(self, old_params, new_params) -> None:
+        """rsl-rl's adaptive rule on the actor-critic optimiser (the discriminator's lr stays):
+        KL above 2 x desired_kl divides the lr by 1.5, below half of it multiplies by 1.5."""
+        with torch.inference_mode():
+            kl = float(torch.mean(self.actor.get_kl_divergence(old_params, new_params)))
+        if kl > self.desired_kl * 2.0:
+            self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+        elif 0.0 < kl < self.desired_kl / 2.0:
+            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.learning_rate
+
     def update(self) -> dict[str, float]:
         n_updates = self.num_learning_epochs * self.num_mini_batches
         amp_policy = self.amp_rollout.flatten(0, 1)
@@ -171,6 +184,8 @@ class AMPPPO(PPO):
             # PPO terms, recomputed under the current parameters.
             self.actor(batch.observations, stochastic_output=True)
             log_prob = self.actor.get_output_log_prob(batch.actions)
+            if self.schedule == "adaptive" and self.desired_kl is not None:
+                self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
             mu = self.actor.output_mean
             entropy = self.actor.output_entropy
             values = self.critic(batch.observations)

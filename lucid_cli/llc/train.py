@@ -77,7 +77,8 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "learning_rate": float(ppo["learning_rate"]),
             "max_grad_norm": float(ppo["max_grad_norm"]),
             "use_clipped_value_loss": False,  # ASE: no value clipping
-            "schedule": "fixed",
+            "schedule": str(ppo.get("schedule", "fixed")),
+            "desired_kl": float(ppo.get("desired_kl", 0.01)),
             "bound_loss_coef": float(ppo["bound_loss_coef"]),
             "amp_obs_dim": int(amp_obs_dim),
             "disc_hidden": list(pol["disc_hidden"]),
