@@ -245,3 +245,5 @@ def test_rmse_and_its_standard_error_per_dimension():
     se = [statistics.stdev([e * e for e in c]) / math.sqrt(3) / (2 * r) for c, r in zip(cols, rmse)]
     assert _rmse_se(err) == pytest.approx(se, rel=1e-5)
     assert _rmse_se(torch.tensor([[2.0, 0.5]])) == pytest.approx([0.0, 0.0], abs=1e-6)  # one row: no spread
+    two = [statistics.stdev([1.0, 9.0]) / math.sqrt(2) / (2 * math.sqrt(5.0))]  # the sample sd from n = 2 on
+    assert _rmse_se(torch.tensor([[1.0], [3.0]])) == pytest.approx(two, rel=1e-5)
