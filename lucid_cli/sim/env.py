@@ -18,8 +18,10 @@ Observation groups (TensorDict, float32), all vectors in the root's heading fram
                k is 0 or 1, along the box x, y, z)
     [262, 265) goal centre - root                 [265, 271) goal orientation tan-norm
     [271, 273) guidance waypoint (offset applied) - root, xy
+    [273, 276) with the gait prior on (sim.gait.speed > 0) only: sin and cos of the stride's
+               phase, its blend weight (the action is then a residual on the stride: sim/gait.py)
   latent (latent_dim): the skill latent z, set with set_latent (zeros by default)
-  critic (CRITIC_DIM = 279): policy | object size 3 | object lift 1 | placed fraction 1 |
+  critic (CRITIC_DIM = 279, + 3 with the gait prior): policy | object size 3 | object lift 1 | placed fraction 1 |
                episode time fraction 1
 
 extras of step(): "time_outs" (n,) bool; "amp_obs" (n, amp_history * 125) float32, newest
