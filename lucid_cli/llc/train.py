@@ -23,6 +23,7 @@ import os
 import re
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -235,21 +236,30 @@ def train_stage(
                         default_action)
 
 
-def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir, progress,
-                 default_action) -> dict:
-    if stage_name not in STAGE_KEYS:
-        raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
-    llc = cfg["llc"]
-    stage_cfg = llc[STAGE_KEYS[stage_name]]
-    total_iterations = int(stage_cfg["iterations"])
-    seed = int(cfg.get("seed", 0))
-    device = cfg.get("run", {}).get("device", "cpu")
-    work_dir, out_dir = Path(work_dir), Path(out_dir)
-    work_dir.mkdir(parents=True, exist_ok=True)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    progress = progress or _no_progress
-    started = time.time()
+@dataclass
+class _Stage:
+    """What one curriculum stage trains with, once built."""
 
+    name: str
+    cfg: dict
+    env: object          # the raw env (training wheels are set on it)
+    tracked: SkillEnv    # the env as the runner sees it (the oracle drives z)
+    runner: "StageRunner"
+    layout: dict
+    amp_obs_dim: int
+    samples_per_iteration: int
+    bar: dict            # the progress callback, set while learning
+
+    def fade_training_wheels(self, samples: int) -> None:
+        # on the run's sample count, not the env's own steps, so a resumed run fades on schedule
+        if hasattr(self.env, "set_assist_fade"):
+            self.env.set_assist_fade(samples)
+
+
+def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stage:
+    """The env, the oracle wrapper, the runner with our logger and the demo sampler."""
+    llc = cfg["llc"]
+    seed = int(cfg.get("seed", 0))
     torch.manual_seed(seed)
     sampler = _demo_sampler(demo_source, seed)
     amp_obs_dim = int(sampler(1).shape[-1])
@@ -264,29 +274,28 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     tracked = SkillEnv(env, llc["latent"], seed=seed, guidance_cfg=llc.get("guidance"))
     critic_group = "critic" if "critic" in layout["groups"] else "policy"
     train_cfg = runner_config(llc, amp_obs_dim, seed, critic_group)
-
-    bar_state: dict = {}
-
-    samples_per_iteration = int(llc["ppo"]["num_steps_per_env"]) * tracked.num_envs
-
-    def fade_training_wheels(samples: int) -> None:
-        # on the run's sample count, not the env's own steps, so a resumed run fades on schedule
-        if hasattr(env, "set_assist_fade"):
-            env.set_assist_fade(samples)
-
-    def on_iteration(record: dict) -> None:
-        fade_training_wheels(record["samples"])
-        bar_state["advance"](1, f"task {record['task_reward']:.3f} style {record['style_reward']:.3f}")
-
     with contextlib.redirect_stdout(io.StringIO()):
         runner = StageRunner(tracked, train_cfg, log_dir=str(work_dir), device=device)
+    stage = _Stage(stage_name, cfg, env, tracked, runner, layout, amp_obs_dim,
+                   int(llc["ppo"]["num_steps_per_env"]) * tracked.num_envs, {})
+
+    def on_iteration(record: dict) -> None:
+        stage.fade_training_wheels(record["samples"])
+        stage.bar["advance"](1, f"task {record['task_reward']:.3f} style {record['style_reward']:.3f}")
+
     runner.logger = StageLogger(
         log_dir=str(work_dir), cfg=runner.cfg, env_cfg=tracked.cfg, num_envs=tracked.num_envs,
         is_distributed=False, gpu_world_size=1, gpu_global_rank=0, device=device,
         tracked=tracked, on_iteration=on_iteration,
     )
     runner.alg.attach_demo(sampler)
+    return stage
 
+
+def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) -> tuple[int | None, str | None]:
+    """Resume from the newest checkpoint in work_dir, else warm-start from a stage checkpoint,
+    else start a fresh actor at the default action. Returns (resumed_from, warm_started)."""
+    runner, llc = stage.runner, stage.cfg["llc"]
     resumed_from = _resume(runner, work_dir)
     warm_started = None
     if resumed_from is None and warm_start is not None:
@@ -295,7 +304,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
             runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
         except (RuntimeError, KeyError) as err:  # another net size, obs layout or AMP window
             first = str(err).strip().splitlines()[0][:160]
-            raise LucidError(f"{stage_name}: checkpoint {warm_start} does not fit this config's networks "
+            raise LucidError(f"{stage.name}: checkpoint {warm_start} does not fit this config's networks "
                              f"({first}); match llc.policy and sim.amp_history to it, or set llc.init_from=none") from None
         warm_started = str(warm_start)
         # the std is fixed, not learned: the config's value holds, not the checkpoint's
@@ -303,50 +312,73 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
             runner.alg.actor.distribution.std_param.fill_(float(llc["policy"]["action_std"]))
     elif resumed_from is None and llc["policy"].get("init_action", "zero") == "default_pose":
         if default_action is None:
-            raise LucidError(f"{stage_name}: llc.policy.init_action is default_pose but the env gave no default action")
+            raise LucidError(f"{stage.name}: llc.policy.init_action is default_pose but the env gave no default action")
         init_action_mean(runner.alg.actor, default_action)
     runner.alg.iteration = runner.current_learning_iteration
+    stage.fade_training_wheels(runner.current_learning_iteration * stage.samples_per_iteration)
+    return resumed_from, warm_started
+
+
+def _learn(stage: _Stage, total_iterations: int, work_dir: Path, progress, resumed: bool) -> None:
+    """Run the remaining iterations under the progress bar; a NaN stops with the last good point."""
+    runner = stage.runner
     remaining = total_iterations - runner.current_learning_iteration
-    fade_training_wheels(runner.current_learning_iteration * samples_per_iteration)
-
     with progress(total_iterations, "AMP-PPO") as advance:
-        bar_state["advance"] = advance
-        advance(runner.current_learning_iteration, "resumed" if resumed_from else "")
-        if remaining > 0:
-            try:
-                with contextlib.redirect_stdout(io.StringIO()):
-                    runner.learn(remaining)
-            except NonFiniteError as err:
-                kept = checkpoints(work_dir)
-                where = f"{kept[-1][1].name} (iteration {kept[-1][0]})" if kept else "no checkpoint yet"
-                raise LucidError(
-                    f"{stage_name}: training stopped: {err}; last good checkpoint {where} kept in {work_dir}; "
-                    "lower llc.ppo.learning_rate or fix the env, then rerun to resume from it"
-                ) from None
+        stage.bar["advance"] = advance
+        advance(runner.current_learning_iteration, "resumed" if resumed else "")
+        if remaining <= 0:
+            return
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                runner.learn(remaining)
+        except NonFiniteError as err:
+            kept = checkpoints(work_dir)
+            where = f"{kept[-1][1].name} (iteration {kept[-1][0]})" if kept else "no checkpoint yet"
+            raise LucidError(
+                f"{stage.name}: training stopped: {err}; last good checkpoint {where} kept in {work_dir}; "
+                "lower llc.ppo.learning_rate or fix the env, then rerun to resume from it"
+            ) from None
 
+
+def _write(stage: _Stage, work_dir: Path, out_dir: Path) -> list[dict]:
+    """policy.pt (with the meta later stages rebuild it from), history.json, the learning curve
+    and the TensorBoard events into the artifact; returns the history."""
     final = checkpoints(work_dir)
     if not final:
-        raise LucidError(f"{stage_name}: no checkpoint was written to {work_dir}; set {STAGE_KEYS[stage_name]}.iterations >= 1")
+        raise LucidError(f"{stage.name}: no checkpoint was written to {work_dir}; set {STAGE_KEYS[stage.name]}.iterations >= 1")
     policy = torch.load(final[-1][1], weights_only=False, map_location="cpu")
     history = policy["infos"]["history"]
-    policy["meta"] = policy_meta(stage_name, cfg, layout, amp_obs_dim, int(tracked.num_actions),
+    policy["meta"] = policy_meta(stage.name, stage.cfg, stage.layout, stage.amp_obs_dim, int(stage.tracked.num_actions),
                                  int(policy["iter"]) + 1)
     torch.save(policy, out_dir / "policy.pt")
     (out_dir / "history.json").write_text(json.dumps(history, indent=1))
-    plot_learning_curve(history, out_dir / "learning_curve.png", title=stage_name)
+    plot_learning_curve(history, out_dir / "learning_curve.png", title=stage.name)
     tb = out_dir / "tb"
     tb.mkdir(exist_ok=True)
     for event in work_dir.glob("events.out.tfevents.*"):
         shutil.copy2(event, tb / event.name)
+    return history
 
-    metrics = summarize(history, tracked.num_envs * train_cfg["num_steps_per_env"])
-    metrics.update(
-        {
-            "resumed_from_iteration": resumed_from,
-            "warm_start": warm_started,
-            "wall_s": round(time.time() - started, 2),
-        }
-    )
+
+def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir, progress,
+                 default_action) -> dict:
+    if stage_name not in STAGE_KEYS:
+        raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
+    device = cfg.get("run", {}).get("device", "cpu")
+    work_dir, out_dir = Path(work_dir), Path(out_dir)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+
+    stage = _build(stage_name, cfg, env_factory, demo_source, work_dir, device)
+    resumed_from, warm_started = _restore(stage, work_dir, warm_start, default_action, device)
+    _learn(stage, int(cfg["llc"][STAGE_KEYS[stage_name]]["iterations"]), work_dir, progress or _no_progress,
+           resumed_from is not None)
+    history = _write(stage, work_dir, out_dir)
+
+    metrics = summarize(history, stage.samples_per_iteration)
+    metrics.update({"resumed_from_iteration": resumed_from, "warm_start": warm_started,
+                    "wall_s": round(time.time() - started, 2)})
     return metrics
 
 
