@@ -149,3 +149,42 @@ def test_imagined_placed_and_done_flags_stay_set_so_a_bonus_is_paid_once():
     assert 0.3 < float(flags[1:, :, 0].mean()) < 0.7                           # non-sticky flags still flip
     paid = traj["reward"].sum(0)                                                # subtask + task bonus
     assert float(paid.max()) <= 2.0 + 1e-6                                      # object 1 once, the task once
+
+
+def _imagined_batch(q=4, b=64, seed=0):
+    """A hand-made imagined trajectory with returns spread wide enough that S > 1 (Eq. 9)."""
+    g = torch.Generator().manual_seed(seed)
+    actor = Actor(3, 4, 5, 0.5, [16])
+    acts = [actor(torch.zeros(b, 3), torch.zeros(b, 4)).sample() for _ in range(q)]
+    return {
+        "s_c": torch.randn(q + 1, b, 3, generator=g), "s_f": torch.zeros(q + 1, b, 4),
+        "action": HLAction(*(torch.stack([getattr(a, f) for a in acts]) for f in ("skill", "u", "offset", "gate"))),
+        "reward": 500.0 * torch.randn(q, b, generator=g), "cont": torch.ones(q, b),
+    }
+
+
+def test_imagined_update_feeds_the_actor_return_minus_value_over_the_return_scale(monkeypatch):
+    """Eq. 9's advantage: (R^lambda - v(s_t)) / max(1, S), with v from the critic before its step."""
+    import copy
+
+    import lucid_cli.hlc.dreamer as D
+
+    agent = D.ActorCritic(3, 4, 5, 0.5, D.ACConfig(hidden=(16, 16)))
+    traj = _imagined_batch()
+    with torch.no_grad():
+        v = agent.critic.value(traj["s_c"], traj["s_f"])
+    ret = lambda_returns(traj["reward"], traj["cont"], v, agent.cfg.gamma, agent.cfg.lambda_ret)
+    scale = copy.deepcopy(agent.scale).update(ret)
+    assert scale > 1.5  # so dividing and multiplying by it differ
+    seen = {}
+    real = D.actor_loss
+
+    def spy(dist, a, adv, w, entropy_coef):
+        seen["adv"] = adv.clone()
+        return real(dist, a, adv, w, entropy_coef)
+
+    monkeypatch.setattr(D, "actor_loss", spy)
+    m = agent.update_imagined(traj)
+    torch.testing.assert_close(seen["adv"], (ret - v[:4]) / scale)
+    assert "actor/bc" not in m  # no BC term unless beta_BC > 0, even with the oracle given
+    assert "actor/bc" not in agent.update_imagined(traj, start_oracle=torch.zeros(64, dtype=torch.long))
