@@ -188,3 +188,20 @@ def test_imagined_update_feeds_the_actor_return_minus_value_over_the_return_scal
     torch.testing.assert_close(seen["adv"], (ret - v[:4]) / scale)
     assert "actor/bc" not in m  # no BC term unless beta_BC > 0, even with the oracle given
     assert "actor/bc" not in agent.update_imagined(traj, start_oracle=torch.zeros(64, dtype=torch.long))
+
+
+def test_imagined_update_reports_its_terms_weights_the_slow_critic_and_clones_the_oracle_from_s0():
+    """The critic's slow-critic weight comes from the config; the BC term (beta > 0) is the
+    cross-entropy of the skill head at the real start states s_0 against the oracle."""
+    import lucid_cli.hlc.dreamer as D
+
+    traj = _imagined_batch()
+    traj["s_f"] = torch.bernoulli(torch.full((5, 64, 4), 0.5), generator=torch.Generator().manual_seed(3))
+    oracle = torch.randint(0, 5, (64,), generator=torch.Generator().manual_seed(4))
+    agent = D.ActorCritic(3, 4, 5, 0.5, D.ACConfig(hidden=(16, 16), slow_critic_weight=0.0, gamma=1.0))  # d_t = 1
+    with torch.no_grad():
+        want_bc = float(bc_loss(agent.actor(traj["s_c"][0], traj["s_f"][0]), oracle))
+    m = agent.update_imagined(traj, start_oracle=oracle, beta_bc=0.5)
+    assert m["actor/bc"] == pytest.approx(want_bc, rel=1e-5)
+    assert m["critic/grad_norm"] > 0 and m["actor/grad_norm"] > 0
+    assert m["critic/loss"] == pytest.approx(m["critic/ce"], rel=1e-5)  # slow weight 0: no slow-critic term
