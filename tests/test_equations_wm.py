@@ -8,7 +8,8 @@ import torch
 
 from lucid_cli.errors import ArtifactError, LucidError
 from lucid_cli.wm import RunningNorm, WMTrainer, WorldModel, fit, wm_loss
-from lucid_cli.wm.model import encode_action, mlp
+from lucid_cli.nets import mlp
+from lucid_cli.wm.model import encode_action
 
 
 def _sp(x):
@@ -108,13 +109,16 @@ def test_action_encoding_is_onehot_scaled_offset_and_gate():
 
 def test_mlp_is_linear_layernorm_silu_blocks_and_zero_out_zeroes_the_output():
     """DreamerV3's recipe per hidden layer; zero_out makes the output exactly 0 at init."""
-    net = mlp(3, [4, 5], 2)
+    net = mlp(3, [4, 5], 2, dreamer=True)
     kinds = [type(m).__name__ for m in net]
     assert kinds == ["Linear", "LayerNorm", "SiLU", "Linear", "LayerNorm", "SiLU", "Linear"]
     assert [net[0].in_features, net[3].in_features, net[6].in_features, net[6].out_features] == [3, 4, 5, 2]
     assert net[-1].weight.abs().sum() > 0
-    z = mlp(3, [4], 2, zero_out=True)
+    z = mlp(3, [4], 2, dreamer=True, zero_out=True)
     assert torch.equal(z(torch.randn(5, 3)), torch.zeros(5, 2))
+    amp = mlp(3, [4], 2, out_act=torch.nn.Tanh)  # the ReLU recipe (AMP, ASE), with an output activation
+    assert [type(m).__name__ for m in amp] == ["Linear", "ReLU", "Linear", "Tanh"]
+    assert [type(m).__name__ for m in mlp(3, [4, 5])] == ["Linear", "ReLU", "Linear", "ReLU"]  # a trunk
 
 
 def test_running_norm_std_eps_empty_batches_and_count_cap():

@@ -25,6 +25,7 @@ from lucid_cli.config import load_config
 from lucid_cli.hlc.dreamer import ACConfig, ActorCritic, imagine
 from lucid_cli.macro.env import humanoid_layout
 from lucid_cli.macro.reward import MacroReward
+from lucid_cli.nets import mlp
 from lucid_cli.wm.model import WorldModel
 
 
@@ -49,12 +50,7 @@ def _imagined(size: str, iters: int, seed: int) -> dict:
 class _RandomLLC(nn.Module):
     def __init__(self, obs: int, latent: int, hidden, actions: int = 28):
         super().__init__()
-        layers, d = [], obs + latent
-        for k in hidden:
-            layers += [nn.Linear(d, k), nn.ReLU()]
-            d = k
-        layers.append(nn.Linear(d, actions))
-        self.mlp = nn.Sequential(*layers)
+        self.mlp = mlp(obs + latent, hidden, actions)
         self.register_buffer("mean", torch.zeros(obs))
         self.register_buffer("std", torch.ones(obs))
 

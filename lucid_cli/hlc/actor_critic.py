@@ -13,7 +13,8 @@ from torch import nn
 
 from lucid_cli.hlc.distribution import ActionDist, HLAction
 from lucid_cli.hlc.returns import TwoHot
-from lucid_cli.wm.model import RunningNorm, mlp
+from lucid_cli.nets import mlp
+from lucid_cli.wm.model import RunningNorm
 
 
 class Actor(nn.Module):
@@ -22,7 +23,7 @@ class Actor(nn.Module):
         self.d_c, self.d_f, self.n_skills, self.offset_max = int(d_c), int(d_f), int(n_skills), float(offset_max)
         self.hidden = [int(h) for h in hidden]
         self.norm = RunningNorm(self.d_c)
-        self.net = mlp(self.d_c + self.d_f, self.hidden, self.n_skills + 2 + 2 + 1)
+        self.net = mlp(self.d_c + self.d_f, self.hidden, self.n_skills + 2 + 2 + 1, dreamer=True)
 
     def spec(self) -> dict:
         return {"d_c": self.d_c, "d_f": self.d_f, "n_skills": self.n_skills, "offset_max": self.offset_max, "hidden": self.hidden}
@@ -54,7 +55,7 @@ class Critic(nn.Module):
     def __init__(self, d_c: int, d_f: int, hidden, bins: int = 255):
         super().__init__()
         self.norm = RunningNorm(d_c)
-        self.net = mlp(d_c + d_f, hidden, bins, zero_out=True)
+        self.net = mlp(d_c + d_f, hidden, bins, dreamer=True, zero_out=True)
         self.twohot = TwoHot(bins)
 
     def logits(self, s_c, s_f) -> torch.Tensor:

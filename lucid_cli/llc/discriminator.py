@@ -14,18 +14,16 @@ import torch.nn as nn
 import torch.nn.functional as F
 from rsl_rl.modules import EmpiricalNormalization
 
+from lucid_cli.nets import mlp
+
 
 class Discriminator(nn.Module):
     def __init__(self, input_dim: int, hidden_dims: list[int], encoder_dim: int = 0) -> None:
         super().__init__()
         self.input_dim = input_dim
         self.normalizer = EmpiricalNormalization(input_dim)
-        layers: list[nn.Module] = []
-        last = input_dim
-        for h in hidden_dims:
-            layers += [nn.Linear(last, h), nn.ReLU()]
-            last = h
-        self.trunk = nn.Sequential(*layers)
+        self.trunk = mlp(input_dim, hidden_dims)
+        last = hidden_dims[-1] if hidden_dims else input_dim
         self.logit = nn.Linear(last, 1)
         # AMP initialises the logit layer uniformly in [-1, 1] with a zero bias.
         nn.init.uniform_(self.logit.weight, -1.0, 1.0)

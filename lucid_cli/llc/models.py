@@ -14,6 +14,8 @@ from rsl_rl.models import MLPModel
 from rsl_rl.modules import EmpiricalNormalization
 from tensordict import TensorDict
 
+from lucid_cli.nets import mlp
+
 LATENT_GROUP = "latent"
 
 
@@ -23,13 +25,7 @@ class StyleEmbedding(nn.Module):
 
     def __init__(self, dim: int, hidden: list[int]) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        last = dim
-        for h in hidden:
-            layers += [nn.Linear(last, h), nn.ReLU()]
-            last = h
-        layers += [nn.Linear(last, dim), nn.Tanh()]
-        self.net = nn.Sequential(*layers)
+        self.net = mlp(dim, hidden, dim, out_act=nn.Tanh)
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         return self.net(z)

@@ -18,20 +18,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-
-def mlp(in_dim: int, hidden: list[int] | tuple[int, ...], out_dim: int, zero_out: bool = False) -> nn.Sequential:
-    """Linear -> LayerNorm -> SiLU blocks, then a linear output (DreamerV3's layer recipe)."""
-    layers: list[nn.Module] = []
-    d = in_dim
-    for h in hidden:
-        layers += [nn.Linear(d, h), nn.LayerNorm(h), nn.SiLU()]
-        d = h
-    out = nn.Linear(d, out_dim)
-    if zero_out:
-        nn.init.zeros_(out.weight)
-        nn.init.zeros_(out.bias)
-    layers.append(out)
-    return nn.Sequential(*layers)
+from lucid_cli.nets import mlp
 
 
 class RunningNorm(nn.Module):
@@ -80,12 +67,12 @@ class WorldModel(nn.Module):
         self.d_c, self.d_f, self.n_skills, self.offset_max = int(d_c), int(d_f), int(n_skills), float(offset_max)
         self.hidden = [int(h) for h in hidden]
         d_a = self.n_skills + 3
-        self.trunk = mlp(self.d_c + self.d_f + d_a, self.hidden[:-1], self.hidden[-1])
+        self.trunk = mlp(self.d_c + self.d_f + d_a, self.hidden[:-1], self.hidden[-1], dreamer=True)
         self.trunk_act = nn.Sequential(nn.LayerNorm(self.hidden[-1]), nn.SiLU())
         self.f_head = nn.Linear(self.hidden[-1], self.d_c)  # normalized residual of s^c
         self.g_head = nn.Linear(self.hidden[-1], self.d_f)  # flag logits
         self.flag_skip = nn.Parameter(torch.full((self.d_f,), 3.0))  # persistence prior of g
-        self.h_net = mlp(self.d_c + self.d_f, self.hidden, 1)  # continuation logit, state only
+        self.h_net = mlp(self.d_c + self.d_f, self.hidden, 1, dreamer=True)  # continuation logit, state only
         self.in_norm = RunningNorm(self.d_c)
         self.delta_norm = RunningNorm(self.d_c)
 
