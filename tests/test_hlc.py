@@ -205,3 +205,11 @@ def test_imagined_update_reports_its_terms_weights_the_slow_critic_and_clones_th
     assert m["actor/bc"] == pytest.approx(want_bc, rel=1e-5)
     assert m["critic/grad_norm"] > 0 and m["actor/grad_norm"] > 0
     assert m["critic/loss"] == pytest.approx(m["critic/ce"], rel=1e-5)  # slow weight 0: no slow-critic term
+
+
+def test_ac_config_from_the_hlc_section_takes_its_fields_and_ignores_the_rest():
+    from lucid_cli.hlc.dreamer import ACConfig
+
+    cfg = ACConfig.from_config({"hidden": [16, 8], "gamma": 0.9, "iterations": 400})
+    assert cfg.hidden == (16, 8) and cfg.gamma == 0.9   # hidden as a tuple: the config is immutable
+    assert not hasattr(cfg, "iterations")
