@@ -211,5 +211,5 @@ def test_ac_config_from_the_hlc_section_takes_its_fields_and_ignores_the_rest():
     from lucid_cli.hlc.dreamer import ACConfig
 
     cfg = ACConfig.from_config({"hidden": [16, 8], "gamma": 0.9, "iterations": 400})
-    assert cfg.hidden == (16, 8) and cfg.gamma == 0.9   # hidden as a tuple: the config is immutable
+    assert cfg.hidden == (16, 8) and cfg.gamma == 0.9   # hidden as a tuple, the field's type (YAML gives a list)
     assert not hasattr(cfg, "iterations")
