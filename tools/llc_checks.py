@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -135,12 +136,18 @@ def main() -> None:
     ap.add_argument("file", nargs="?", help="curve: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
+    ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
         if not args.file:
             ap.error("curve needs a checkpoint file")
         curve(args.file, args.window)
+        if args.png:
+            from lucid_cli.llc.train import plot_learning_curve
+
+            history = torch.load(args.file, weights_only=False, map_location="cpu")["infos"]["history"]
+            plot_learning_curve(history, Path(args.png), title=f"{Path(args.file).name}: {history[-1]['samples']:,} samples")
         return
     if args.check == "physics":
         physics()

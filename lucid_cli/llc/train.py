@@ -488,7 +488,11 @@ def plot_learning_curve(history: list[dict], path: Path, title: str = "") -> Non
     bx.set_title("training rollouts (moving mean of 20 iterations)")
     bx.grid(alpha=0.3)
     bx.legend(fontsize=8)
-    cx.plot(its, [math.nan if r.get("episode_length") is None else r["episode_length"] for r in history])
+    lengths = [math.nan if r.get("episode_length") is None else r["episode_length"] for r in history]
+    if all(math.isnan(v) for v in lengths):  # histories from before the field, or no episode ended yet
+        cx.text(0.5, 0.5, "not recorded", ha="center", va="center", transform=cx.transAxes)
+    else:
+        cx.plot(its, lengths)
     cx.set_xlabel("samples")
     cx.set_ylabel("control steps")
     cx.set_title("mean length of the last 100 episodes")
