@@ -213,3 +213,13 @@ def test_ac_config_from_the_hlc_section_takes_its_fields_and_ignores_the_rest():
     cfg = ACConfig.from_config({"hidden": [16, 8], "gamma": 0.9, "iterations": 400})
     assert cfg.hidden == (16, 8) and cfg.gamma == 0.9   # hidden as a tuple, the field's type (YAML gives a list)
     assert not hasattr(cfg, "iterations")
+
+
+def test_actor_critic_takes_its_bins_and_learning_rates_from_the_config():
+    from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
+
+    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,), critic_bins=41, actor_lr=1e-3, critic_lr=2e-3))
+    assert ag.critic.twohot.bins.numel() == 41
+    assert [g["lr"] for g in ag.actor_opt.param_groups] == [1e-3]
+    assert [g["lr"] for g in ag.critic_opt.param_groups] == [2e-3]
+    assert ag.actor_opt.param_groups[0]["eps"] == ag.critic_opt.param_groups[0]["eps"] == 1e-5  # DreamerV3
