@@ -223,3 +223,16 @@ def test_actor_critic_takes_its_bins_and_learning_rates_from_the_config():
     assert [g["lr"] for g in ag.actor_opt.param_groups] == [1e-3]
     assert [g["lr"] for g in ag.critic_opt.param_groups] == [2e-3]
     assert ag.actor_opt.param_groups[0]["eps"] == ag.critic_opt.param_groups[0]["eps"] == 1e-5  # DreamerV3
+
+
+def test_a_non_finite_imagined_loss_stops_with_the_knobs_to_lower():
+    from lucid_cli.errors import LucidError
+    from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
+
+    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,)))
+    traj = _imagined_batch()
+    traj["reward"][0, 0] = float("nan")
+    before = [p.clone() for p in ag.critic.parameters()]
+    with pytest.raises(LucidError, match=r"HLC actor or critic loss became NaN/inf; lower hlc.actor_lr / hlc.critic_lr"):
+        ag.update_imagined(traj)
+    assert all(torch.equal(a, b) for a, b in zip(before, ag.critic.parameters()))  # no step was taken
