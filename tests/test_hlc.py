@@ -233,6 +233,7 @@ def test_a_non_finite_imagined_loss_stops_with_the_knobs_to_lower():
     traj = _imagined_batch()
     traj["reward"][0, 0] = float("nan")
     before = [p.clone() for p in ag.critic.parameters()]
-    with pytest.raises(LucidError, match=r"HLC actor or critic loss became NaN/inf; lower hlc.actor_lr / hlc.critic_lr"):
+    with pytest.raises(LucidError, match=r"^HLC actor or critic loss became NaN/inf; lower hlc.actor_lr / hlc.critic_lr "
+                                         r"\(the last checkpoint in the stage's work folder is kept\)$"):
         ag.update_imagined(traj)
     assert all(torch.equal(a, b) for a, b in zip(before, ag.critic.parameters()))  # no step was taken
