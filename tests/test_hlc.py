@@ -170,9 +170,13 @@ def test_imagined_update_feeds_the_actor_return_minus_value_over_the_return_scal
     import lucid_cli.hlc.dreamer as D
 
     agent = D.ActorCritic(3, 4, 5, 0.5, D.ACConfig(hidden=(16, 16)))
+    with torch.no_grad():  # a critic whose values are not all zero (its output layer starts at 0)
+        agent.critic.net[-1].weight.normal_(0.0, 1.0, generator=torch.Generator().manual_seed(5))
     traj = _imagined_batch()
+    traj["cont"][1, :8] = 0.0  # a few imagined episodes end
     with torch.no_grad():
         v = agent.critic.value(traj["s_c"], traj["s_f"])
+    assert float(v.abs().min()) > 0
     ret = lambda_returns(traj["reward"], traj["cont"], v, agent.cfg.gamma, agent.cfg.lambda_ret)
     scale = copy.deepcopy(agent.scale).update(ret)
     assert scale > 1.5  # so dividing and multiplying by it differ
@@ -186,6 +190,11 @@ def test_imagined_update_feeds_the_actor_return_minus_value_over_the_return_scal
     monkeypatch.setattr(D, "actor_loss", spy)
     m = agent.update_imagined(traj)
     torch.testing.assert_close(seen["adv"], (ret - v[:4]) / scale)
+    assert m["imagined/return"] == pytest.approx(float(ret[0].mean()), rel=1e-5)
+    assert m["imagined/reward"] == pytest.approx(float(traj["reward"].sum(0).mean()), rel=1e-5)  # per episode
+    assert m["imagined/cont"] == pytest.approx(float(traj["cont"].mean()))
+    assert m["imagined/value"] == pytest.approx(float(v[0].mean()), rel=1e-5)
+    assert m["return_scale"] == pytest.approx(scale)
     assert "actor/bc" not in m  # no BC term unless beta_BC > 0, even with the oracle given
     assert "actor/bc" not in agent.update_imagined(traj, start_oracle=torch.zeros(64, dtype=torch.long))
 
@@ -218,9 +227,9 @@ def test_ac_config_from_the_hlc_section_takes_its_fields_and_ignores_the_rest():
 def test_actor_critic_takes_its_bins_and_learning_rates_from_the_config():
     from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
 
-    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,), critic_bins=41, actor_lr=1e-3, critic_lr=2e-3))
+    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,), critic_bins=41, actor_lr=5e-4, critic_lr=2e-3))
     assert ag.critic.twohot.bins.numel() == 41
-    assert [g["lr"] for g in ag.actor_opt.param_groups] == [1e-3]
+    assert [g["lr"] for g in ag.actor_opt.param_groups] == [5e-4]  # not Adam's default 1e-3
     assert [g["lr"] for g in ag.critic_opt.param_groups] == [2e-3]
     assert ag.actor_opt.param_groups[0]["eps"] == ag.critic_opt.param_groups[0]["eps"] == 1e-5  # DreamerV3
 
