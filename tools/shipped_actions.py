@@ -17,7 +17,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,9 +44,8 @@ def rollout(profile: str = "demo") -> dict:
     import torch
 
     from lucid_cli.config import load_config
-    from lucid_cli.llc.export import export_llc, load_llc, obs_layout
-    from lucid_cli.llc.train import policy_meta
-    from lucid_cli.sim.env import AMP_FEATURE_DIM, EnvConfig, LlcEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
 
     torch.set_num_threads(1)
     cfg = load_config(profile)
@@ -56,15 +54,7 @@ def rollout(profile: str = "demo") -> dict:
     env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=2, threads=1, latent_dim=int(llc["latent"]["dim"]),
                                        reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed",
                                        rsi_fraction=0.0), _tasks())
-    layout = obs_layout(env)
-    checkpoint = torch.load(path, weights_only=False, map_location="cpu")
-    with tempfile.TemporaryDirectory() as tmp:
-        if "meta" not in checkpoint:
-            checkpoint["meta"] = policy_meta("llc_carry", cfg, layout, env.cfg.amp_history * AMP_FEATURE_DIM,
-                                             int(env.num_actions), int(checkpoint["iter"]) + 1)
-        torch.save(checkpoint, Path(tmp) / "policy.pt")
-        export_llc(Path(tmp) / "policy.pt", Path(tmp) / "export", llc["latent"], seed=0, env_layout=layout)
-        actor = load_llc(Path(tmp) / "export", env_layout=layout)
+    actor = frozen_actor(path, cfg, "llc_carry", env)
     latent = torch.zeros(2, int(llc["latent"]["dim"]))
     latent[:, 0] = 1.0  # a fixed unit latent
     env.set_latent(latent)

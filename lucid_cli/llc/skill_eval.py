@@ -26,11 +26,27 @@ import torch
 from lucid_cli.llc.export import export_llc, load_llc, obs_layout
 from lucid_cli.llc.skill_env import SkillEnv, skill_inputs
 from lucid_cli.llc.train import STAGE_KEYS, _control_rate, policy_meta
+from lucid_cli.motion.amp_features import AMP_FEATURE_DIM
+
+
+def frozen_actor(policy_path: Path, cfg: dict, stage_name: str, env, seed: int = 0):
+    """The exported, frozen actor of a stage checkpoint (policy.pt or a resume point, whose meta
+    then follows from the config), checked against the env's observation layout."""
+    layout = obs_layout(env)
+    checkpoint = torch.load(policy_path, weights_only=False, map_location="cpu")
+    with tempfile.TemporaryDirectory() as tmp:
+        if "meta" not in checkpoint:
+            checkpoint["meta"] = policy_meta(stage_name, cfg, layout, env.cfg.amp_history * AMP_FEATURE_DIM,
+                                             int(env.num_actions), int(checkpoint["iter"]) + 1)
+            policy_path = Path(tmp) / "policy.pt"
+            torch.save(checkpoint, policy_path)
+        export_llc(policy_path, Path(tmp) / "export", cfg["llc"]["latent"], seed=seed, env_layout=layout)
+        return load_llc(Path(tmp) / "export", env_layout=layout)
 
 
 def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seed: int = 0) -> dict:
     """Evaluation-episode skill metrics of a stage checkpoint (policy.pt or a resume point)."""
-    from lucid_cli.sim.env import AMP_FEATURE_DIM, EnvConfig, LlcEnv
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
 
     llc = cfg["llc"]
     stage_cfg = llc[STAGE_KEYS[stage_name]]
@@ -42,17 +58,7 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
         seed=seed, task_mode="fixed", rsi_fraction=0.0, episode_steps=horizon)
     env = LlcEnv(env_cfg, tasks)
-    layout = obs_layout(env)
-
-    checkpoint = torch.load(policy_path, weights_only=False, map_location="cpu")
-    with tempfile.TemporaryDirectory() as tmp:
-        if "meta" not in checkpoint:  # a resume point: the meta follows from the config
-            checkpoint["meta"] = policy_meta(stage_name, cfg, layout, env_cfg.amp_history * AMP_FEATURE_DIM,
-                                             int(env.num_actions), int(checkpoint["iter"]) + 1)
-            policy_path = Path(tmp) / "policy.pt"
-            torch.save(checkpoint, policy_path)
-        export_llc(policy_path, Path(tmp) / "export", llc["latent"], seed=seed, env_layout=layout)
-        actor = load_llc(Path(tmp) / "export", env_layout=layout)
+    actor = frozen_actor(policy_path, cfg, stage_name, env, seed=seed)
 
     tracked = SkillEnv(env, llc["latent"], seed=seed)
     n = env.num_envs
