@@ -12,6 +12,11 @@ run:                          # how, not what: not part of artifact keys, except
   threads: 0                  # mujoco.batch worker threads (0 = one per core); results are bit-identical at any count
   device: cpu                 # torch device for learners: cpu | cuda
   torch_threads: 1            # torch intra-op threads in stage bodies (0 = torch's default); 1 is 5-20x faster for small nets on 2 shared cores; part of every key (it changes float reduction order)
+  ray:                        # `--executor ray`: the resources of each stage's Ray task (ray.remote options)
+    num_cpus: 1               # CPUs a stage's task holds (an LLC stage's physics threads still follow `threads`)
+    num_gpus: 0               # GPUs a stage's task holds; set it for the learners when run.device is cuda
+    memory: 0                 # bytes of memory to reserve (0 = no reservation)
+    stages: {}                # per-stage overrides, e.g. {llc_carry: {num_cpus: 2, num_gpus: 1}}
 
 sim:
   backend: cpu                # cpu = mujoco.batch threads; warp = MuJoCo Warp (GPU, or slowly on CPU)
@@ -117,7 +122,8 @@ llc:
     schedule: fixed           # fixed (ASE) | adaptive (rsl-rl: the lr follows the KL per minibatch toward desired_kl)
     desired_kl: 0.01          # adaptive only: target KL between the rollout policy and the updated one (rsl-rl default)
     num_steps_per_env: 32     # horizon per iteration (ASE)
-    num_envs: 4096            # parallel LLC envs (ASE-scale; CPU profiles use far fewer)
+    num_envs: 4096            # parallel LLC envs (ASE-scale; CPU profiles use far fewer); per process
+    num_processes: 1          # data-parallel ranks on this machine (`lucid run --nproc N`): each steps num_envs envs, gradients averaged (gloo on CPU, nccl on cuda:rank)
     num_mini_batches: 4       # minibatch = envs * steps / this
     num_learning_epochs: 6    # PPO epochs per iteration (ASE)
     gamma: 0.99               # discount (ASE; HumanVLA used 0.98 / 0.97)

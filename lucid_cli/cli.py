@@ -48,17 +48,35 @@ def _store_root() -> Path:
     return Path(os.environ.get("LUCID_STORE", "artifacts"))
 
 
-def _engine(profile: str, overrides: list[str] | None = None, seed: int | None = None, ablations: list[str] | None = None, quiet: bool = False):
+def _executor(name: str, address: str | None, quiet: bool = False):
+    """The engine that builds the plan: `local` (this process) or `ray` (a task per stage)."""
+    from lucid_cli.pipeline.executor import LocalExecutor
+
+    if name == "local":
+        if address:
+            raise LucidError("--address names a Ray cluster; use it with --executor ray")
+        return LocalExecutor()
+    if name == "ray":
+        from lucid_cli.pipeline.ray_executor import RayExecutor
+
+        return RayExecutor(address, console=None if quiet else console)
+    raise LucidError(f"unknown executor {name!r}; choose local or ray")
+
+
+def _engine(profile: str, overrides: list[str] | None = None, seed: int | None = None, ablations: list[str] | None = None,
+            quiet: bool = False, executor=None):
     from lucid_cli.config import load_config
     from lucid_cli.pipeline import Engine, Registry, Store
 
     cfg = load_config(profile, overrides=overrides, seed=seed, ablations=ablations)
     registry = Registry.discover(os.environ.get("LUCID_STAGES", "stages"))
-    return Engine(registry, Store(_store_root()), cfg, console=Console(quiet=True) if quiet else console)
+    return Engine(registry, Store(_store_root()), cfg, executor=executor, console=Console(quiet=True) if quiet else console)
 
 
 def _fail(e: LucidError) -> None:
-    err_console.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
+    from rich.markup import escape
+
+    err_console.print(f"[bold red]error:[/] {escape(str(e))}", highlight=False, soft_wrap=True)  # '[ray]' is text
     raise typer.Exit(getattr(e, "exit_code", 2))
 
 
@@ -99,6 +117,9 @@ ProfileOpt = typer.Option("demo", "--profile", "-p", help="configs/profiles/<nam
 SetOpt = typer.Option(None, "--set", help="override a knob: KEY=VALUE (repeatable)")
 SeedOpt = typer.Option(None, "--seed", help="master seed")
 AblOpt = typer.Option(None, "--ablation", help="configs/ablations/<name>.yaml overlay (repeatable)", autocompletion=_complete_ablations)
+ExecOpt = typer.Option("local", "--executor", help="local (one stage after another, here) or ray (independent stages at once; pip install -e '.\\[ray]')",
+                       autocompletion=lambda incomplete: [e for e in ("local", "ray") if e.startswith(incomplete)])
+AddressOpt = typer.Option(None, "--address", help="with --executor ray: the cluster's address (default: start a local Ray on this machine)")
 
 
 @app.command()
@@ -109,12 +130,17 @@ def run(
     seed: Optional[int] = SeedOpt,
     ablation: Optional[List[str]] = AblOpt,
     force: bool = typer.Option(False, "--force", help="rebuild the named stage (every stage without --stage)"),
+    executor: str = ExecOpt,
+    address: Optional[str] = AddressOpt,
+    nproc: Optional[int] = typer.Option(None, "--nproc", min=1, help="data-parallel ranks for the LLC stages (= --set llc.ppo.num_processes=N; part of their keys)"),
     as_json: bool = typer.Option(False, "--json", help="print only a JSON summary: each stage's key and folder"),
 ):
     """Run the DAG (default: every stage) for a profile."""
     _sigterm_as_interrupt()
+    if nproc is not None:
+        set_ = [*(set_ or []), f"llc.ppo.num_processes={nproc}"]
     try:
-        eng = _engine(profile, set_, seed, ablation, quiet=as_json)
+        eng = _engine(profile, set_, seed, ablation, quiet=as_json, executor=_executor(executor, address, quiet=as_json))
         t0 = time.time()
         done = eng.run(stage, force=force)
     except LucidError as e:
@@ -291,6 +317,8 @@ def ablate(
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
+    executor: str = ExecOpt,
+    address: Optional[str] = AddressOpt,
     as_json: bool = typer.Option(False, "--json", help="print only a JSON summary: one row per variant"),
 ):
     """Paper ablations: `wm` (MF vs WM HLC, sparse and dense) or `latent` (structured vs unstructured)."""
@@ -301,7 +329,8 @@ def ablate(
     _sigterm_as_interrupt()
     try:
         rows = ablate_command(which, profile=profile, store_root=_store_root(), overrides=set_, seed=seed,
-                              console=_Console(quiet=True) if as_json else console)
+                              console=_Console(quiet=True) if as_json else console,
+                              executor=_executor(executor, address, quiet=as_json))
     except LucidError as e:
         _fail(e)
     if as_json:
@@ -424,6 +453,23 @@ def bench_pipeline(
     except LucidError as e:
         _fail(e)
     _print_bench("lucid bench pipeline (engine work only, ms)", res["results"], as_json, res)
+
+
+@bench_app.command("executor")
+def bench_executor(
+    which: str = typer.Argument("wm", help="the ablation whose variants are timed: wm | latent"),
+    profile: str = typer.Option("smoke", "--profile", "-p", help="configs/profiles/<name>.yaml", autocompletion=_complete_profiles),
+    set_: Optional[List[str]] = SetOpt,
+    as_json: bool = typer.Option(False, "--json"),
+):
+    """`lucid ablate` wall time, local executor vs Ray, on the variants' own stages (ratio)."""
+    from lucid_cli.bench.executor import bench_executor as bench
+
+    try:
+        res = bench(which, profile, set_)
+    except LucidError as e:
+        _fail(e)
+    _print_bench(f"lucid bench executor · ablate {which} · profile {profile} · {res['cpus']} CPUs", res["results"], as_json, res)
 
 
 @bench_app.command("sim")

@@ -52,14 +52,19 @@ def run_ablation(which: str, profile: str, engine_factory: Callable, console: Co
     if which not in VARIANTS:
         raise LucidError(f"unknown ablation {which!r}; choose one of: {', '.join(VARIANTS)}")
     console = console or Console()
-    rows = []
+    engines = {}
     for variant, overlays in VARIANTS[which].items():
         console.print(f"[bold]ablate {which}[/]: variant {variant} (overlays: {', '.join(overlays) or 'none'})")
-        eng = engine_factory(list(overlays))
-        eng.run("evaluate")
+        engines[variant] = engine_factory(list(overlays))
+    # one plan for all variants: shared upstream keys are built once, and an executor that runs
+    # stages at once (Ray) runs the variants' own stages side by side
+    steps = [s for eng in engines.values() for s in eng.plan("evaluate")]
+    next(iter(engines.values())).executor.build(steps)
+    rows = []
+    for variant, eng in engines.items():
         art = eng.artifact("evaluate")
         results = json.loads(art.file("results.json").read_text())
-        rows.append(summary_row(variant, overlays, art.key, results))
+        rows.append(summary_row(variant, VARIANTS[which][variant], art.key, results))
     console.print(summary_table(which, profile, rows))
     return rows
 
@@ -88,6 +93,7 @@ def ablate_command(
     overrides: list[str] | None = None,
     seed: int | None = None,
     console: Console | None = None,
+    executor=None,
 ) -> list[dict]:
     """`lucid ablate wm|latent`: build every variant in the store ($LUCID_STORE, default
     artifacts/) with the stages of $LUCID_STAGES (default stages), print and return the rows."""
@@ -103,6 +109,6 @@ def ablate_command(
 
     def factory(ablations: list[str]):
         cfg = load_config(profile, overrides=overrides, ablations=ablations, seed=seed)
-        return Engine(registry, store, cfg, console=console)
+        return Engine(registry, store, cfg, executor=executor, console=console)
 
     return run_ablation(which, profile, factory, console=console)

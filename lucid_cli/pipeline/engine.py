@@ -18,7 +18,7 @@ from rich.console import Console
 from lucid_cli import __version__
 from lucid_cli.errors import ArtifactError, Interrupted, LucidError, NotBuiltError, StageError
 from lucid_cli.pipeline.context import Context, config_view
-from lucid_cli.pipeline.executor import Executor, LocalExecutor
+from lucid_cli.pipeline.executor import Executor, LocalExecutor, Step
 from lucid_cli.pipeline.keys import explain_change, key_of, stage_inputs
 from lucid_cli.pipeline.registry import Registry
 from lucid_cli.pipeline.store import Artifact, Store
@@ -134,18 +134,21 @@ class Engine:
         return [self.status_of(n) for n in self.registry.order]
 
     # -- running -------------------------------------------------------------------------
-    def run(self, target: str | None = None, force: bool = False) -> dict[str, Artifact]:
-        """Build `target` (default: every stage) and whatever upstream is missing.
-
-        `force` rebuilds the target itself (every stage when no target is named)."""
+    def plan(self, target: str | None = None, force: bool = False) -> list["Step"]:
+        """The stages `run(target, force)` needs, in DAG order; the executor decides where and
+        when each is built. `force` rebuilds the target (every stage when no target is named)."""
         names = self.registry.upstream(target) if target else list(self.registry.order)
         forced = set(names) if (force and not target) else ({target} if force else set())
-        done: dict[str, Artifact] = {}
-        for name in names:
-            done[name] = self._ensure(name, name in forced, done)
-        return done
+        return [Step(self, n, self.keys[n], n in forced) for n in names]
 
-    def _ensure(self, name: str, force: bool, done: dict[str, Artifact]) -> Artifact:
+    def run(self, target: str | None = None, force: bool = False) -> dict[str, Artifact]:
+        """Build `target` (default: every stage) and whatever upstream is missing."""
+        steps = self.plan(target, force)
+        return dict(zip((s.name for s in steps), self.executor.build(steps)))
+
+    def build_stage(self, name: str, force: bool = False) -> Artifact:
+        """Load stage `name` if it is cached, else build it under its per-key lock. Its inputs
+        must be in the store already: the executor runs stages in dependency order."""
         stage = self.registry.get(name)
         key = self.keys[name]
         if self.store.has(name, key) and not force:
@@ -162,11 +165,18 @@ class Engine:
                 self._use(name, key)
                 self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built by the other run")
                 return art
-            return self._build(stage, key, done)
+            return self._build(stage, key)
 
-    def _build(self, stage, key: str, done: dict[str, Artifact]) -> Artifact:
+    def adopt(self, name: str) -> Artifact:
+        """An artifact another process just built for this run: load it and record its use."""
+        key = self.keys[name]
+        art = self.store.load(name, key)
+        self._use(name, key)
+        return art
+
+    def _build(self, stage, key: str) -> Artifact:
         name = stage.name
-        inputs = {d: done[d] for d in stage.depends}
+        inputs = {d: self.artifact(d) for d in stage.depends}
         for d, art in inputs.items():  # re-hash what the body will read: damage must not spread
             bad = art.problems(full=True)
             if bad:
@@ -183,7 +193,7 @@ class Engine:
         t0 = time.time()
         try:
             with torch_threads(self.cfg.get("run", {}).get("torch_threads")):
-                metrics = self.executor.execute(stage, ctx)
+                metrics = stage.run(ctx) or {}
         except BaseException as e:
             shutil.rmtree(tmp, ignore_errors=True)
             if isinstance(e, KeyboardInterrupt):

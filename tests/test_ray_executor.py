@@ -1,0 +1,125 @@
+"""`--executor ray` on a local Ray instance, on the fixture DAG a -> b -> c: the same keys and
+artifacts as the local executor, shared upstream built once, failures and Ctrl-C reported with
+the stage, finished work kept."""
+
+import _thread
+import json
+import os
+import threading
+import time
+
+import pytest
+from rich.console import Console
+from typer.testing import CliRunner
+
+from lucid_cli.cli import app
+from lucid_cli.config import load_config
+from lucid_cli.errors import Interrupted, StageError
+from lucid_cli.pipeline import Engine, Registry, Store
+from lucid_cli.pipeline.store import file_table
+
+ray = pytest.importorskip("ray")  # the dev extra installs it, so CI runs these
+from lucid_cli.pipeline.ray_executor import RayExecutor, resources_of  # noqa: E402
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_local_ray():
+    """One local instance for the module (it takes seconds to start); the executor starts it."""
+    yield
+    ray.shutdown()
+
+
+def _engine(root, overrides=(), executor=None):
+    return Engine(Registry.discover("fixture_stages"), Store(root), load_config("test", overrides=list(overrides)),
+                  executor=executor, console=Console(quiet=True))
+
+
+def _contents(store_root, stage: str, key: str) -> dict:
+    """An artifact's files and their hashes, less the manifest (it holds times and hosts)."""
+    return {k: v for k, v in file_table(Store(store_root).dir(stage, key)).items() if k != "manifest.json"}
+
+
+def _runs(log) -> list[tuple[str, int]]:
+    return [(line.split()[0], int(line.split()[1])) for line in log.read_text().splitlines()] if log.exists() else []
+
+
+def test_ray_run_builds_the_local_executors_keys_and_artifacts_in_workers(fixture_dag, tmp_path, monkeypatch):
+    local_root = tmp_path / "local"
+    local = _engine(local_root)
+    local.run("c")
+    res = runner.invoke(app, ["run", "--stage", "c", "--profile", "test", "--executor", "ray", "--json"])
+    assert res.exit_code == 0, res.output
+    done = {s["name"]: s["key"] for s in json.loads(res.stdout)["stages"]}
+    assert done == {n: local.keys[n] for n in ("a", "b", "c")}
+    for name, key in done.items():
+        assert _contents(fixture_dag.root, name, key) == _contents(local_root, name, key)
+    ray_runs = _runs(tmp_path / "runs.log")[3:]  # after the local executor's three
+    assert [n for n, _ in ray_runs] == ["a", "b", "c"]
+    assert all(pid != os.getpid() for _, pid in ray_runs), "stages ran in the driver, not in Ray workers"
+    # the refs `lucid status` reads were recorded by the driver
+    again = runner.invoke(app, ["run", "--stage", "c", "--profile", "test", "--executor", "ray"])
+    assert again.exit_code == 0 and again.output.count("cached, no work") == 3
+    assert len(_runs(tmp_path / "runs.log")) == 6
+
+
+def test_variants_in_one_plan_share_their_upstream_artifact(fixture_dag, tmp_path):
+    ex = RayExecutor()
+    two = _engine(fixture_dag.root, executor=ex), _engine(fixture_dag.root, ["b.scale=3.0"], executor=ex)
+    arts = ex.build([s for eng in two for s in eng.plan("c")])
+    assert sorted(n for n, _ in _runs(tmp_path / "runs.log")) == ["a", "b", "b", "c", "c"]
+    assert [a.key for a in arts] == [eng.keys[n] for eng in two for n in ("a", "b", "c")]
+    values = [json.loads(eng.artifact("b").file("scaled.json").read_text())["value"] for eng in two]
+    assert values == [2.0, 3.0]
+
+
+def test_a_failing_stage_is_named_with_its_worker_and_nothing_downstream_runs(fixture_dag, tmp_path):
+    eng = _engine(fixture_dag.root, ["a.fail=true"], executor=RayExecutor())
+    with pytest.raises(StageError) as err:
+        eng.run("c")
+    msg = str(err.value)
+    assert "stage a failed" in msg and "a.fail is set" in msg and "Ray worker pid" in msg
+    assert [n for n, _ in _runs(tmp_path / "runs.log")] == ["a"]
+    assert not eng.store.has("a", eng.keys["a"])
+    assert (eng.store.work_dir("a", eng.keys["a"]) / "last_error.txt").exists()
+
+
+def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, tmp_path):
+    eng = _engine(fixture_dag.root, ["a.sleep=60"], executor=RayExecutor())
+    log = tmp_path / "runs.log"
+
+    def interrupt_once_a_runs():
+        deadline = time.time() + 60
+        while not _runs(log) and time.time() < deadline:
+            time.sleep(0.1)
+        _thread.interrupt_main()
+
+    threading.Thread(target=interrupt_once_a_runs, daemon=True).start()
+    t0 = time.time()
+    with pytest.raises(Interrupted, match="cancelled the Ray tasks of a"):
+        eng.run("c")
+    assert time.time() - t0 < 50, "the driver waited for the 60 s stage instead of cancelling it"
+    assert not eng.store.has("a", eng.keys["a"])
+    assert not list((fixture_dag.root / "a").glob(".tmp-*")), "the cancelled task left its temp folder"
+
+
+def test_resources_come_from_run_ray_with_per_stage_overrides(fixture_dag):
+    eng = _engine("unused")
+    eng.cfg["run"]["ray"] = {"num_cpus": 1, "num_gpus": 0, "memory": 0, "stages": {"b": {"num_cpus": 2, "num_gpus": 1}}}
+    a, b, _ = eng.plan("c")
+    assert resources_of(a) == {"num_cpus": 1}
+    assert resources_of(b) == {"num_cpus": 2, "num_gpus": 1}
+    eng.cfg["run"]["ray"]["stages"] = {"b": {"gpus": 1}}
+    with pytest.raises(Exception, match="run.ray.stages.b: unknown resource 'gpus'"):
+        resources_of(b)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--executor", "slurm"], "unknown executor 'slurm'; choose local or ray"),
+    (["--address", "10.0.0.1:6379"], "--address names a Ray cluster; use it with --executor ray"),
+])
+def test_a_wrong_executor_choice_is_one_line_and_builds_nothing(fixture_dag, tmp_path, args, message):
+    res = runner.invoke(app, ["run", "--stage", "c", "--profile", "test", *args])
+    assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
+    assert _runs(tmp_path / "runs.log") == []
