@@ -191,3 +191,18 @@ def test_a_warm_start_of_other_network_sizes_is_refused_in_one_line(tmp_path):
     with pytest.raises(LucidError, match=r"does not fit this config's networks.*llc.init_from=none"):
         train_stage("llc_carry", wider, _env, demo_windows(500), tmp_path / "o1" / "policy.pt",
                     tmp_path / "w2", tmp_path / "o2")
+
+
+def test_a_two_rank_stage_writes_one_policy_and_counts_both_ranks_samples(tmp_path):
+    seeds = []
+
+    def make(n, rank=0, world=1):
+        seeds.append((rank, world))
+        return _env(n, seed=rank)
+
+    metrics = train_stage("llc_carry", _cfg(3, num_processes=2), make, demo_windows(500), None, tmp_path / "w", tmp_path / "o")
+    assert metrics["iterations"] == 3 and metrics["samples"] == 2 * 3 * 8 * 8
+    assert json.loads((tmp_path / "o" / "history.json").read_text())[-1]["samples"] == 2 * 3 * 8 * 8
+    assert (tmp_path / "o" / "policy.pt").is_file()
+    assert len(list((tmp_path / "w").glob("events.out.tfevents.*"))) == 1, "only rank 0 logs"
+    assert seeds == [], "the launcher itself built an env; only the forked ranks should"

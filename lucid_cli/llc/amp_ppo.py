@@ -11,8 +11,9 @@ Added here:
   ASE's diversity loss; the discriminator (and ASE encoder) trained on the same minibatch
   schedule against demo windows and a replay of older policy windows;
 - save/load of the discriminator and its optimiser with every checkpoint.
-Learning-rate schedule constant (ASE) or rsl-rl's adaptive KL rule (`llc.ppo.schedule`); the
-multi-GPU, RND and symmetry paths are not used.
+Learning-rate schedule constant (ASE) or rsl-rl's adaptive KL rule (`llc.ppo.schedule`).
+Data-parallel ranks (llc/distributed.py) average the actor, critic and discriminator gradients,
+the KL of the adaptive rule and the advantage statistics; RND and symmetry are not used.
 """
 
 from __future__ import annotations
@@ -23,10 +24,12 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 from rsl_rl.algorithms import PPO
+from rsl_rl.utils.utils import reduce_gradients_in_buckets
 from tensordict import TensorDict
 
 from lucid_cli.errors import LucidError
 from lucid_cli.llc.discriminator import Discriminator, ReplayBuffer
+from lucid_cli.llc.distributed import all_reduce_mean, normalize_globally
 from lucid_cli.llc.latent import hypersphere_latent
 from lucid_cli.llc.models import LATENT_GROUP
 
@@ -155,14 +158,32 @@ class AMPPPO(PPO):
     def _adapt_learning_rate(self, old_params, new_params) -> None:
         """rsl-rl's adaptive rule on the actor-critic optimiser (the discriminator's lr stays):
         KL above 2 x desired_kl divides the lr by 1.5, below half of it multiplies by 1.5."""
-        with torch.inference_mode():
-            kl = float(torch.mean(self.actor.get_kl_divergence(old_params, new_params)))
+        with torch.inference_mode():  # every rank sees the mean KL of all ranks, so their lrs agree
+            kl = float(all_reduce_mean(torch.mean(self.actor.get_kl_divergence(old_params, new_params))))
         if kl > self.desired_kl * 2.0:
             self.learning_rate = max(1e-5, self.learning_rate / 1.5)
         elif 0.0 < kl < self.desired_kl / 2.0:
             self.learning_rate = min(1e-2, self.learning_rate * 1.5)
         for group in self.optimizer.param_groups:
             group["lr"] = self.learning_rate
+
+    def compute_returns(self, obs: TensorDict) -> None:
+        """Upstream's returns; across data-parallel ranks, advantages are normalised with the
+        statistics of all ranks' samples (upstream normalises each rank's own)."""
+        if not self.is_multi_gpu or self.normalize_advantage_per_mini_batch:
+            return super().compute_returns(obs)
+        self.normalize_advantage_per_mini_batch = True  # upstream then leaves them raw
+        try:
+            super().compute_returns(obs)
+        finally:
+            self.normalize_advantage_per_mini_batch = False
+        self.storage.advantages = normalize_globally(self.storage.advantages)
+
+    def broadcast_parameters(self) -> None:
+        """Rank 0's actor, critic and discriminator (with its normaliser) on every rank."""
+        super().broadcast_parameters()
+        for tensor in self.discriminator.state_dict().values():
+            torch.distributed.broadcast(tensor, src=0)
 
     def update(self) -> dict[str, float]:
         n_updates = self.num_learning_epochs * self.num_mini_batches
@@ -238,11 +259,15 @@ class AMPPPO(PPO):
 
             self.optimizer.zero_grad()
             loss.backward()
+            if self.is_multi_gpu:  # data-parallel ranks: average the gradients before clipping
+                self.reduce_parameters()
             nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
             nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
             self.optimizer.step()
             self.disc_optimizer.zero_grad()
             disc_loss.backward()
+            if self.is_multi_gpu:
+                reduce_gradients_in_buckets(self.discriminator.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb)
             self.disc_optimizer.step()
             for name, value in {**terms, **disc_terms}.items():
                 add(name, value)

@@ -35,6 +35,7 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from lucid_cli.errors import LucidError
+from lucid_cli.llc import distributed
 from lucid_cli.llc.amp_ppo import NonFiniteError
 from lucid_cli.llc.export import obs_layout
 from lucid_cli.llc.latent import SKILLS
@@ -138,7 +139,7 @@ class StageLogger(Logger):
         self.tracked.tracker.clear_counts()
         record = {
             "iteration": int(it),
-            "samples": int((it + 1) * self.cfg["num_steps_per_env"] * self.num_envs),
+            "samples": int((it + 1) * self.cfg["num_steps_per_env"] * self.num_envs * self.gpu_world_size),
             "collect_s": float(collect_time),
             "learn_s": float(learn_time),
             "task_reward": named.get("Reward/task"),
@@ -172,7 +173,17 @@ class StageLogger(Logger):
 
 
 class StageRunner(OnPolicyRunner):
-    """OnPolicyRunner with atomic checkpoints that carry the iteration history."""
+    """OnPolicyRunner with atomic checkpoints that carry the iteration history, and
+    data-parallel ranks on CPU (gloo) beside upstream's CUDA ones."""
+
+    def _configure_multi_gpu(self) -> None:
+        multi = distributed.multi_gpu_config()
+        if multi is None or str(self.device).startswith("cuda"):
+            return super()._configure_multi_gpu()
+        self.gpu_world_size, self.gpu_global_rank, self.gpu_local_rank = multi["world_size"], multi["global_rank"], multi["local_rank"]
+        self.is_distributed = True
+        self.cfg["multi_gpu"] = multi
+        distributed.init_process_group(self.device)
 
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
@@ -259,11 +270,12 @@ class _Stage:
 def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stage:
     """The env, the oracle wrapper, the runner with our logger and the demo sampler."""
     llc = cfg["llc"]
-    seed = int(cfg.get("seed", 0))
+    rank, world = distributed.world()
+    seed = int(cfg.get("seed", 0)) + distributed.RANK_SEED_STRIDE * rank  # each rank its own envs and noise
     torch.manual_seed(seed)
     sampler = _demo_sampler(demo_source, seed)
     amp_obs_dim = int(sampler(1).shape[-1])
-    env = env_factory(int(llc["ppo"]["num_envs"]))
+    env = env_factory(int(llc["ppo"]["num_envs"]), **({"rank": rank, "world": world} if world > 1 else {}))
     env_amp_dim = getattr(env, "amp_obs_dim", amp_obs_dim)
     if int(env_amp_dim) != amp_obs_dim:
         raise LucidError(
@@ -277,7 +289,7 @@ def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stag
     with contextlib.redirect_stdout(io.StringIO()):
         runner = StageRunner(tracked, train_cfg, log_dir=str(work_dir), device=device)
     stage = _Stage(stage_name, cfg, env, tracked, runner, layout, amp_obs_dim,
-                   int(llc["ppo"]["num_steps_per_env"]) * tracked.num_envs, {})
+                   int(llc["ppo"]["num_steps_per_env"]) * tracked.num_envs * world, {})
 
     def on_iteration(record: dict) -> None:
         stage.fade_training_wheels(record["samples"])
@@ -285,8 +297,8 @@ def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stag
 
     runner.logger = StageLogger(
         log_dir=str(work_dir), cfg=runner.cfg, env_cfg=tracked.cfg, num_envs=tracked.num_envs,
-        is_distributed=False, gpu_world_size=1, gpu_global_rank=0, device=device,
-        tracked=tracked, on_iteration=on_iteration,
+        is_distributed=runner.is_distributed, gpu_world_size=runner.gpu_world_size,  # ranks > 0 write no logs
+        gpu_global_rank=runner.gpu_global_rank, device=device, tracked=tracked, on_iteration=on_iteration,
     )
     runner.alg.attach_demo(sampler)
     return stage
@@ -364,7 +376,13 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
                  default_action) -> dict:
     if stage_name not in STAGE_KEYS:
         raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
-    device = cfg.get("run", {}).get("device", "cpu")
+    n = int(cfg["llc"]["ppo"].get("num_processes", 1))
+    rank, world = distributed.world()
+    if n > 1 and world == 1:  # the launcher: n ranks train, rank 0's metrics come back
+        return distributed.launch(n, _train_stage, (stage_name, cfg, env_factory, demo_source, warm_start, work_dir,
+                                                    out_dir, progress, default_action), what=stage_name)
+    device = distributed.rank_device(cfg.get("run", {}).get("device", "cpu"))
+    progress = progress if rank == 0 else None
     work_dir, out_dir = Path(work_dir), Path(out_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -374,6 +392,8 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     resumed_from, warm_started = _restore(stage, work_dir, warm_start, default_action, device)
     _learn(stage, int(cfg["llc"][STAGE_KEYS[stage_name]]["iterations"]), work_dir, progress or _no_progress,
            resumed_from is not None)
+    if rank > 0:  # rank 0 holds the same parameters and writes the artifact
+        return {}
     history = _write(stage, work_dir, out_dir)
 
     metrics = summarize(history, stage.samples_per_iteration)
