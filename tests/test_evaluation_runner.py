@@ -160,3 +160,35 @@ def test_wm_errors_average_per_env_rmse_with_the_standard_error_across_envs():
     assert res["n_envs"] == 2 and res["steps"] == 3
     assert res["rmse"][0] == pytest.approx(float(per_env.mean()), abs=1e-5) and res["rmse"][1] == 0.0
     assert res["se"][0] == pytest.approx(float(per_env.std() / 2 ** 0.5), abs=1e-5)
+
+
+def test_wm_errors_of_the_id_shards_alone_reach_wm_rmse_json(tmp_path):
+    """Every shard of a WM-scored policy scores its own rollouts; the merge keeps the ID ones."""
+    from lucid_cli.evaluation.runner import WMErrors
+
+    class Still:  # a world model predicting no change, so every moving step costs error
+        def eval(self):
+            return self
+
+        def predict(self, s_c, s_f, skill, offset, gate):
+            return {"s_c": s_c}
+
+    class OracleScored(OraclePolicy):
+        def __init__(self, env, tasks=None):
+            super().__init__(env, tasks)
+            self.wm_errors, self._last = WMErrors(Still(), list(env.layout.cont_names)), None
+
+        def act(self, s_c, s_f, oracle):
+            a = super().act(s_c, s_f, oracle)
+            self._last = (s_c, s_f, a)
+            return a
+
+        def observe(self, out):  # as HLCPolicy scores its decisions
+            self.wm_errors.add(*self._last, out)
+
+    proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",))
+    evaluate_methods(ChainEvalEnv, {"oracle": OracleScored}, {"id": _tasks(3), "ood": _tasks(2)}, proto, tmp_path)
+    rec = json.loads((tmp_path / "wm_rmse.json").read_text())
+    assert rec["split"] == "id" and rec["method"] == "oracle"
+    assert rec["n_envs"] == 3 * 2  # 3 ID tasks x 2 seeds; the 2 OOD tasks' envs are not in it
+    assert max(rec["rmse"]) > 0

@@ -123,3 +123,28 @@ def test_a_wrong_executor_choice_is_one_line_and_builds_nothing(fixture_dag, tmp
     res = runner.invoke(app, ["run", "--stage", "c", "--profile", "test", *args])
     assert res.exit_code == 2 and message in res.output and "Traceback" not in res.output
     assert _runs(tmp_path / "runs.log") == []
+
+
+def test_evaluation_shards_as_ray_tasks_write_what_one_process_writes(tmp_path):
+    from test_evaluation_runner import ChainEvalEnv, _tasks
+
+    from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, OraclePolicy, evaluate_methods
+    from lucid_cli.pipeline.ray_executor import ray_map
+
+    RayExecutor()._connect()
+    proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle", "fsm"))
+    factories = {"oracle": OraclePolicy, "fsm": lambda env, tasks: FSMPolicy(env, tasks, dwell=20, k_steps=20)}
+    splits = {"id": _tasks(4), "ood": _tasks(3)}
+    pids: dict[str, set] = {"one": set(), "ray": set()}
+    results = {}
+    for name, mapper in (("one", map), ("ray", ray_map)):
+        def spy(fn, items, mapper=mapper, name=name):  # which process played each shard
+            for out, pid in mapper(lambda shard: (fn(shard), os.getpid()), items):
+                pids[name].add(pid)
+                yield out
+
+        results[name] = evaluate_methods(ChainEvalEnv, factories, splits, proto, tmp_path / name, parallel_map=spy)
+    assert pids["one"] == {os.getpid()} and os.getpid() not in pids["ray"]
+    assert results["one"] == results["ray"]
+    for f in ("results.json", "episodes.jsonl", "decisions.mcap"):
+        assert (tmp_path / "one" / f).read_bytes() == (tmp_path / "ray" / f).read_bytes(), f

@@ -140,15 +140,21 @@ class WMErrors:
 
     def summary(self) -> dict:
         self.close_batch()
-        if not self.sq:
-            return {}
-        sq, n = torch.cat(self.sq), torch.cat(self.count)
-        keep = n > 0
-        rmse = (sq[keep] / n[keep, None]).sqrt()  # (envs, d_c)
-        e = int(keep.sum())
-        se = rmse.std(0, unbiased=True) / math.sqrt(e) if e > 1 else torch.zeros(rmse.shape[1])
-        return {"dims": self.dims, "rmse": [round(float(v), 6) for v in rmse.mean(0)],
-                "se": [round(float(v), 6) for v in se], "n_envs": e, "steps": int(n.sum())}
+        return wm_summary(self.sq, self.count, self.dims)
+
+
+def wm_summary(sq: list[torch.Tensor], count: list[torch.Tensor], dims: list[str]) -> dict:
+    """Mean over envs of each env's one-step RMSE per s^c dimension, and its standard error
+    across envs, from per-batch summed squared errors and step counts."""
+    if not sq:
+        return {}
+    sq, n = torch.cat(sq), torch.cat(count)
+    keep = n > 0
+    rmse = (sq[keep] / n[keep, None]).sqrt()  # (envs, d_c)
+    e = int(keep.sum())
+    se = rmse.std(0, unbiased=True) / math.sqrt(e) if e > 1 else torch.zeros(rmse.shape[1])
+    return {"dims": list(dims), "rmse": [round(float(v), 6) for v in rmse.mean(0)],
+            "se": [round(float(v), 6) for v in se], "n_envs": e, "steps": int(n.sum())}
 
 
 class FSMPolicy:
@@ -293,6 +299,27 @@ def split_summary(episodes: list[dict], threshold: float) -> dict:
     return out
 
 
+class DecisionBuffer:
+    """The macro decisions of one shard, in call order, for DecisionLog to write after the merge."""
+
+    def __init__(self) -> None:
+        self.topics: list[str] = []                      # in first-use order (the channel order)
+        self.messages: list[tuple[str, int, bytes]] = []  # (topic, log time ns, JSON)
+
+    def logger(self, method: str, split: str, seed: int, task_ids: list[str], episode_offset: int) -> Callable:
+        topic = f"/macro/{method}/{split}"
+        if topic not in self.topics:
+            self.topics.append(topic)
+
+        def log(i: int, t: float, a: HLAction) -> None:
+            msg = {"method": method, "split": split, "task": task_ids[i], "seed": seed, "episode": episode_offset + i,
+                   "t": round(t, 4), "skill": int(a.skill), "offset": [round(float(x), 5) for x in a.offset],
+                   "gate": float(a.gate)}
+            self.messages.append((topic, int(round(t * 1e9)), json.dumps(msg, sort_keys=True).encode()))
+
+        return log
+
+
 class DecisionLog:
     """The macro decisions of every evaluated episode as an MCAP file of JSON messages, one
     channel per method/split, log time = simulated time (deterministic)."""
@@ -311,21 +338,13 @@ class DecisionLog:
         self.channels: dict[str, int] = {}
         self.seq = 0
 
-    def logger(self, method: str, split: str, seed: int, task_ids: list[str], episode_offset: int) -> Callable:
-        topic = f"/macro/{method}/{split}"
-        if topic not in self.channels:
-            self.channels[topic] = self.w.register_channel(topic, "json", self.schema)
-        ch = self.channels[topic]
-
-        def log(i: int, t: float, a: HLAction) -> None:
-            msg = {"method": method, "split": split, "task": task_ids[i], "seed": seed, "episode": episode_offset + i,
-                   "t": round(t, 4), "skill": int(a.skill), "offset": [round(float(x), 5) for x in a.offset],
-                   "gate": float(a.gate)}
-            ns = int(round(t * 1e9))
+    def write(self, buffer: DecisionBuffer) -> None:
+        for topic in buffer.topics:
+            if topic not in self.channels:
+                self.channels[topic] = self.w.register_channel(topic, "json", self.schema)
+        for topic, ns, data in buffer.messages:
             self.seq += 1
-            self.w.add_message(ch, ns, json.dumps(msg, sort_keys=True).encode(), ns, sequence=self.seq)
-
-        return log
+            self.w.add_message(self.channels[topic], ns, data, ns, sequence=self.seq)
 
     def close(self) -> None:
         self.w.finish()
@@ -388,6 +407,106 @@ class EpisodeRecorder:
         return paths
 
 
+WM_ERROR_SPLIT = "id"  # Fig. 4 scores the final world model on the ID split's rollouts
+
+
+@dataclass(frozen=True)
+class Shard:
+    """One (method, split, seed) of the protocol: one episode per task of the split."""
+
+    method: str
+    split: str
+    seed: int
+    episode_offset: int  # episodes of the shards before this one (the decision log's numbering)
+    recordings: int      # envs whose rerun recording this shard writes
+    frames: int          # filmstrip frames per episode (0: none)
+
+
+def plan_shards(methods: list[str], splits: dict[str, list], protocol: EvalProtocol) -> list[Shard]:
+    """The shards in one-process order: methods, then splits, then seeds. The first method's first
+    seed records (every split) and films (the ID split)."""
+    shards, episode = [], 0
+    for method in methods:
+        for split, tasks in splits.items():
+            if not tasks:
+                continue
+            for seed in protocol.seeds:
+                first = seed == protocol.seeds[0] and method == methods[0]
+                shards.append(Shard(method, split, int(seed), episode, protocol.recordings_per_split if first else 0,
+                                    protocol.frames_per_episode if first and split == "id" else 0))
+                episode += len(tasks)
+    return shards
+
+
+def run_shard(shard: Shard, env_factory: Callable, make_policy: Callable, tasks: list, protocol: EvalProtocol,
+              out_dir: Path) -> dict:
+    """Play one shard; rerun recordings and filmstrip frames go to out_dir (names are per shard),
+    everything else comes back for `merge_shards`."""
+    out_dir = Path(out_dir)
+    env = env_factory(tasks, shard.seed)
+    policy = make_policy(env, tasks)
+    torch.manual_seed(shard.seed)
+    task_ids, n_objects = [t.id for t in tasks], [len(t.move) for t in tasks]
+    rec = EpisodeRecorder(env, tasks, shard.recordings, f"{shard.method}_{shard.split}", out_dir / "recordings")
+    strip = FilmstripRecorder(env, tasks, shard.frames, out_dir,
+                              horizon_steps=int(episode_horizon(protocol.seconds_per_object, max(n_objects), env.macro_dt)))
+    decisions = DecisionBuffer()
+
+    def on_step(t, action, live):
+        rec(t, action, live)
+        strip(t, action, live)
+
+    episodes = run_episodes(env, policy, task_ids, n_objects, shard.seed, protocol.threshold, protocol.seconds_per_object,
+                            on_decision=decisions.logger(shard.method, shard.split, shard.seed, task_ids, shard.episode_offset),
+                            on_step=on_step)
+    rec.write()
+    wm = getattr(policy, "wm_errors", None)
+    if wm is not None:
+        wm.close_batch()
+    return {"episodes": episodes, "decisions": decisions, "frames": strip.write() if strip.available else {},
+            "handoff_reset": bool(getattr(policy, "can_reset", False)),
+            "wm": {"sq": wm.sq, "count": wm.count, "dims": wm.dims} if wm is not None and shard.split == WM_ERROR_SPLIT else None}
+
+
+def merge_shards(shards: list[Shard], outs: list[dict], methods: list[str], protocol: EvalProtocol, out_dir: Path,
+                 meta: dict | None = None) -> dict:
+    """episodes.jsonl, decisions.mcap, results.json, frames.json and wm_rmse.json from the shards'
+    results, in shard order: the same files one process playing them in that order writes."""
+    out_dir = Path(out_dir)
+    blocks: dict[str, dict] = {m: {"handoff_reset": False} for m in methods}
+    episodes: dict[tuple[str, str], list] = {}
+    frames: dict[str, list] = {}
+    wm = None
+    log = DecisionLog(out_dir / "decisions.mcap")
+    try:
+        with open(out_dir / "episodes.jsonl", "w") as ep_file:
+            for shard, out in zip(shards, outs, strict=True):
+                blocks[shard.method]["handoff_reset"] |= out["handoff_reset"]
+                for e in out["episodes"]:
+                    ep_file.write(json.dumps({"method": shard.method, "split": shard.split, **e}, sort_keys=True) + "\n")
+                episodes.setdefault((shard.method, shard.split), []).extend(out["episodes"])
+                log.write(out["decisions"])
+                frames.update(out["frames"])
+                if out["wm"] is not None:
+                    wm = wm or {"sq": [], "count": [], "dims": out["wm"]["dims"], "method": shard.method}
+                    wm["sq"] += out["wm"]["sq"]
+                    wm["count"] += out["wm"]["count"]
+    finally:
+        log.close()
+    for (method, split), eps in episodes.items():
+        blocks[method][split] = split_summary(eps, protocol.threshold)
+    results = {"format": 1, "threshold_m": protocol.threshold, "seeds": list(protocol.seeds),
+               "seconds_per_object": protocol.seconds_per_object, **(meta or {}), "methods": blocks}
+    (out_dir / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+    if frames:
+        (out_dir / "frames.json").write_text(json.dumps({"frames": frames}, indent=1, sort_keys=True) + "\n")
+    rmse = wm_summary(wm["sq"], wm["count"], wm["dims"]) if wm else {}
+    if rmse:  # Fig. 4 as the paper computes it: the final WM on evaluation rollouts
+        (out_dir / "wm_rmse.json").write_text(json.dumps({"split": WM_ERROR_SPLIT, "method": wm["method"], **rmse},
+                                                         sort_keys=True) + "\n")
+    return results
+
+
 def evaluate_methods(
     env_factory: Callable,
     policy_factories: dict[str, Callable],
@@ -396,61 +515,26 @@ def evaluate_methods(
     out_dir: Path,
     meta: dict | None = None,
     progress: Callable | None = None,
+    parallel_map: Callable = map,
 ) -> dict:
     """Run every method on every split and seed; write episodes.jsonl, results.json, decisions.mcap.
 
     env_factory(tasks, seed) -> MacroEnv with one env per task (task objects need `.id` and
     `.move`); policy_factories[method](env, tasks) -> Policy; splits: split name -> task list.
+    The (method, split, seed) shards go through `parallel_map(fn, shards)` (the engine's: in
+    order here, as Ray tasks under `--executor ray`); the merge is the same either way.
     Returns results.json's content."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    methods: dict[str, dict] = {}
-    log = DecisionLog(out_dir / "decisions.mcap")
-    episode = 0
-    frames: dict[str, list] = {}
-    try:
-        with open(out_dir / "episodes.jsonl", "w") as ep_file:
-            for method, make_policy in policy_factories.items():
-                methods[method] = {"handoff_reset": False}
-                for split, tasks in splits.items():
-                    if not tasks:
-                        continue
-                    task_ids = [t.id for t in tasks]
-                    n_objects = [len(t.move) for t in tasks]
-                    eps = []
-                    for seed in protocol.seeds:
-                        env = env_factory(tasks, seed)
-                        policy = make_policy(env, tasks)
-                        if getattr(policy, "can_reset", False):
-                            methods[method]["handoff_reset"] = True
-                        torch.manual_seed(seed)
-                        first = seed == protocol.seeds[0] and method == next(iter(policy_factories))
-                        rec = EpisodeRecorder(env, tasks, protocol.recordings_per_split if first else 0,
-                                              f"{method}_{split}", out_dir / "recordings")
-                        strip = FilmstripRecorder(env, tasks, protocol.frames_per_episode if first and split == "id" else 0, out_dir,
-                                                  horizon_steps=int(episode_horizon(protocol.seconds_per_object, max(n_objects), env.macro_dt)))
+    methods = list(policy_factories)
+    shards = plan_shards(methods, splits, protocol)
 
-                        def on_step(t, action, live, rec=rec, strip=strip):
-                            rec(t, action, live)
-                            strip(t, action, live)
+    def play(shard: Shard) -> dict:
+        return run_shard(shard, env_factory, policy_factories[shard.method], splits[shard.split], protocol, out_dir)
 
-                        got = run_episodes(env, policy, task_ids, n_objects, seed, protocol.threshold, protocol.seconds_per_object,
-                                           on_decision=log.logger(method, split, seed, task_ids, episode), on_step=on_step)
-                        rec.write()
-                        if strip.available:
-                            frames.update(strip.write())
-                        episode += len(got)
-                        for e in got:
-                            ep_file.write(json.dumps({"method": method, "split": split, **e}, sort_keys=True) + "\n")
-                        eps += got
-                        if progress:
-                            progress(1, f"{method}/{split}/seed {seed}")
-                    methods[method][split] = split_summary(eps, protocol.threshold)
-    finally:
-        log.close()
-    results = {"format": 1, "threshold_m": protocol.threshold, "seeds": list(protocol.seeds),
-               "seconds_per_object": protocol.seconds_per_object, **(meta or {}), "methods": methods}
-    (out_dir / "results.json").write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
-    if frames:
-        (out_dir / "frames.json").write_text(json.dumps({"frames": frames}, indent=1, sort_keys=True) + "\n")
-    return results
+    outs = []
+    for shard, out in zip(shards, parallel_map(play, shards)):
+        outs.append(out)
+        if progress:
+            progress(1, f"{shard.method}/{shard.split}/seed {shard.seed}")
+    return merge_shards(shards, outs, methods, protocol, out_dir, meta)

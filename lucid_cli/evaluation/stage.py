@@ -19,6 +19,7 @@ from lucid_cli.errors import LucidError, NotBuiltError
 from lucid_cli.evaluation.handoff import HandoffTeleport
 from lucid_cli.evaluation.probe import drive_commands, probe_record
 from lucid_cli.evaluation.runner import EvalProtocol, FSMPolicy, HLCPolicy, OraclePolicy, WMErrors, evaluate_methods
+from lucid_cli.sim.macro_state import CONT_NAMES
 
 ACTOR_FILES = ("actor.pt", "hlc_actor.pt")  # where hlc_train may keep the actor (Actor.save format)
 
@@ -51,14 +52,13 @@ def load_actor(hlc_art):
                      f"rebuild it with `lucid run --stage hlc_train --force`")
 
 
-def _final_wm_errors(hlc_art) -> WMErrors | None:
-    """A one-step error recorder over the final world model of hlc_train (None without one)."""
+def _final_wm(hlc_art):
+    """The final world model of hlc_train (None without one), which scores the ID rollouts."""
     if "wm.pt" not in hlc_art.manifest.get("files", {}):
         return None
-    from lucid_cli.sim.macro_state import CONT_NAMES
     from lucid_cli.wm.model import WorldModel
 
-    return WMErrors(WorldModel.load(hlc_art.file("wm.pt")), list(CONT_NAMES))
+    return WorldModel.load(hlc_art.file("wm.pt"))
 
 
 def _upstream_config(art, section: str, key: str, default):
@@ -96,11 +96,10 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
 
     factories: dict[str, Callable] = {}
     skipped = []
-    wm_errors = _final_wm_errors(hlc_art) if "lucid" in proto.methods and hlc_algo == "wm" else None
-    id_tasks = splits.get("id")
+    wm = _final_wm(hlc_art) if "lucid" in proto.methods and hlc_algo == "wm" else None
     for m in proto.methods:
-        if m == "lucid":
-            factories[m] = lambda env, tasks: HLCPolicy(actor, wm_errors=wm_errors if tasks is id_tasks else None)
+        if m == "lucid":  # each shard scores its own one-step WM errors; the merge keeps the ID split's
+            factories[m] = lambda env, tasks: HLCPolicy(actor, wm_errors=WMErrors(wm, list(CONT_NAMES)) if wm is not None else None)
         elif m == "mf" and hlc_algo == "mf":
             factories[m] = lambda env, tasks: HLCPolicy(actor)
         elif m == "mf":
@@ -121,10 +120,8 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
             "real_transitions": hlc_art.manifest.get("metrics", {}).get("real_transitions"),
             "hlc_curve": hlc_curve(Path(hlc_art.path) / "history.jsonl")}
     with ctx.progress(runs, "episodes") as advance:
-        results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance)
-        wm_rmse = wm_errors.summary() if wm_errors is not None else {}
-        if wm_rmse:  # Fig. 4 as the paper computes it: the final WM on evaluation rollouts
-            (ctx.out / "wm_rmse.json").write_text(json.dumps({"split": "id", "method": "lucid", **wm_rmse}, sort_keys=True) + "\n")
+        results = evaluate_methods(make_env, factories, splits, proto, ctx.out, meta=meta, progress=advance,
+                                   parallel_map=getattr(ctx, "parallel_map", map))
         probe = run_probe(make_env, splits.get("id") or next(iter(splits.values())), ev, kind, seed=ctx.seed)
         (ctx.out / "probe.json").write_text(json.dumps(probe, sort_keys=True) + "\n")
         advance(1, "probe")

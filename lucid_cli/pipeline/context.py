@@ -7,7 +7,7 @@ import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -61,6 +61,9 @@ class Context:
     profile: str
     seed: int
     console: Console = field(default_factory=Console)
+    # how a body maps independent work (evaluation shards): in order here, as Ray tasks in a
+    # Ray worker; results come back in the items' order either way
+    parallel_map: Callable = map
 
     def section(self, path: str):
         return get_path(self.cfg, path)

@@ -87,8 +87,10 @@ def _resume_hint(work: Path) -> str:
 
 
 class Engine:
-    def __init__(self, registry: Registry, store: Store, cfg: dict, executor: Executor | None = None, console: Console | None = None):
+    def __init__(self, registry: Registry, store: Store, cfg: dict, executor: Executor | None = None, console: Console | None = None,
+                 parallel_map=map):
         self.registry = registry
+        self.parallel_map = parallel_map  # what stage bodies map independent work with (Context.parallel_map)
         self.store = store
         self.cfg = cfg
         self.profile = cfg.get("profile", "default")
@@ -188,6 +190,7 @@ class Engine:
         ctx = Context(
             stage=name, key=key, cfg=config_view(self.cfg, stage.config + stage.files), out=tmp, work=work,
             inputs=inputs, profile=self.profile, seed=int(self.cfg.get("seed", 0)), console=self.console,
+            parallel_map=self.parallel_map,
         )
         self.console.print(f"[cyan]▶[/] {name:<14} {key[:12]}  building")
         t0 = time.time()

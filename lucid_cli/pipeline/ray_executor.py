@@ -58,7 +58,7 @@ def build_remote(job: dict) -> dict:
     cfg = {**job["cfg"], "run": run}
     # stderr: Ray forwards it to the driver's stderr, so a driver's --json stdout stays parseable
     console = Console(stderr=True, width=120, quiet=job["quiet"])
-    engine = Engine(Registry.discover(job["package"]), Store(job["store"]), cfg, console=console)
+    engine = Engine(Registry.discover(job["package"]), Store(job["store"]), cfg, console=console, parallel_map=ray_map)
     name, key = job["name"], job["key"]
     if engine.keys[name] != key:
         raise LucidError(f"stage {name}: this worker hashes key {engine.keys[name][:12]}, the driver {key[:12]}; "
@@ -69,6 +69,21 @@ def build_remote(job: dict) -> dict:
     except LucidError as e:  # the engine's one-line message, with where it happened
         raise type(e)(f"{e} [Ray worker pid {os.getpid()} on {platform.node()}]") from None
     return {"key": art.key, "wall_s": time.time() - t0, "pid": os.getpid()}
+
+
+def ray_map(fn, items):
+    """`fn` over `items` as Ray tasks of one CPU each (a stage body's independent work, such as
+    evaluation shards), yielding results in the items' order; the first failure is raised."""
+    import ray
+
+    remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+    refs = [remote.remote(item) for item in items]
+    try:
+        for ref in refs:
+            yield ray.get(ref)
+    finally:
+        for ref in refs:  # a failure or Ctrl-C: the rest is not needed any more
+            ray.cancel(ref)
 
 
 def _check_shared_store(ray, root: Path) -> None:
