@@ -495,17 +495,21 @@ def bench_sim(
 def bench_train(
     profile: str = typer.Option("cpu", "--profile", "-p", help="the profile whose LLC sizes are timed"),
     iterations: int = typer.Option(3, help="AMP-PPO iterations to time"),
+    nproc: Optional[List[int]] = typer.Option(None, "--nproc", min=1, help="instead: samples/s at these data-parallel rank counts, in one run (repeatable)"),
     as_json: bool = typer.Option(False, "--json"),
 ):
     """LLC training samples/s, collection and update apart, and the physics/policy/update shares."""
-    from lucid_cli.bench.train import bench_train as bench
+    from lucid_cli.bench.train import bench_processes, bench_train
     from lucid_cli.config import load_config
 
     try:
-        res = bench(load_config(profile), iterations=iterations)
+        if nproc:
+            res = bench_processes(load_config(profile), iterations=iterations, counts=tuple(nproc))
+        else:
+            res = bench_train(load_config(profile), iterations=iterations)
     except LucidError as e:
         _fail(e)
-    _print_bench(f"lucid bench train (profile {profile})", res["results"], as_json, res)
+    _print_bench(f"lucid bench train (profile {profile}{', by rank count' if nproc else ''})", res["results"], as_json, res)
 
 
 @bench_app.command("wm")

@@ -23,3 +23,13 @@ def test_bench_sim_runs_the_warp_backend_against_its_own_raw_physics():
 
     row = bench_sim(envs_list=(2,), steps=4, rounds=2, backend="warp")["results"][0]
     assert row["backend"] == "warp" and row["env_steps_per_s"] > 0 and row["raw_steps_per_s"] > 0
+
+
+def test_bench_by_rank_count_collects_n_times_the_samples_per_iteration():
+    from lucid_cli.bench.train import bench_processes
+
+    res = bench_processes(load_config("smoke"), iterations=1, counts=(1, 2))
+    one, two = res["results"]
+    assert (one["processes"], two["processes"]) == (1, 2)
+    assert two["samples"] == 2 * one["samples"] == 2 * load_config("smoke")["llc"]["ppo"]["num_envs"] * load_config("smoke")["llc"]["ppo"]["num_steps_per_env"]
+    assert one["ratio_to_first"] == 1.0 and two["ratio_to_first"] == two["samples_per_s"] / one["samples_per_s"] > 0

@@ -205,4 +205,4 @@ def test_a_two_rank_stage_writes_one_policy_and_counts_both_ranks_samples(tmp_pa
     assert json.loads((tmp_path / "o" / "history.json").read_text())[-1]["samples"] == 2 * 3 * 8 * 8
     assert (tmp_path / "o" / "policy.pt").is_file()
     assert len(list((tmp_path / "w").glob("events.out.tfevents.*"))) == 1, "only rank 0 logs"
-    assert seeds == [], "the launcher itself built an env; only the forked ranks should"
+    assert seeds == [(0, 2)], "the launching process is rank 0 of 2 (rank 1 runs in its own process)"

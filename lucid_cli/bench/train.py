@@ -10,6 +10,7 @@ the policy (actor + critic forward) and the style reward / bookkeeping of AMP-PP
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -137,3 +138,47 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
     }
     return {"results": [row], "wall_s": wall, "torch_threads": int(cfg["run"]["torch_threads"]),
             "actor_hidden": llc["policy"]["actor_hidden"], "disc_hidden": llc["policy"]["disc_hidden"]}
+
+
+def bench_processes(cfg: dict, iterations: int = 3, counts: tuple[int, ...] = (1, 2), stage: str = "llc_carry") -> dict:
+    """Training samples/s with `llc.ppo.num_processes` = each of `counts`, in one run: every rank
+    steps the profile's `num_envs`, so a count of N collects N x the samples per iteration. The
+    time is rank 0's collection + update (ranks meet at every update), without env start-up."""
+    import json
+
+    from lucid_cli.llc.distributed import RANK_SEED_STRIDE, rank_threads
+    from lucid_cli.llc.stages import default_pose_action, load_training_tasks
+    from lucid_cli.llc.train import STAGE_KEYS, train_stage
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.sim.tasks import build_splits
+
+    llc = cfg["llc"]
+    stage_cfg = llc[STAGE_KEYS[stage]]
+    tmp = Path(tempfile.mkdtemp(prefix="lucid-bench-processes-"))
+    build_splits({**cfg["tasks"], "n_id": 4, "n_ood": 1, "n_ext": 1}, tmp / "tasks", max_boxes=int(cfg["sim"]["max_boxes"]),
+                 max_furniture=int(cfg["sim"]["max_furniture"]), box_density=float(cfg["sim"]["box_density"]))
+    tasks = load_training_tasks(tmp / "tasks", int(stage_cfg["objects_per_episode"]))
+    demo = _demo_source(cfg, tmp / "motion", int(cfg["seed"]))
+    threads = int(cfg["run"].get("threads", 0))
+
+    def env_factory(n: int, rank: int = 0, world: int = 1):
+        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=rank_threads(threads, world),
+                                        latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
+                                        seed=int(cfg["seed"]) + RANK_SEED_STRIDE * rank)
+        return LlcEnv(env_cfg, tasks, device="cpu")
+
+    rows = []
+    for n in counts:
+        run_cfg = {**cfg, "llc": {**llc, "ppo": {**llc["ppo"], "num_processes": int(n)},
+                                  STAGE_KEYS[stage]: {**stage_cfg, "iterations": int(iterations)}},
+                   "run": {**cfg["run"], "progress": False}}
+        with torch_threads(cfg["run"]["torch_threads"]):
+            metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / f"work{n}", tmp / f"out{n}",
+                                  default_action=default_pose_action(cfg["sim"]))
+        history = json.loads((tmp / f"out{n}" / "history.json").read_text())
+        seconds = sum(r["collect_s"] + r["learn_s"] for r in history)
+        rows.append({"processes": int(n), "envs_per_process": int(llc["ppo"]["num_envs"]), "samples": int(metrics["samples"]),
+                     "samples_per_s": metrics["samples"] / seconds})
+    for r in rows:
+        r["ratio_to_first"] = r["samples_per_s"] / rows[0]["samples_per_s"]
+    return {"results": rows, "cpus": os.cpu_count(), "torch_threads": int(cfg["run"]["torch_threads"])}

@@ -4,12 +4,13 @@ own `num_envs` envs, gradients averaged through torch.distributed.
 rsl-rl-lib does the collective work (gradient buckets, normaliser statistics, the KL of its
 adaptive rule) but configures only CUDA + nccl; `init_process_group` here adds the gloo path
 for CPU ranks. A stage launches its ranks with `launch`: rank 0 writes checkpoints and the
-artifact, the others only train. One iteration is `num_processes x num_envs x num_steps_per_env`
+artifact, the others only train; rank 0 is the launching process itself. One iteration is `num_processes x num_envs x num_steps_per_env`
 samples, so the result depends on the count, and it is part of the LLC stages' keys.
 """
 
 from __future__ import annotations
 
+import datetime
 import os
 import re
 import socket
@@ -22,6 +23,7 @@ import torch.multiprocessing as mp
 from lucid_cli.errors import LucidError
 
 RANK_SEED_STRIDE = 10_000  # rank r's envs, oracle and action noise use seed + r * stride
+GLOO_TIMEOUT_S = 300       # CPU ranks: rendezvous and every collective (an iteration takes seconds here)
 
 
 def world() -> tuple[int, int]:
@@ -42,7 +44,17 @@ def init_process_group(device: str) -> None:
     if dist.is_initialized():
         return
     rank, size = world()
-    dist.init_process_group("nccl" if str(device).startswith("cuda") else "gloo", rank=rank, world_size=size)
+    if str(device).startswith("cuda"):
+        dist.init_process_group("nccl", rank=rank, world_size=size)
+    else:  # a rank that died before joining, or a stuck collective, fails the others after this long
+        dist.init_process_group("gloo", rank=rank, world_size=size, timeout=datetime.timedelta(seconds=GLOO_TIMEOUT_S))
+
+
+def rank_threads(threads: int, world: int) -> int:
+    """Physics threads of one rank: `run.threads` if set, else this machine's cores shared among the ranks."""
+    if threads or world == 1:
+        return threads
+    return max(1, (os.cpu_count() or 1) // world)
 
 
 def rank_device(device: str) -> str:
@@ -58,35 +70,73 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _rank_main(rank: int, size: int, port: int, fn: Callable, args: tuple, results) -> None:
-    os.environ.update({"RANK": str(rank), "LOCAL_RANK": str(rank), "WORLD_SIZE": str(size),
-                       "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)})
+def _rank_env(rank: int, size: int, port: int) -> dict[str, str]:
+    return {"RANK": str(rank), "LOCAL_RANK": str(rank), "WORLD_SIZE": str(size),
+            "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)}
+
+
+def _spawned_rank(index: int, size: int, port: int, payload: bytes) -> None:
+    """Ranks 1..n-1 in fresh interpreters: the stage's closures arrive cloudpickled."""
+    import cloudpickle
+
+    os.environ.update(_rank_env(index + 1, size, port))
+    fn, args = cloudpickle.loads(payload)
     try:
-        out = fn(*args)
-        if rank == 0:
-            results.put(out)
+        fn(*args)
     finally:
         if dist.is_initialized():
             dist.destroy_process_group()
 
 
-def launch(n: int, fn: Callable, args: tuple, what: str):
-    """Run `fn(*args)` in `n` forked ranks; return rank 0's result. A failing rank stops all
-    and is reported as `what: rank R failed: <its last line>`."""
-    ctx = mp.get_context("fork")  # the stage's closures (env factory, demo source) are not picklable
-    results = ctx.SimpleQueue()
-    try:
-        mp.start_processes(_rank_main, args=(n, _free_port(), fn, args, results), nprocs=n, join=True, start_method="fork")
-    except mp.ProcessRaisedException as e:
+def _rank_failure(e: Exception, n: int, what: str) -> LucidError:
+    """One line for a spawned rank that raised or died (error_index counts from rank 1)."""
+    if isinstance(e, mp.ProcessRaisedException):
         last = [line for line in str(e).strip().splitlines() if line.strip()][-1]
         last = re.sub(r"^[\w.]+: ", "", last)  # "lucid_cli.errors.LucidError: ..." -> the message
-        raise LucidError(f"{what}: rank {e.error_index} of {n} failed: {last}") from None
-    except mp.ProcessExitedException as e:
-        raise LucidError(f"{what}: rank {e.error_index} of {n} died (exit code {e.exit_code}); "
-                         f"rerun to resume from the last checkpoint") from None
-    if results.empty():
-        raise LucidError(f"{what}: rank 0 of {n} returned nothing")
-    return results.get()
+        return LucidError(f"{what}: rank {e.error_index + 1} of {n} failed: {last}")
+    return LucidError(f"{what}: rank {e.error_index + 1} of {n} died (exit code {e.exit_code}); "
+                      f"rerun to resume from the last checkpoint")
+
+
+def launch(n: int, fn: Callable, args: tuple, what: str, rank0_args: tuple | None = None):
+    """Run `fn(*args)` as ranks 1..n-1 in spawned processes and as rank 0 here (with `rank0_args`
+    if given: what only this process can hold, such as a progress bar); return rank 0's result.
+    Spawned, not forked: a fork of a process whose physics or torch threads already ran can
+    deadlock. A failing rank stops all and is reported as `what: rank R of n failed: <message>`."""
+    import cloudpickle
+
+    port = _free_port()
+    payload = cloudpickle.dumps((fn, args))
+    ranks = mp.start_processes(_spawned_rank, args=(n, port, payload), nprocs=n - 1, join=False, start_method="spawn")
+    saved = {k: os.environ.get(k) for k in _rank_env(0, n, port)}
+    os.environ.update(_rank_env(0, n, port))
+    try:
+        try:
+            out = fn(*(rank0_args if rank0_args is not None else args))
+        except BaseException as e:
+            # a rank that failed first makes rank 0's collective fail: report that rank's error
+            if not isinstance(e, KeyboardInterrupt):
+                try:
+                    ranks.join(timeout=10)
+                except (mp.ProcessRaisedException, mp.ProcessExitedException) as first:
+                    raise _rank_failure(first, n, what) from None
+            raise
+        while not ranks.join():
+            pass
+    except (mp.ProcessRaisedException, mp.ProcessExitedException) as e:
+        raise _rank_failure(e, n, what) from None
+    finally:
+        for p in ranks.processes:  # after a failure the others would wait in the next collective
+            if p.is_alive():
+                p.terminate()
+        if dist.is_initialized():
+            dist.destroy_process_group()
+        for k, v in saved.items():  # this process goes on with other stages, alone
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return out
 
 
 def all_reduce_mean(value: torch.Tensor) -> torch.Tensor:

@@ -8,11 +8,10 @@ previous stage's policy.pt; everything else is shared.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 from lucid_cli.errors import LucidError
-from lucid_cli.llc.distributed import RANK_SEED_STRIDE
+from lucid_cli.llc.distributed import RANK_SEED_STRIDE, rank_threads
 from lucid_cli.llc.train import STAGE_KEYS, train_stage
 from lucid_cli.pipeline.keys import require_file
 
@@ -117,9 +116,8 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
 
     def env_factory(num_envs: int, rank: int = 0, world: int = 1) -> LlcEnv:
         # data-parallel ranks (llc.ppo.num_processes): own seeds, and the cores shared among them
-        rank_threads = threads if world == 1 or threads else max(1, (os.cpu_count() or 1) // world)
         env_cfg = EnvConfig.from_config(
-            cfg["sim"], num_envs=num_envs, threads=rank_threads,
+            cfg["sim"], num_envs=num_envs, threads=rank_threads(threads, world),
             latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
             seed=ctx.seed + RANK_SEED_STRIDE * rank,
             assist=dict(stage_cfg.get("assist") or {}),

@@ -379,8 +379,9 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     n = int(cfg["llc"]["ppo"].get("num_processes", 1))
     rank, world = distributed.world()
     if n > 1 and world == 1:  # the launcher: n ranks train, rank 0's metrics come back
-        return distributed.launch(n, _train_stage, (stage_name, cfg, env_factory, demo_source, warm_start, work_dir,
-                                                    out_dir, progress, default_action), what=stage_name)
+        common = (stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir)
+        return distributed.launch(n, _train_stage, (*common, None, default_action), what=stage_name,
+                                  rank0_args=(*common, progress, default_action))
     device = distributed.rank_device(cfg.get("run", {}).get("device", "cpu"))
     progress = progress if rank == 0 else None
     work_dir, out_dir = Path(work_dir), Path(out_dir)
