@@ -34,3 +34,17 @@ def test_evaluate_body_writes_what_the_report_reads(tmp_path):
     probe = json.loads((out / "probe.json").read_text())
     assert probe["commands"][0] == "locomotion" and len(probe["tsne"]) == probe["n_states"] == 20
     assert (out / "decisions.mcap").stat().st_size > 0 and (out / "episodes.jsonl").is_file()
+
+
+def test_the_default_env_factory_travels_to_shard_workers(tmp_path):
+    """Under --executor ray the shards' env factory is pickled: it must not hold the Context
+    (whose console has locks), only plain values."""
+    import cloudpickle
+
+    from lucid_cli.evaluation.stage import default_env_factory
+
+    llc = Artifact("llc_export", "l" * 64, tmp_path, {"files": {}})
+    ctx = Context(stage="evaluate", key="e" * 64, cfg=config_view(load_config("smoke"), ["sim", "macro", "evaluate"]), out=tmp_path,
+                  work=tmp_path, inputs={"llc_export": llc}, profile="smoke", seed=0, console=Console())
+    make = cloudpickle.loads(cloudpickle.dumps(default_env_factory(ctx)))
+    assert callable(make)

@@ -31,13 +31,14 @@ def default_env_factory(ctx) -> Callable:
     except ImportError:
         raise NotBuiltError("stage evaluate needs the humanoid macro env (lucid_cli.macro.env.make_macro_env), "
                             "which is not built yet (issue 6: macro level)") from None
+    # plain values only: the factory travels to Ray workers with the evaluation shards
     llc_dir = ctx.inputs["llc_export"].path
-    sim, macro = ctx.cfg["sim"], ctx.cfg["macro"]
+    sim, macro, jitter = ctx.cfg["sim"], ctx.cfg["macro"], ctx.cfg["evaluate"]["start_jitter"]
     threads = int(ctx.cfg.get("run", {}).get("threads", 0))
 
     def make(tasks, seed):
         return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed), threads=threads,
-                              start_jitter=ctx.cfg["evaluate"]["start_jitter"])
+                              start_jitter=jitter)
 
     return make
 
