@@ -2,9 +2,9 @@
 artifacts as the local executor, shared upstream built once, failures and Ctrl-C reported with
 the stage, finished work kept."""
 
-import _thread
 import json
 import os
+import signal
 import threading
 import time
 
@@ -88,17 +88,32 @@ def test_a_failing_stage_is_named_with_its_worker_and_nothing_downstream_runs(fi
 def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, tmp_path):
     eng = _engine(fixture_dag.root, ["a.sleep=60"], executor=RayExecutor())
     log = tmp_path / "runs.log"
+    armed = threading.Event()
+    armed.set()
 
-    def interrupt_once_a_runs():
+    def on_sigint(signum, frame):  # Ctrl-C while the run is on; ignored once it has stopped
+        if armed.is_set():
+            raise KeyboardInterrupt
+
+    def press_ctrl_c_while_a_runs():  # again each second: a press Ray's wait loop consumes is not lost
         deadline = time.time() + 60
         while not _runs(log) and time.time() < deadline:
             time.sleep(0.1)
-        _thread.interrupt_main()
+        while armed.is_set() and time.time() < deadline + 30:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
 
-    threading.Thread(target=interrupt_once_a_runs, daemon=True).start()
+    previous = signal.signal(signal.SIGINT, on_sigint)
+    threading.Thread(target=press_ctrl_c_while_a_runs, daemon=True).start()
     t0 = time.time()
-    with pytest.raises(Interrupted, match="cancelled the Ray tasks of a"):
-        eng.run("c")
+    try:
+        with pytest.raises(Interrupted, match="cancelled the Ray tasks of a"):
+            try:
+                eng.run("c")
+            finally:
+                armed.clear()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert time.time() - t0 < 50, "the driver waited for the 60 s stage instead of cancelling it"
     assert not eng.store.has("a", eng.keys["a"])
     assert not list((fixture_dag.root / "a").glob(".tmp-*")), "the cancelled task left its temp folder"
