@@ -162,12 +162,8 @@ class RayExecutor:
                     if nk in done or (not s.force and s.engine.store.has(*nk)):
                         done[nk] = s.engine.build_stage(s.name)  # cached: load and record, no task
                         continue
-                    job = {"cfg": s.engine.cfg, "package": s.engine.registry.get(s.name).module.rpartition(".")[0],
-                           "store": str(s.engine.store.root.resolve()), "name": s.name, "key": s.key,
-                           "force": s.force, "env": env, "quiet": self.console is None}
                     res = resources_of(s)
-                    job["num_cpus"] = res.get("num_cpus", 1)
-                    flying[remote.options(name=f"lucid:{s.name}", **res).remote(job)] = s
+                    flying[remote.options(name=f"lucid:{s.name}", **res).remote(self._job(s, env, res))] = s
                     self._say(f"[cyan]→[/] {s.name:<14} {s.key[:12]}  submitted to Ray ({res})")
                 if not flying:
                     if pending:  # unreachable for plans from Engine.plan: dependencies come first
@@ -194,6 +190,12 @@ class RayExecutor:
             raise Interrupted(f"interrupted; cancelled the Ray tasks of {', '.join(names) or 'no stage'}; "
                               f"finished stages are kept, rerun the same command to resume") from None
         return [done[(s.name, s.key)] for s in steps]
+
+    def _job(self, s: Step, env: dict, res: dict) -> dict:
+        """What a worker needs to run the engine's build of step `s` (plain, picklable values)."""
+        return {"cfg": s.engine.cfg, "package": s.engine.registry.get(s.name).module.rpartition(".")[0],
+                "store": str(s.engine.store.root.resolve()), "name": s.name, "key": s.key, "force": s.force,
+                "env": env, "quiet": self.console is None, "num_cpus": res.get("num_cpus", 1)}
 
     @staticmethod
     def _cancel(ray, flying: dict) -> None:
