@@ -7,6 +7,7 @@ import os
 import signal
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from rich.console import Console
@@ -163,3 +164,18 @@ def test_evaluation_shards_as_ray_tasks_write_what_one_process_writes(tmp_path):
     assert results["one"] == results["ray"]
     for f in ("results.json", "episodes.jsonl", "decisions.mcap"):
         assert (tmp_path / "one" / f).read_bytes() == (tmp_path / "ray" / f).read_bytes(), f
+
+
+def test_a_node_that_cannot_read_the_stores_token_is_named(tmp_path):
+    from lucid_cli.pipeline.ray_executor import blind_nodes
+
+    seen = []
+
+    def reads(node, path, expected):  # node B mounts another filesystem: it finds no token
+        seen.append(Path(path).read_text() == expected)
+        return node["NodeManagerAddress"] == "10.0.0.1"
+
+    nodes = [{"NodeManagerAddress": "10.0.0.1"}, {"NodeManagerAddress": "10.0.0.2"}]
+    assert blind_nodes(tmp_path, nodes, reads) == ["10.0.0.2"]
+    assert seen == [True, True], "the token was not in the store while the nodes looked"
+    assert list(tmp_path.iterdir()) == [], "the token was left in the store"

@@ -86,15 +86,23 @@ def ray_map(fn, items):
             ray.cancel(ref)
 
 
+def blind_nodes(root: Path, nodes: list[dict], reads) -> list[str]:
+    """The addresses of `nodes` that cannot see the store at `root`: a token is written there and
+    `reads(node, path, expected) -> bool` asks each node to read it back; the token is removed."""
+    token = Path(root) / f".ray-check-{uuid.uuid4().hex}"
+    token.write_text(token.name)
+    try:
+        return [n["NodeManagerAddress"] for n in nodes if not reads(n, str(token), token.name)]
+    finally:
+        token.unlink(missing_ok=True)
+
+
 def _check_shared_store(ray, root: Path) -> None:
-    """Refuse a store that some node cannot see: a token written here must be readable there."""
+    """Refuse a store that some node of the cluster cannot see (a local instance has one node)."""
     nodes = [n for n in ray.nodes() if n.get("Alive")]
     if len(nodes) <= 1:
         return
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
-    token = root / f".ray-check-{uuid.uuid4().hex}"
-    token.write_text(token.name)
 
     @ray.remote(num_cpus=0)
     def sees(path: str, expect: str) -> bool:
@@ -103,12 +111,11 @@ def _check_shared_store(ray, root: Path) -> None:
         except OSError:
             return False
 
-    try:
-        refs = {n["NodeManagerAddress"]: sees.options(scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False))
-                .remote(str(token), token.name) for n in nodes}
-        blind = [addr for addr, ref in refs.items() if not ray.get(ref)]
-    finally:
-        token.unlink(missing_ok=True)
+    def reads(node: dict, path: str, expect: str) -> bool:
+        pinned = NodeAffinitySchedulingStrategy(node["NodeID"], soft=False)
+        return bool(ray.get(sees.options(scheduling_strategy=pinned).remote(path, expect)))
+
+    blind = blind_nodes(root, nodes, reads)
     if blind:
         raise LucidError(f"store {root} is not visible on Ray node(s) {', '.join(blind)}; put LUCID_STORE on a "
                          f"filesystem every node mounts at the same path")
