@@ -54,3 +54,12 @@ def test_smoke_curriculum_and_export(tmp_path):
     # a second run is fully cached
     again = engine.run("llc_export")
     assert again["llc_chain"].key == done["llc_chain"].key
+
+
+def test_the_carry_stage_trains_on_two_ranks_through_the_engine(tmp_path):
+    """`--nproc 2` on the real stage: its env factory and demo source reach the spawned rank."""
+    cfg = load_config("smoke", overrides=["llc.ppo.num_processes=2"])
+    engine = Engine(Registry.discover(), Store(tmp_path), cfg, console=Console(quiet=True))
+    carry = engine.run("llc_carry")["llc_carry"].manifest["metrics"]
+    ppo = cfg["llc"]["ppo"]
+    assert carry["samples"] == 2 * cfg["llc"]["carry"]["iterations"] * ppo["num_envs"] * ppo["num_steps_per_env"]

@@ -112,14 +112,15 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     tasks = load_training_tasks(ctx.inputs["tasks"].path, int(stage_cfg["objects_per_episode"]))
     demo, rsi = motion_sources(ctx.inputs["motion"].path, list(stage_cfg["rsi_skills"]), ctx.seed,
                                history=int(cfg["sim"]["amp_history"]))
-    threads = int(cfg.get("run", {}).get("threads", 0))
+    threads, seed = int(cfg.get("run", {}).get("threads", 0)), ctx.seed
 
     def env_factory(num_envs: int, rank: int = 0, world: int = 1) -> LlcEnv:
-        # data-parallel ranks (llc.ppo.num_processes): own seeds, and the cores shared among them
+        # data-parallel ranks (llc.ppo.num_processes) get their own seeds and share the cores;
+        # they receive this factory pickled, so it holds plain values, not ctx
         env_cfg = EnvConfig.from_config(
             cfg["sim"], num_envs=num_envs, threads=rank_threads(threads, world),
             latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
-            seed=ctx.seed + RANK_SEED_STRIDE * rank,
+            seed=seed + RANK_SEED_STRIDE * rank,
             assist=dict(stage_cfg.get("assist") or {}),
         )
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
