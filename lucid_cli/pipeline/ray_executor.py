@@ -13,7 +13,6 @@ from __future__ import annotations
 import os
 import platform
 import sys
-import time
 import uuid
 from pathlib import Path
 
@@ -63,12 +62,11 @@ def build_remote(job: dict) -> dict:
     if engine.keys[name] != key:
         raise LucidError(f"stage {name}: this worker hashes key {engine.keys[name][:12]}, the driver {key[:12]}; "
                          f"install the same code on every node")
-    t0 = time.time()
     try:
         art = engine.build_stage(name, job["force"])
     except LucidError as e:  # the engine's one-line message, with where it happened
         raise type(e)(f"{e} [Ray worker pid {os.getpid()} on {platform.node()}]") from None
-    return {"key": art.key, "wall_s": time.time() - t0, "pid": os.getpid()}
+    return {"key": art.key, "pid": os.getpid()}
 
 
 def ray_map(fn, items):
@@ -179,7 +177,7 @@ class RayExecutor:
                 ready, _ = ray.wait(list(flying), num_returns=1)
                 s = flying.pop(ready[0])
                 try:
-                    info = ray.get(ready[0])
+                    ray.get(ready[0])
                 except ray.exceptions.RayTaskError as e:
                     self._cancel(ray, flying)
                     if isinstance(e.cause, LucidError):  # the engine's message, naming stage and worker
@@ -189,8 +187,7 @@ class RayExecutor:
                     self._cancel(ray, flying)
                     raise StageError(f"stage {s.name} failed: its Ray task was lost ({type(e).__name__}: "
                                      f"{str(e).splitlines()[0][:200]}); finished stages are kept, rerun to retry") from None
-                done[(s.name, s.key)] = s.engine.adopt(s.name)
-                self._say(f"[green]✓[/] {s.name:<14} {s.key[:12]}  built in {info['wall_s']:.1f}s (Ray worker pid {info['pid']})")
+                done[(s.name, s.key)] = s.engine.adopt(s.name)  # the worker printed its own "built in" line
         except KeyboardInterrupt:
             names = sorted({f.name for f in flying.values()})
             self._cancel(ray, flying)
