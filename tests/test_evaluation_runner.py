@@ -183,8 +183,9 @@ def test_wm_errors_of_the_id_shards_alone_reach_wm_rmse_json(tmp_path):
             self._last = (s_c, s_f, a)
             return a
 
-        def observe(self, out):  # as HLCPolicy scores its decisions
-            self.wm_errors.add(*self._last, out)
+        def observe(self, out):  # as HLCPolicy scores its decisions (while it has a recorder)
+            if self.wm_errors is not None:
+                self.wm_errors.add(*self._last, out)
 
     proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",))
     evaluate_methods(ChainEvalEnv, {"oracle": OracleScored}, {"id": _tasks(3), "ood": _tasks(2)}, proto, tmp_path)

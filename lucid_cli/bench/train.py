@@ -57,21 +57,27 @@ def _demo_source(cfg: dict, folder: Path, seed: int):
     return demo
 
 
+def _training_tasks(cfg: dict, folder: Path, stage_cfg: dict) -> list:
+    """A few seeded task specs of the config's rooms, as the LLC stage loads them."""
+    from lucid_cli.llc.stages import load_training_tasks
+    from lucid_cli.sim.tasks import build_splits
+
+    build_splits({**cfg["tasks"], "n_id": 4, "n_ood": 1, "n_ext": 1}, folder, max_boxes=int(cfg["sim"]["max_boxes"]),
+                 max_furniture=int(cfg["sim"]["max_furniture"]), box_density=float(cfg["sim"]["box_density"]))
+    return load_training_tasks(folder, int(stage_cfg["objects_per_episode"]))
+
+
 def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dict:
     """Time `iterations` AMP-PPO iterations at the sizes of `cfg` (a resolved config)."""
     from lucid_cli.llc import amp_ppo
-    from lucid_cli.llc.stages import default_pose_action, load_training_tasks
+    from lucid_cli.llc.stages import default_pose_action
     from lucid_cli.llc.train import STAGE_KEYS, train_stage
     from lucid_cli.sim.env import EnvConfig, LlcEnv
-    from lucid_cli.sim.tasks import build_splits
 
     llc = cfg["llc"]
     stage_cfg = llc[STAGE_KEYS[stage]]
     tmp = Path(tempfile.mkdtemp(prefix="lucid-bench-train-"))
-    tasks_cfg = {**cfg["tasks"], "n_id": 4, "n_ood": 1, "n_ext": 1}
-    build_splits(tasks_cfg, tmp / "tasks", max_boxes=int(cfg["sim"]["max_boxes"]),
-                 max_furniture=int(cfg["sim"]["max_furniture"]), box_density=float(cfg["sim"]["box_density"]))
-    tasks = load_training_tasks(tmp / "tasks", int(stage_cfg["objects_per_episode"]))
+    tasks = _training_tasks(cfg, tmp / "tasks", stage_cfg)
     timer = _Timer()
     envs: list = []
 
@@ -147,17 +153,14 @@ def bench_processes(cfg: dict, iterations: int = 3, counts: tuple[int, ...] = (1
     import json
 
     from lucid_cli.llc.distributed import RANK_SEED_STRIDE, rank_threads
-    from lucid_cli.llc.stages import default_pose_action, load_training_tasks
+    from lucid_cli.llc.stages import default_pose_action
     from lucid_cli.llc.train import STAGE_KEYS, train_stage
     from lucid_cli.sim.env import EnvConfig, LlcEnv
-    from lucid_cli.sim.tasks import build_splits
 
     llc = cfg["llc"]
     stage_cfg = llc[STAGE_KEYS[stage]]
     tmp = Path(tempfile.mkdtemp(prefix="lucid-bench-processes-"))
-    build_splits({**cfg["tasks"], "n_id": 4, "n_ood": 1, "n_ext": 1}, tmp / "tasks", max_boxes=int(cfg["sim"]["max_boxes"]),
-                 max_furniture=int(cfg["sim"]["max_furniture"]), box_density=float(cfg["sim"]["box_density"]))
-    tasks = load_training_tasks(tmp / "tasks", int(stage_cfg["objects_per_episode"]))
+    tasks = _training_tasks(cfg, tmp / "tasks", stage_cfg)
     demo = _demo_source(cfg, tmp / "motion", int(cfg["seed"]))
     threads = int(cfg["run"].get("threads", 0))
 

@@ -445,6 +445,8 @@ def run_shard(shard: Shard, env_factory: Callable, make_policy: Callable, tasks:
     out_dir = Path(out_dir)
     env = env_factory(tasks, shard.seed)
     policy = make_policy(env, tasks)
+    if shard.split != WM_ERROR_SPLIT and getattr(policy, "wm_errors", None) is not None:
+        policy.wm_errors = None  # Fig. 4 reads the ID split alone: no world-model passes elsewhere
     torch.manual_seed(shard.seed)
     task_ids, n_objects = [t.id for t in tasks], [len(t.move) for t in tasks]
     rec = EpisodeRecorder(env, tasks, shard.recordings, f"{shard.method}_{shard.split}", out_dir / "recordings")
@@ -465,7 +467,7 @@ def run_shard(shard: Shard, env_factory: Callable, make_policy: Callable, tasks:
         wm.close_batch()
     return {"episodes": episodes, "decisions": decisions, "frames": strip.write() if strip.available else {},
             "handoff_reset": bool(getattr(policy, "can_reset", False)),
-            "wm": {"sq": wm.sq, "count": wm.count, "dims": wm.dims} if wm is not None and shard.split == WM_ERROR_SPLIT else None}
+            "wm": {"sq": wm.sq, "count": wm.count, "dims": wm.dims} if wm is not None else None}
 
 
 def merge_shards(shards: list[Shard], outs: list[dict], methods: list[str], protocol: EvalProtocol, out_dir: Path,

@@ -382,8 +382,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
         common = (stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir)
         return distributed.launch(n, _train_stage, (*common, None, default_action), what=stage_name,
                                   rank0_args=(*common, progress, default_action))
-    device = distributed.rank_device(cfg.get("run", {}).get("device", "cpu"))
-    progress = progress if rank == 0 else None
+    device = distributed.rank_device(cfg.get("run", {}).get("device", "cpu"))  # ranks > 0 got no progress
     work_dir, out_dir = Path(work_dir), Path(out_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
     out_dir.mkdir(parents=True, exist_ok=True)

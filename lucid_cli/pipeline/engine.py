@@ -154,8 +154,7 @@ class Engine:
         stage = self.registry.get(name)
         key = self.keys[name]
         if self.store.has(name, key) and not force:
-            art = self.store.load(name, key)
-            self._use(name, key)
+            art = self.adopt(name)
             self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  cached, no work")
             return art
         if not stage.built:
@@ -163,14 +162,14 @@ class Engine:
         waited = []
         with self.store.lock(name, key, on_wait=lambda: (waited.append(1), self.console.print(f"[yellow]…[/] {name:<14} {key[:12]}  another run is building it; waiting"))):
             if self.store.has(name, key) and (not force or waited):
-                art = self.store.load(name, key)
-                self._use(name, key)
+                art = self.adopt(name)
                 self.console.print(f"[green]✓[/] {name:<14} {key[:12]}  built by the other run")
                 return art
             return self._build(stage, key)
 
     def adopt(self, name: str) -> Artifact:
-        """An artifact another process just built for this run: load it and record its use."""
+        """The stored artifact of `name` for this run (cached, or just built by another process):
+        load it (size check) and record its use."""
         key = self.keys[name]
         art = self.store.load(name, key)
         self._use(name, key)
