@@ -89,20 +89,22 @@ def test_a_failing_stage_is_named_with_its_worker_and_nothing_downstream_runs(fi
 def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, tmp_path):
     eng = _engine(fixture_dag.root, ["a.sleep=60"], executor=RayExecutor())
     log = tmp_path / "runs.log"
-    armed = threading.Event()
-    armed.set()
+    armed, running = threading.Event(), threading.Event()
+    running.set()
 
-    def on_sigint(signum, frame):  # Ctrl-C while the run is on; ignored once it has stopped
+    def on_sigint(signum, frame):  # one Ctrl-C per press; none while the executor cancels
         if armed.is_set():
+            armed.clear()
             raise KeyboardInterrupt
 
-    def press_ctrl_c_while_a_runs():  # again each second: a press Ray's wait loop consumes is not lost
+    def press_ctrl_c_while_a_runs():  # a press Ray's wait loop swallowed is pressed again 10 s later
         deadline = time.time() + 60
         while not _runs(log) and time.time() < deadline:
             time.sleep(0.1)
-        while armed.is_set() and time.time() < deadline + 30:
+        while running.is_set() and time.time() < deadline + 30:
+            armed.set()
             os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1.0)
+            time.sleep(10.0)
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     threading.Thread(target=press_ctrl_c_while_a_runs, daemon=True).start()
@@ -112,6 +114,7 @@ def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, 
             try:
                 eng.run("c")
             finally:
+                running.clear()
                 armed.clear()
     finally:
         signal.signal(signal.SIGINT, previous)
