@@ -37,6 +37,14 @@ sim:
     speed: 0.0                # m/s of the procedural walk whose stride is looped; 0 = off (the paper's action space)
     stop_radius: 0.45         # m; the stride blends out while the guidance waypoint is this close
     blend_seconds: 0.5        # s to blend between standing (0) and the stride (1)
+  grip:                       # grip assist (sim/grip.py): a box clamped between both hands moves with them; a deviation (docs/DEVIATIONS.md)
+    enabled: false            # off = friction alone (the paper)
+    reach: 0.08               # m; hand centre to box surface that counts as touching (hand radius 0.04)
+    release: 0.15             # m; either hand farther than this from the surface lets go
+    stiffness: 200.0          # 1/s^2; box acceleration per metre off its held position
+    damping: 25.0             # 1/s; per m/s of box velocity relative to the hands
+    spin_damping: 10.0        # 1/s; per rad/s of box spin relative to the pelvis
+    max_accel: 40.0           # m/s^2; cap on the spring-damper (the box's weight is carried on top)
   self_collision: false       # humanoid limbs collide with each other (off: cheaper; the AMP prior keeps poses plausible)
   task_mode: random           # random = each reset draws a task; fixed = env i keeps task i mod n (evaluation)
   lift_threshold: 0.1         # m; object centre above its start counts as lifted (TokenHSI/HumanVLA 0.1-0.2)

@@ -15,7 +15,7 @@ def state(speed=0.0, dist=3.0, heading=(1.0, 0.0), lifted=False):
     return R.RewardState(
         root_pos=root, root_vel=z, root_prev=root - [[speed * DT, 0.0, 0.0]],
         heading=np.array([heading]), dt=DT, hands_pos=np.zeros((1, 2, 3)),
-        obj_pos=np.array([[dist, 0.0, 0.2]]), obj_vel=z, obj_init_pos=np.array([[dist, 0.0, 0.2]]),
+        obj_pos=np.array([[dist, 0.0, 0.2]]), obj_mat=np.eye(3)[None], obj_half=np.full((1, 3), 0.2), obj_vel=z, obj_init_pos=np.array([[dist, 0.0, 0.2]]),
         goal_pos=np.array([[dist + 2, 0.0, 0.2]]), waypoint=np.zeros((1, 2)), in_post=np.zeros(1, bool),
         lifted=np.array([lifted]), placed=np.zeros(1, bool), just_placed=np.zeros(1, bool),
         prev_pos=z, has_prev=np.zeros(1, bool), power=np.zeros(1))
@@ -60,3 +60,31 @@ def test_approach_is_linear_in_the_speed_toward_the_object_from_standing_still()
     assert a(speed=0.25) == pytest.approx(0.25) and a(speed=0.5) == pytest.approx(0.5)
     assert a(speed=1.6) == 1.0                             # saturates at walk_speed
     assert a(dist=0.3) == 1.0 and a(lifted=True) == 1.0    # arrived, or the phase is done
+
+
+def grasp(right, left, heading=(1.0, 0.0), yaw=0.0, dist=0.5, lifted=False):
+    """grasp of hands (world) on a 0.4 m cube `dist` m ahead whose frame is turned by yaw."""
+    s = state(dist=dist, heading=heading, lifted=lifted)
+    c, n = np.cos(yaw), np.sin(yaw)
+    s.obj_mat = np.array([[[c, -n, 0.0], [n, c, 0.0], [0.0, 0.0, 1.0]]])
+    s.hands_pos = s.obj_pos[:, None] + np.array([[right, left]], float)
+    return float(R.grasp(s, P)[0])
+
+
+def test_grasp_is_full_with_each_hand_on_its_own_side_face_and_falls_off_away_from_them():
+    assert grasp([0.0, -0.2, 0.0], [0.0, 0.2, 0.0]) == pytest.approx(1.0)    # right hand on the right
+    assert grasp([0.0, -0.3, 0.0], [0.0, 0.2, 0.0]) == pytest.approx(np.exp(-10 * 0.01))
+    assert grasp([0.0, 0.2, 0.0], [0.0, -0.2, 0.0]) == pytest.approx(np.exp(-10 * 0.32))  # crossed
+    assert grasp([-0.2, 0.0, 0.0], [0.2, 0.0, 0.0]) == pytest.approx(np.exp(-10 * 0.16))  # front, back
+
+
+def test_grasp_picks_the_box_axis_across_the_root_whatever_the_box_yaw():
+    # the cube turned by 90 deg has its x axis across the root: the same side faces serve
+    assert grasp([0.0, -0.2, 0.0], [0.0, 0.2, 0.0], yaw=np.pi / 2) == pytest.approx(1.0)
+    # a root facing +y has its left at -x: the faces at -x (left) and +x (right)
+    assert grasp([0.2, 0.0, 0.0], [-0.2, 0.0, 0.0], heading=(0.0, 1.0)) == pytest.approx(1.0)
+
+
+def test_grasp_needs_the_root_near_and_is_full_once_lifted():
+    assert grasp([0.0, -0.2, 0.0], [0.0, 0.2, 0.0], dist=1.0) == 0.0       # beyond hands_radius
+    assert grasp([0.0, -0.9, 0.0], [0.0, 0.9, 0.0], lifted=True) == 1.0

@@ -1,9 +1,10 @@
 # A workstation run: hours on 2 cores, small nets ([256, 256]-class), batches sized for the CPU.
 # Its llc_carry is the long LLC run carried between stints in pretrained/gait/ (docs/BENCHMARKS.md,
-# "Gait prior"): the legs' gait prior on, walking weighted over hands and lift, task 0.6 / style 0.4.
+# "Gait prior"): the legs' gait prior on, walking weighted over the grasp terms, task 0.6 / style 0.4; the grip assist on.
 sim:
   amp_history: 2              # 2-step AMP windows: a 10-step window is separated at once and costs 3x the update
   gait: {speed: 0.8}          # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples)
+  grip: {enabled: true}       # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
   # and reads as fake to the discriminator within this budget (issue 11 measurements)
@@ -13,7 +14,7 @@ llc:
   # batches keep update time near collection time
   ppo: {num_envs: 64, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
   amp: {replay_size: 100000, demo_batch: 256, task_weight: 0.6, style_weight: 0.4}
-  carry: {iterations: 20000, reward_weights: {walk: 0.7, hands: 0.15, lift: 0.15}}
+  carry: {iterations: 20000, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}}  # grasp: hands on the side faces, where the grip clamps
   rearrange: {iterations: 2000}
   chain: {iterations: 2000}
 prefill: {transitions: 20000, num_envs: 64}

@@ -47,12 +47,13 @@ from tensordict import TensorDict
 from lucid_cli.errors import LucidError
 from lucid_cli.motion.amp_features import AMP_FEATURE_DIM, amp_features
 from lucid_cli.sim import gait as G
+from lucid_cli.sim import grip as GR
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 from lucid_cli.sim import macro_state as MS
 from lucid_cli.sim import rewards as R
 from lucid_cli.sim.backends import Backend, make_backend
-from lucid_cli.sim.scene import build_scene, task_slots, write_geometry
+from lucid_cli.sim.scene import box_inertia, build_scene, task_slots, write_geometry
 
 PROPRIO_DIM = 223
 OBJECT_DIM = 39   # pos 3, rot 6, lin 3, ang 3, corners 24
@@ -99,6 +100,7 @@ class EnvConfig:
     self_collision: bool = False
     episode_steps: int = 600
     gait: dict = field(default_factory=dict)  # sim.gait: speed (0 = off), stop_radius, blend_seconds; see sim/gait.py
+    grip: dict = field(default_factory=dict)  # sim.grip: the grip assist (sim/grip.py), off unless enabled
     assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _assist_push
     start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
@@ -185,8 +187,16 @@ class LlcEnv(VecEnv):
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
-        if self._assist_on:
+        try:
+            self._grip = GR.GripParams(**cfg.grip)
+        except TypeError as err:
+            raise LucidError(f"sim.grip: {err}; the keys are those of GripParams in lucid_cli/sim/grip.py") from None
+        self._held = np.zeros(n, dtype=bool)      # grip assist: box clamped between the hands
+        self._grip_offset = np.zeros((n, 3))       # its centre - hands' midpoint at grip, heading frame
+        self._held_obj = np.zeros(n, dtype=np.int64)  # the active index it was gripped under
+        if self._assist_on or self._grip.enabled:
             self._xfrc = self.backend.bind("xfrc_applied")
+        if self._assist_on:
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
             self._assist_fade = 1.0
         self._reset_envs(np.arange(n))
@@ -236,12 +246,17 @@ class LlcEnv(VecEnv):
             ref = self._gait.reference(self._phase, self._gait_w)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
-        if self._assist_on:
-            fade = self._assist_push(self._S)
+        if self._grip.enabled:
+            self._grip_update(self._S)
+        if self._assist_on or self._held.any():  # forces follow the state every substep
+            fade = self._assist_push(self._S) if self._assist_on else 0.0
             failed = np.zeros(self.num_envs, dtype=bool)
             for _ in range(self.cfg.substeps):
-                self._assist_balance(fade)
+                if self._assist_on:
+                    self._assist_balance(fade)
+                self._grip_apply()
                 failed |= self.backend.step(1)
+            self._grip_apply(release_all=True)
         else:
             failed = self.backend.step(self.cfg.substeps)
         S = self._read()
@@ -275,6 +290,8 @@ class LlcEnv(VecEnv):
         self.diverged_total += n_bad
         log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
                "/sim/placed": float(self.placed.sum(axis=1).mean())}
+        if self._grip.enabled:
+            log["/sim/gripping"] = float(self._held.mean())
         for name, value in terms.items():
             log[f"/reward/{name}"] = float(value.mean())
         extras = {
@@ -340,6 +357,7 @@ class LlcEnv(VecEnv):
         self._T_nmove = np.array([s.n_move for s in self.slots])
         self._T_box_size = np.stack([s.box_size for s in self.slots])
         self._T_box_active = np.stack([s.box_active for s in self.slots])
+        self._T_box_mass = np.stack([s.box_mass for s in self.slots])
         self._T_box_q = np.concatenate([np.stack([s.box_init_pos for s in self.slots]),
                                         np.stack([s.box_init_quat for s in self.slots])], axis=-1)
         self._T_furn_size = np.stack([s.furn_size for s in self.slots])
@@ -483,7 +501,9 @@ class LlcEnv(VecEnv):
         return R.RewardState(
             root_pos=S["root_pos"], root_vel=S["root_vel"], root_prev=root_prev,
             heading=np.stack([S["cos"], S["sin"]], axis=-1), dt=self.cfg.timestep * self.cfg.substeps,
-            hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
+            hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_mat=S["obj_mat"],
+            obj_half=0.5 * self._box_size[i, self.active] if self.layout.n_boxes else np.zeros((self.num_envs, 3)),
+            obj_vel=S["obj_lin"],
             obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.obj_start_z[:, None]], axis=1),
             goal_pos=self._goal_pos[i, self.active], waypoint=self._waypoint(),
             in_post=prog["in_post"], lifted=prog["lifted"], placed=prog["placed_active"],
@@ -595,6 +615,7 @@ class LlcEnv(VecEnv):
         self.gate[ids] = True
         self._prev_pos[ids] = 0.0
         self._has_prev[ids] = False
+        self._held[ids] = False
         # lift is measured from the task's resting height (an RSI box may start in the hands)
         self.obj_start_z[ids] = self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0
         # AMP history restarts from the initial state (or the sampler's reference history)
@@ -644,6 +665,53 @@ class LlcEnv(VecEnv):
             - float(a.get("balance_kd", 30.0)) * w
         self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
 
+    def _grip_update(self, S: dict) -> None:
+        """Grip or release the active box once per control step (sim/grip.py); a change of the
+        active object (a placement) lets go."""
+        if not self.layout.n_boxes:
+            return
+        i = np.arange(self.num_envs)
+        half = 0.5 * self._box_size[i, self.active]
+        hands = S["bpos"][:, list(H.HAND_IDX)]
+        local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
+        held, start = GR.update(self._held & (self.active == self._held_obj), local, dist, half, self._grip)
+        if start.any():
+            back = GR.heading_frame(-S["yaw"][start])
+            rel = S["obj_pos"][start] - hands[start].mean(axis=1)
+            self._grip_offset[start] = np.einsum("nij,nj->ni", back, rel)
+        self._held, self._held_obj = held, self.active.copy()
+
+    def _grip_apply(self, release_all: bool = False) -> None:
+        """Write the grip's force pair (sim/grip.py) from the current physics state: on the held
+        boxes and the hands; zero elsewhere (and everywhere with release_all, after a step)."""
+        if not self._grip.enabled:
+            return
+        L = self.layout
+        hand_ids = L.body_ids[list(H.HAND_IDX)]
+        self._xfrc[:, L.box_body_ids] = 0.0
+        self._xfrc[:, hand_ids, :3] = 0.0
+        rows = np.flatnonzero(self._held)
+        if release_all or not len(rows):
+            return
+        act = self.active[rows]
+        box_body = L.box_body_ids[act]
+        qpos, qvel = self._qpos[rows], self._qvel[rows]
+        vadr = L.box_qvel_adr[act][:, None] + np.arange(6)
+        bv = np.take_along_axis(qvel, vadr, axis=1)   # free joint: world linear, body angular
+        bmat = self._xmat[rows, box_body].reshape(-1, 3, 3)
+        cv = self._cvel[rows][:, hand_ids]
+        r = self._xpos[rows][:, hand_ids] - self._com[rows, 1][:, None]
+        hands_vel = cv[..., 3:] + np.cross(cv[..., :3], r)
+        size = self._box_size[rows, act]
+        mass = self._box_mass[rows, act]
+        wrench, hand_force = GR.forces(
+            np.ones(len(rows), dtype=bool), self._grip_offset[rows], K.heading(qpos[:, 3:7]),
+            self._xpos[rows][:, hand_ids], hands_vel, self._xpos[rows, box_body], bv[:, :3],
+            np.einsum("nij,nj->ni", bmat, bv[:, 3:]), self._cvel[rows, H.ROOT_BODY_ID, :3],
+            mass, box_inertia(mass, size).mean(axis=-1), self._grip)
+        self._xfrc[rows, box_body] = wrench
+        self._xfrc[rows[:, None], hand_ids[None], :3] = hand_force[:, None]
+
     def _advance_gait(self, S: dict) -> None:
         """One control step of the gait: the phase moves on a frame; the blend weight ramps toward
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
@@ -684,6 +752,7 @@ class LlcEnv(VecEnv):
             self._n_move = np.zeros(n, dtype=np.int64)
             self._box_size = np.zeros((n, M, 3))
             self._box_active = np.zeros((n, M), dtype=bool)
+            self._box_mass = np.ones((n, M))
             self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
             self._prev_pos = np.zeros((n, 3))
             self._has_prev = np.zeros(n, dtype=bool)
@@ -695,6 +764,7 @@ class LlcEnv(VecEnv):
         self._n_move[ids] = self._T_nmove[tix]
         self._box_size[ids] = self._T_box_size[tix]
         self._box_active[ids] = self._T_box_active[tix]
+        self._box_mass[ids] = self._T_box_mass[tix]
         self._furn_size[ids] = self._T_furn_size[tix]
         if self.cfg.seconds_per_object > 0:  # the evaluation protocol's budget, in training too
             self.horizon[ids] = MS.episode_horizon(self.cfg.seconds_per_object, self._n_move[ids], self.cfg.timestep * self.cfg.substeps)

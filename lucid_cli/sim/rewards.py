@@ -36,8 +36,10 @@ class RewardState:
     root_prev: np.ndarray       # (n, 3) root position one control step earlier
     heading: np.ndarray         # (n, 2) unit xy vector the root faces
     dt: float                   # s per control step
-    hands_pos: np.ndarray       # (n, 2, 3)
+    hands_pos: np.ndarray       # (n, 2, 3) right hand, left hand (humanoid.HAND_IDX order)
     obj_pos: np.ndarray         # (n, 3) active object centre
+    obj_mat: np.ndarray         # (n, 3, 3) its rotation (box frame to world)
+    obj_half: np.ndarray        # (n, 3) its half side lengths
     obj_vel: np.ndarray         # (n, 3)
     obj_init_pos: np.ndarray    # (n, 3) where the active object started this subtask
     goal_pos: np.ndarray        # (n, 3) active object's goal centre
@@ -98,6 +100,24 @@ def hands(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.where(s.placed, 1.0, np.where(near, np.exp(-5.0 * err), 0.0))
 
 
+def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Hands on two opposite side faces: exp(-10 (||right - R||^2 + ||left - L||^2)), where L and R
+    are the centres of the faces along the box's horizontal axis closest to the root's left-right
+    direction (L on the root's left); within hands_radius of the root, 1 once lifted or placed.
+    Where the grip assist clamps (sim/grip.py); `hands` rewards only the hands' midpoint."""
+    left = np.stack([-s.heading[:, 1], s.heading[:, 0]], axis=-1)       # the root's left, xy
+    axes = s.obj_mat[:, :2, :2]                                          # box x and y axes, xy parts
+    along = np.einsum("nik,ni->nk", axes, left)                          # their projections on left
+    k = np.argmax(np.abs(along), axis=1)
+    rows = np.arange(len(k))
+    sign = np.sign(along[rows, k]) + (along[rows, k] == 0)              # toward the left, never 0
+    out = (sign * s.obj_half[rows, k])[:, None] * s.obj_mat[rows, :, k]  # centre -> left face, world
+    err = np.sum((s.hands_pos[:, 1] - (s.obj_pos + out)) ** 2, axis=-1) + \
+        np.sum((s.hands_pos[:, 0] - (s.obj_pos - out)) ** 2, axis=-1)
+    near = _xy_norm(s.obj_pos - s.root_pos) < p.hands_radius
+    return np.where(s.lifted | s.placed, 1.0, np.where(near, np.exp(-10.0 * err), 0.0))
+
+
 def lift(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object height gain over lift_height, clipped to [0, 1]."""
     gain = np.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
@@ -145,7 +165,7 @@ def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
-TERMS = {"walk": walk, "approach": approach, "hands": hands, "lift": lift, "carry": carry, "place": place,
+TERMS = {"walk": walk, "approach": approach, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "place": place,
          "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
 
 

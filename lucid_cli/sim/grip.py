@@ -1,0 +1,94 @@
+"""Grip assist: a box clamped between both hands moves with them (`sim.grip`, off by default).
+
+A documented deviation (docs/DEVIATIONS.md, "Grip assist"): the paper's humanoid holds a box
+by friction alone, which takes on the order of 1e8-1e9 samples to learn; on two CPU cores the
+gait-prior LLC reached its boxes but lifted none in 12M samples. With the assist, once both
+hand centres are within `reach` of the box surface on opposite faces, a spring-damper holds
+the box at its grip-time offset from the hands' midpoint (in the heading frame) and carries
+its weight; the opposite force goes to the hands, split evenly, so the humanoid still feels
+the load. The grip lets go when either hand is farther than `release` from the surface.
+This is a force pair on the bodies (no weld constraint), so both physics backends run it.
+
+All functions are pure numpy on batches: the env decides grip/release once per control step
+(`update`) and applies `forces` before every physics substep (a stiff spring held over a
+33 ms control step overshoots).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+GRAVITY = 9.81  # m/s^2; the scene's default gravity (-z)
+
+
+@dataclass(frozen=True)
+class GripParams:
+    """`sim.grip`: enabled, and the assist's contact and spring constants."""
+
+    enabled: bool = False
+    reach: float = 0.08        # m; hand centre to box surface that counts as touching (hand radius 0.04 + 0.04)
+    release: float = 0.15      # m; either hand farther than this from the surface lets go
+    stiffness: float = 200.0   # 1/s^2; box acceleration per metre off its held position
+    damping: float = 25.0      # 1/s; box acceleration per m/s of velocity relative to the hands
+    spin_damping: float = 10.0  # 1/s; angular acceleration per rad/s of box spin relative to the pelvis
+    max_accel: float = 40.0    # m/s^2; cap on the spring-damper's acceleration (beyond weight support)
+
+
+def surface_distance(hands: np.ndarray, box_pos: np.ndarray, box_mat: np.ndarray,
+                     half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hand centres (n, 2, 3) against boxes (centre (n, 3), rotation (n, 3, 3), half sizes (n, 3)):
+    returns the hands in the box frame (n, 2, 3) and their distances to the box surface (n, 2),
+    0 inside."""
+    local = np.einsum("nji,nkj->nki", box_mat, hands - box_pos[:, None])
+    outside = np.maximum(np.abs(local) - half[:, None], 0.0)
+    return local, np.linalg.norm(outside, axis=-1)
+
+
+def clamped(local: np.ndarray, dist: np.ndarray, half: np.ndarray, reach: float) -> np.ndarray:
+    """(n,) bool: both hands within reach of the surface, on opposite faces of a horizontal box
+    axis (the box centre between them along x or y of the box frame)."""
+    touching = (dist < reach).all(axis=1)
+    opposite = np.zeros(len(local), dtype=bool)
+    for axis in (0, 1):
+        a, b = local[:, 0, axis], local[:, 1, axis]
+        opposite |= (a * b < 0) & (np.minimum(np.abs(a), np.abs(b)) > 0.5 * half[:, axis])
+    return touching & opposite
+
+
+def update(held: np.ndarray, local: np.ndarray, dist: np.ndarray, half: np.ndarray,
+           p: GripParams) -> tuple[np.ndarray, np.ndarray]:
+    """One control step of the grip state: (held now, newly gripped). A grip starts on a clamp
+    and lasts until a hand leaves `release` of the surface."""
+    keep = held & (dist < p.release).all(axis=1)
+    start = ~held & clamped(local, dist, half, p.reach)
+    return keep | start, start
+
+
+def heading_frame(yaw: np.ndarray) -> np.ndarray:
+    """(n, 3, 3) rotations about z by yaw: heading-frame vectors to world."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros((len(yaw), 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
+    return R
+
+
+def forces(held: np.ndarray, offset: np.ndarray, yaw: np.ndarray, hands: np.ndarray,
+           hands_vel: np.ndarray, box_pos: np.ndarray, box_vel: np.ndarray, box_spin: np.ndarray,
+           pelvis_spin: np.ndarray, mass: np.ndarray, inertia: np.ndarray,
+           p: GripParams) -> tuple[np.ndarray, np.ndarray]:
+    """The force pair of one substep: (wrench on the box (n, 6): world force then torque, force on
+    each hand (n, 3)); zero where not held. `offset` (n, 3) is the box centre minus the hands'
+    midpoint at grip time in the heading frame; velocities and spins are world-frame; mass and
+    inertia (n,) are the box's mass and mean principal inertia."""
+    target = hands.mean(axis=1) + np.einsum("nij,nj->ni", heading_frame(yaw), offset)
+    acc = p.stiffness * (target - box_pos) - p.damping * (box_vel - hands_vel.mean(axis=1))
+    norm = np.linalg.norm(acc, axis=-1, keepdims=True)
+    acc *= np.minimum(1.0, p.max_accel / np.maximum(norm, 1e-9))
+    acc[:, 2] += GRAVITY  # the hands carry the box's weight
+    wrench = np.zeros((len(held), 6))
+    wrench[:, :3] = mass[:, None] * acc
+    wrench[:, 3:] = -p.spin_damping * inertia[:, None] * (box_spin - pelvis_spin)
+    wrench[~held] = 0.0
+    return wrench, -0.5 * wrench[:, :3]
