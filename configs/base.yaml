@@ -185,7 +185,7 @@ prefill:
   transitions: 100000         # real macro transitions from pi_rand
   oracle_mix: 0.3             # probability a macro action takes the oracle's skill (coverage)
   num_envs: 256               # parallel envs collecting prefill transitions
-  mcap: true                  # also write the transitions as an MCAP log (one channel per field, JSON schema; Foxglove)
+  mcap: true                  # also write the transitions as an MCAP log (one message per transition, named fields, JSON schema; Foxglove)
 
 wm:
   hidden: [512, 512, 512]     # residual MLP (paper: plain MLP over compact state)

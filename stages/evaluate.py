@@ -1,7 +1,7 @@
 """Per-method, per-split, per-seed episodes and SR_k / APE / Time."""
 
 NAME = "evaluate"
-VERSION = 3  # 2: episodes last macro.seconds_per_object per object (the evaluation budget); 3: the HLC curve against real transitions in results.json
+VERSION = 4  # 2: episodes last macro.seconds_per_object per object (the evaluation budget); 3: the HLC curve against real transitions in results.json; 4: the decision schema complete, recordings with a blueprint and progress plots
 DEPENDS = ["tasks", "llc_export", "hlc_train"]
 CONFIG = ["sim", "macro", "evaluate"]
 

@@ -81,8 +81,12 @@ def test_evaluate_methods_writes_results_episodes_and_decisions(tmp_path):
     assert res["methods"]["fsm"]["handoff_reset"] is False  # the synthetic env cannot teleport
     assert res["methods"]["fsm"]["id"]["SR1"]["mean"] == 100.0  # the scripted plan solves the chain
     with open(tmp_path / "decisions.mcap", "rb") as f:
-        msgs = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(topics=["/macro/oracle/id"])]
+        read = list(make_reader(f).iter_messages(topics=["/macro/oracle/id"]))
+    msgs = [json.loads(m.data) for _, _, m in read]
     assert msgs and {m["skill"] for m in msgs} >= {0, 1, 2, 3}
+    schema = json.loads(read[0][0].data)          # every message has exactly the schema's fields
+    assert all(set(m) == set(schema["required"]) == set(schema["properties"]) for m in msgs)
+    assert all(len(m["offset"]) == 2 and isinstance(m["episode"], int) for m in msgs)
 
 
 def test_report_reads_what_the_runner_writes(tmp_path):

@@ -84,7 +84,7 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     out = tmp_path / "prefill" / "out"
     buf = MacroBuffer.load(out / "buffer.npz")
     assert pre["transitions"] == len(buf) == 120 and pre["episodes_finished"] > 2
-    assert read_mcap_counts(out / "transitions.mcap") == {f"/macro/{k}": len(buf) for k in FIELDS}
+    assert read_mcap_counts(out / "transitions.mcap") == {"/macro/transitions": len(buf)}
     assert set(np.unique(buf.data["oracle"])) <= set(range(5))
 
     cfg["wm"].update(pretrain_updates=150, batch_size=64, learning_rate=1e-3, holdout=0.25)

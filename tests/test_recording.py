@@ -63,7 +63,8 @@ def test_a_short_rollout_writes_a_readable_rrd(tmp_path):
                          furniture=[((1.0, 0.6, 0.75), (2.0, 2.0, 0.375), (1.0, 0.0, 0.0, 0.0))],
                          goals={"box_0": ((0.4, 0.4, 0.4), (2.0, 2.0, 0.95), (1.0, 0.0, 0.0, 0.0))},
                          plans={"box_0": {"pre": [[0.5, 0.0], [1.0, 0.0]], "post": [[2.0, 2.0]]}},
-                         waypoints=np.tile([1.0, 0.0], (T, 1)), skills=skills)
+                         waypoints=np.tile([1.0, 0.0], (T, 1)), skills=skills,
+                         scalars={"root_to_object_m": np.linspace(1.0, 0.0, T)})
     assert out.exists() and out.stat().st_size > 1000
     exe = _rerun_cli()
     if exe is None:
@@ -72,8 +73,11 @@ def test_a_short_rollout_writes_a_readable_rrd(tmp_path):
     assert verify.returncode == 0, verify.stderr
     dump = subprocess.run([exe, "rrd", "print", str(out)], capture_output=True, text=True, timeout=60)
     assert dump.returncode == 0
-    for entity in ("/world/bodies/torso/leg", "/world/bodies/arm/forearm", "/world/boxes/box_0", "/world/goals/box_0", "/skill"):
+    for entity in ("/world/bodies/torso/leg", "/world/bodies/arm/forearm", "/world/boxes/box_0", "/world/goals/box_0", "/skill",
+                   "/plots/root_to_object_m"):
         assert entity in dump.stdout, entity
+    # the default blueprint travels in the file: a viewport of four views (scene, skill, skill log, plots)
+    assert "/viewport" in dump.stdout and dump.stdout.count("ViewBlueprint:class_identifier") == 4
 
 
 def test_bad_shapes_are_refused(tmp_path):

@@ -1,5 +1,7 @@
 """World model (Eq. 5-6), its replay buffer and MCAP log, and the held-out evaluation."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -94,18 +96,57 @@ def test_holdout_split_keeps_whole_episodes_and_sequences_are_consecutive():
         assert np.array_equal(np.diff(buf.data["step"][row]), [1, 1])
 
 
-def test_mcap_log_reads_back_with_one_channel_per_field(tmp_path):
+def _matches(schema: dict, value) -> bool:
+    """value against the subset of JSON schema write_mcap uses (object, number, integer, boolean, string enum)."""
+    kind = schema["type"]
+    if kind == "object":
+        return isinstance(value, dict) and set(value) == set(schema["required"]) == set(schema["properties"]) \
+            and all(_matches(schema["properties"][k], v) for k, v in value.items())
+    if kind == "string":
+        return isinstance(value, str) and value in schema.get("enum", [value])
+    py = {"number": (int, float), "integer": int, "boolean": bool}[kind]
+    return isinstance(value, py) and (kind == "boolean" or not isinstance(value, bool))
+
+
+def test_mcap_log_names_every_field_and_lays_episodes_back_to_back(tmp_path):
     from mcap.reader import make_reader
 
     buf = MacroBuffer(2, 1)
-    buf.add(_rows(12))
-    counts = write_mcap(buf, tmp_path / "t.mcap", macro_dt=2 / 3, names={"s_c": ["a", "b"]})
-    back = read_mcap_counts(tmp_path / "t.mcap")
-    assert back == counts == {f"/macro/{k}": 12 for k in FIELDS}
+    rows = _rows(12)
+    rows["episode"] = np.arange(12) % 3            # three envs' episodes interleaved, as collected
+    rows["step"] = np.arange(12) // 3
+    buf.add(rows)
+    skills = ["locomotion", "fetch", "transport", "release", "transit"]
+    counts = write_mcap(buf, tmp_path / "t.mcap", macro_dt=2 / 3, names={"s_c": ["dist", "speed"], "s_f": ["held"]},
+                        skills=skills)
+    assert read_mcap_counts(tmp_path / "t.mcap") == counts == {"/macro/transitions": 12}
     with open(tmp_path / "t.mcap", "rb") as fh:
-        summary = make_reader(fh).get_summary()
-    assert {s.encoding for s in summary.schemas.values()} == {"jsonschema"}
-    assert {c.message_encoding for c in summary.channels.values()} == {"json"}
+        read = [(json.loads(s.data), c, m) for s, c, m in make_reader(fh).iter_messages(log_time_order=False)]
+    schema = read[0][0]
+    assert read[0][1].message_encoding == "json" and all(_matches(schema, json.loads(m.data)) for _, _, m in read)
+    msgs = [json.loads(m.data) for _, _, m in read]
+    # episode after episode, each in step order, on one monotonic timeline; t is episode-local
+    assert [(m["episode"], m["step"]) for m in msgs] == [(e, s) for e in range(3) for s in range(4)]
+    assert [m.log_time for _, _, m in read] == [int(round(k * 2e9 / 3)) for k in range(12)]
+    assert [m.publish_time for _, _, m in read] == [int(round(m["step"] * 2e9 / 3)) for m in msgs]
+    first = msgs[0]                                  # row 0: episode 0, step 0
+    assert first["s_c"] == pytest.approx({"dist": float(buf.data["s_c"][0, 0]), "speed": float(buf.data["s_c"][0, 1])})
+    assert first["s_f"] == {"held": bool(buf.data["s_f"][0, 0])} and first["skill"] == skills[buf.data["skill"][0]]
+    assert first["offset"] == pytest.approx({"x": float(buf.data["offset"][0, 0]), "y": float(buf.data["offset"][0, 1])})
+    assert first["t"] == 0.0 and msgs[5]["t"] == pytest.approx(msgs[5]["step"] * 2 / 3)
+
+
+def test_mcap_schema_refuses_a_message_missing_a_field_or_with_an_unknown_one():
+    from lucid_cli.wm.mcap_log import transition_schema
+
+    schema = transition_schema(["dist"], ["held"], ["locomotion"])
+    good = {"episode": 0, "step": 0, "t": 0.0, "skill": "locomotion", "oracle": "locomotion",
+            "offset": {"x": 0.0, "y": 0.0}, "gate": True, "s_c": {"dist": 1.0}, "s_f": {"held": False},
+            "s_c_next": {"dist": 1.0}, "s_f_next": {"held": False}, "cont": True, "done": False}
+    assert _matches(schema, good)
+    assert not _matches(schema, {**good, "s_c": {}})
+    assert not _matches(schema, {**good, "extra": 1})
+    assert not _matches(schema, {**good, "skill": "dance"})
 
 
 def _synthetic_buffer(steps=20, envs=32, seed=0):

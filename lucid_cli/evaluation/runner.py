@@ -324,9 +324,14 @@ class DecisionLog:
     """The macro decisions of every evaluated episode as an MCAP file of JSON messages, one
     channel per method/split, log time = simulated time (deterministic)."""
 
-    SCHEMA = {"type": "object", "properties": {k: {"type": t} for k, t in (
-        ("method", "string"), ("split", "string"), ("task", "string"), ("seed", "integer"), ("t", "number"),
-        ("skill", "integer"), ("offset", "array"), ("gate", "number"))}}
+    PROPERTIES = {
+        "method": {"type": "string"}, "split": {"type": "string"}, "task": {"type": "string"},
+        "seed": {"type": "integer"}, "episode": {"type": "integer"}, "t": {"type": "number"},
+        "skill": {"type": "integer", "minimum": 0},
+        "offset": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
+        "gate": {"type": "number"}}
+    SCHEMA = {"title": "lucid.MacroDecision", "type": "object", "properties": PROPERTIES,
+              "required": list(PROPERTIES), "additionalProperties": False}
 
     def __init__(self, path: Path):
         from mcap.writer import Writer
@@ -377,9 +382,15 @@ class EpisodeRecorder:
         for i in range(self.n):
             if live[i]:
                 skill = None if action is None else int(action.skill[i])
+                k = min(int(st["active"][i]), len(st["box_pos"][i]) - 1)
+                obj, root = st["box_pos"][i][k], st["body_pos"][i][0]
                 self.frames[i].append({"xpos": st["body_pos"][i], "xquat": st["body_quat"][i],
                                        "box": np.concatenate([st["box_pos"][i], st["box_quat"][i]], -1),
-                                       "size": st["box_size"][i], "skill": skill})
+                                       "size": st["box_size"][i], "skill": skill, "progress": {
+                                           "root_to_object_m": float(np.linalg.norm(obj[:2] - root[:2])),
+                                           "object_to_goal_m": float(np.linalg.norm(obj - st["goal_pos"][i][k])),
+                                           "object_height_m": float(obj[2]),
+                                           "placed": float(st["placed"][i].sum())}})
 
     def __call__(self, t, action, live) -> None:
         if self.n:
@@ -403,7 +414,8 @@ class EpisodeRecorder:
                 self.out_dir / f"{self.prefix}_{task.id}.rrd", self.inner.model,
                 np.stack([f["xpos"] for f in fr]), np.stack([f["xquat"] for f in fr]), dt=self.dt,
                 body_ids=list(range(1, 1 + fr[0]["xpos"].shape[0])), box_poses=np.stack([f["box"] for f in fr]),
-                box_sizes=fr[0]["size"], skills=skills, **extra))
+                box_sizes=fr[0]["size"], skills=skills,
+                scalars={name: [f["progress"][name] for f in fr] for name in fr[0]["progress"]}, **extra))
         return paths
 
 

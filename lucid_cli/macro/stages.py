@@ -1,6 +1,6 @@
 """Stage bodies of the macro level (stages/prefill.py, wm_pretrain.py, hlc_train.py call these).
 
-prefill      -> buffer.npz (MacroBuffer), transitions.mcap (one channel per field), layout.json
+prefill      -> buffer.npz (MacroBuffer), transitions.mcap (one JSON message per transition, fields named), layout.json
 wm_pretrain  -> wm.pt, eval.json (held-out one-step / persistence / open-loop errors, one example
                 rollout), buffer.npz and layout.json passed on for hlc_train
 hlc_train    -> actor.pt (Actor.load), wm.pt, agent.pt (actor, critic, slow critic, optimizers),
@@ -63,7 +63,8 @@ def _tb(ctx):
 
 
 def run_prefill(ctx) -> dict:
-    from lucid_cli.wm.buffer import MacroBuffer, write_mcap
+    from lucid_cli.wm.buffer import MacroBuffer
+    from lucid_cli.wm.mcap_log import write_mcap
 
     pre = ctx.cfg["prefill"]
     n_envs = int(pre["num_envs"])
@@ -85,9 +86,8 @@ def run_prefill(ctx) -> dict:
     meta = _meta(env)
     (ctx.out / "layout.json").write_text(json.dumps(meta, indent=1))
     if pre.get("mcap", True):
-        names = {"s_c": list(env.layout.cont_names), "s_c_next": list(env.layout.cont_names),
-                 "s_f": list(env.layout.flag_names), "s_f_next": list(env.layout.flag_names)}
-        write_mcap(buf, ctx.out / "transitions.mcap", env.macro_dt, names)
+        names = {"s_c": list(env.layout.cont_names), "s_f": list(env.layout.flag_names)}
+        write_mcap(buf, ctx.out / "transitions.mcap", env.macro_dt, names, meta["skills"])
     d = buf.data
     st = col.episode_stats()
     return {

@@ -14,6 +14,11 @@ Entity tree:
   world/plan/<name>/{pre,post}   static waypoint polylines
   world/waypoint                 the active guidance waypoint (when given)
   skill                          TextDocument with the active skill (when given)
+  skill_log                      TextLog: one coloured line per skill change
+  plots/<name>                   Scalars per frame (task progress: distances, heights)
+
+Each file carries a default blueprint (`blueprint()`): the 3-D scene beside the active skill,
+the skill log and the plots, so `lucid view` opens on that layout, not rerun's guess.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from typing import Mapping, Sequence
 import mujoco
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from lucid_cli.errors import LucidError
 
@@ -82,6 +88,17 @@ def _geom_archetype(model: mujoco.MjModel, g: int, room_half: float):
     return None  # meshes, height fields, SDFs: not drawn
 
 
+def blueprint(plots: bool) -> rrb.Blueprint:
+    """The recordings' default layout: the scene, and beside it the active skill, the skill log
+    and (when the recording has them) the plots on the sim-time axis."""
+    side = [rrb.TextDocumentView(origin="skill", name="active skill"),
+            rrb.TextLogView(origin="skill_log", name="skills over time")]
+    if plots:
+        side.append(rrb.TimeSeriesView(origin="plots", name="task progress"))
+    return rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(origin="world", name="scene"), rrb.Vertical(*side),
+                                        column_shares=[3, 2]), collapse_panels=True)
+
+
 def record_rollout(
     path: str | Path,
     model: mujoco.MjModel,
@@ -99,6 +116,7 @@ def record_rollout(
     plans: Mapping[str, Mapping[str, Sequence[Sequence[float]]]] | None = None,
     waypoints: np.ndarray | None = None,
     skills: Sequence[str | None] | None = None,
+    scalars: Mapping[str, Sequence[float]] | None = None,
     app_id: str = "lucid",
     room_half: float = 6.0,
 ) -> Path:
@@ -114,7 +132,8 @@ def record_rollout(
       goals: name -> (size, pos, quat (w, x, y, z)) of each box's target, drawn as wireframes;
       plans: name -> {"pre": [[x, y], ...], "post": [...]} waypoint polylines;
       waypoints (T, 2 or 3): the active guidance waypoint per frame;
-      skills (T,): the active skill's name per frame (None = unchanged).
+      skills (T,): the active skill's name per frame (None = unchanged);
+      scalars: name -> (T,) values plotted under plots/<name>.
     """
     xpos, xquat = np.asarray(xpos, dtype=np.float32), np.asarray(xquat, dtype=np.float32)
     body_ids = list(range(model.nbody)) if body_ids is None else [int(b) for b in body_ids]
@@ -127,7 +146,10 @@ def record_rollout(
     path.parent.mkdir(parents=True, exist_ok=True)
 
     rec = rr.RecordingStream(app_id)
-    rec.save(path)  # file sink first: nothing logged is lost, no viewer needed
+    for name, values in (scalars or {}).items():
+        if len(values) != T:
+            raise LucidError(f"record_rollout: scalars[{name!r}] needs one value per frame ({T}), got {len(values)}")
+    rec.save(path, default_blueprint=blueprint(bool(scalars)))  # file sink first: nothing logged is lost, no viewer needed
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     time_col = [rr.TimeColumn(TIMELINE, duration=times)]
 
@@ -196,6 +218,10 @@ def record_rollout(
             rec.log("skill_log", rr.TextLog(s, color=color))
             if root is not None:
                 rec.log(f"world/bodies/{root}/skill", rr.Points3D([[0.0, 0.0, 0.9]], labels=[s], colors=[color], radii=[0.06]))
+
+    for name, values in (scalars or {}).items():
+        rec.send_columns(f"plots/{name}", indexes=time_col,
+                         columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
 
     rec.flush()
     rec.disconnect()

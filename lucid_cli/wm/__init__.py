@@ -1,6 +1,7 @@
 """The macro-dynamics world model (paper Eq. 5-6), its replay buffer and its held-out evaluation."""
 
-from lucid_cli.wm.buffer import FIELDS, MacroBuffer, read_mcap_counts, write_mcap
+from lucid_cli.wm.buffer import FIELDS, MacroBuffer
+from lucid_cli.wm.mcap_log import read_mcap_counts, write_mcap
 from lucid_cli.wm.eval import evaluate_wm
 from lucid_cli.wm.losses import WMTrainer, fit, wm_loss
 from lucid_cli.wm.model import RunningNorm, WorldModel, encode_action, mlp

@@ -22,7 +22,6 @@ Refreshing appends the newest transitions and drops the oldest beyond `capacity`
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -123,57 +122,3 @@ class MacroBuffer:
         s = np.flatnonzero((ep_o[:n] == ep_o[last]) & (st_o[last] - st_o[:n] == horizon - 1))
         return order[s[:, None] + np.arange(horizon)[None, :]]
 
-
-# --- MCAP log: one channel per field, JSON-encoded messages with a JSON schema (opens in Foxglove) ---
-
-def _field_schema(field: str, shape: tuple) -> dict:
-    value = {"type": "array", "items": {"type": "number"}, "minItems": shape[0], "maxItems": shape[0]} if shape else {"type": "number"}
-    return {
-        "title": f"lucid.macro.{field}",
-        "type": "object",
-        "properties": {"episode": {"type": "integer"}, "step": {"type": "integer"}, "value": value},
-    }
-
-
-def write_mcap(buf: MacroBuffer, path, macro_dt: float, names: dict[str, list[str]] | None = None) -> dict[str, int]:
-    """Write every transition as one message on each `/macro/<field>` channel.
-
-    log_time is the row index times the macro period `macro_dt` (s), so the timeline is
-    monotonic; each message carries its episode and step. `names` (e.g. {"s_c": [...]}) go into
-    the channel metadata. Returns the message count per topic.
-    """
-    from mcap.writer import Writer
-
-    shapes = buf._shapes()
-    counts: dict[str, int] = {}
-    with open(path, "wb") as fh:
-        w = Writer(fh)
-        w.start(profile="", library="lucid")
-        channels = {}
-        for k in FIELDS:
-            sid = w.register_schema(name=f"lucid.macro.{k}", encoding="jsonschema", data=json.dumps(_field_schema(k, shapes[k])).encode())
-            meta = {"dims": json.dumps((names or {}).get(k, []))}
-            channels[k] = w.register_channel(topic=f"/macro/{k}", message_encoding="json", schema_id=sid, metadata=meta)
-            counts[f"/macro/{k}"] = 0
-        ep, st = buf.data["episode"], buf.data["step"]
-        for i in range(len(buf)):
-            t = int(round(i * macro_dt * 1e9))
-            for k in FIELDS:
-                v = buf.data[k][i]
-                msg = {"episode": int(ep[i]), "step": int(st[i]), "value": v.tolist() if v.ndim else v.item()}
-                w.add_message(channels[k], log_time=t, data=json.dumps(msg).encode(), publish_time=t, sequence=i)
-                counts[f"/macro/{k}"] += 1
-        w.finish()
-    return counts
-
-
-def read_mcap_counts(path) -> dict[str, int]:
-    """Message count per topic, read back with the mcap library (decodes every message)."""
-    from mcap.reader import make_reader
-
-    counts: dict[str, int] = {}
-    with open(path, "rb") as fh:
-        for _schema, channel, message in make_reader(fh).iter_messages():
-            json.loads(message.data)
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
-    return counts
