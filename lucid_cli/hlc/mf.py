@@ -36,6 +36,31 @@ class PPOConfig:
         return cls(**{k: v for k, v in hlc.items() if k in cls.__dataclass_fields__})
 
 
+def real_returns(agent, st: dict, reward: torch.Tensor, task_done: torch.Tensor, gamma: float,
+                 lam: float) -> tuple[torch.Tensor, torch.Tensor, float]:
+    """(lambda returns, advantages, return scale) of a real rollout st of (T, B, ...) fields.
+    The continuation is zeroed where a transition completed the task (no value after success,
+    while a time-out bootstraps from the true last state), and the trace restarts at every episode
+    end; advantages are (return - v) over the return scale, as LUCID's actor sees them."""
+    cont = st["cont"] * (~((st["done"] > 0.5) & (st["cont"] > 0.5) & task_done)).float()
+    with torch.no_grad():
+        v = agent.critic.value(st["s_c"], st["s_f"])
+        v_next = agent.critic.value(st["s_c_next"], st["s_f_next"])
+        # lambda_returns reads value[t + 1] = v(s_{t+1}); value[0] (here a copy) is never read
+        ret = lambda_returns(reward, cont, torch.cat([v_next[:1], v_next]), gamma, lam, done=st["done"])
+        scale = agent.scale.update(ret)
+    return ret, (ret - v) / max(scale, 1e-8), scale
+
+
+def surrogate_loss(log_prob: torch.Tensor, old_log_prob: torch.Tensor, adv: torch.Tensor, entropy: torch.Tensor,
+                   clip: float, entropy_coef: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """PPO's clipped surrogate with an entropy bonus, as a loss to minimise, and the share of
+    ratios outside [1 - clip, 1 + clip]."""
+    ratio = (log_prob - old_log_prob).exp()
+    surr = torch.minimum(ratio * adv, ratio.clamp(1 - clip, 1 + clip) * adv)
+    return -(surr + entropy_coef * entropy).mean(), ((ratio - 1).abs() > clip).float().mean()
+
+
 class PPOTrainer:
     def __init__(self, agent, cfg: PPOConfig, device: str = "cpu"):
         self.agent, self.cfg, self.device = agent, cfg, device
@@ -58,15 +83,7 @@ class PPOTrainer:
         st = {k: torch.stack([ch[k].to(self.device) for ch in chunks]) for k in chunks[0]}  # (T, B, ...)
         action = HLAction(*(torch.stack([getattr(a, f) for a in acts]) for f in ("skill", "u", "offset", "gate")))
         reward, old_logp = torch.stack(rewards).to(self.device), torch.stack(logps)
-        success_end = (st["done"] > 0.5) & (st["cont"] > 0.5) & self._task_done(collector, st)
-        cont = st["cont"] * (~success_end).float()
-        with torch.no_grad():
-            v = ag.critic.value(st["s_c"], st["s_f"])
-            v_next = ag.critic.value(st["s_c_next"], st["s_f_next"])
-            # lambda_returns reads value[t + 1] = v(s_{t+1}); value[0] (here a copy) is never read
-            ret = lambda_returns(reward, cont, torch.cat([v_next[:1], v_next]), c.gamma, c.lambda_ret, done=st["done"])
-            scale = ag.scale.update(ret)
-            adv = (ret - v) / max(scale, 1e-8)
+        ret, adv, scale = real_returns(ag, st, reward, self._task_done(collector, st), c.gamma, c.lambda_ret)
 
         flat = lambda x: x.reshape(T * x.shape[1], *x.shape[2:])
         S_c, S_f, RET, ADV, OLD, OR = flat(st["s_c"]), flat(st["s_f"]), flat(ret), flat(adv), flat(old_logp), flat(st["oracle"])
@@ -82,18 +99,15 @@ class PPOTrainer:
                 closs, cm = critic_loss(ag.critic, ag.slow, S_c[idx], S_f[idx], RET[idx], ones[: len(idx)], ag.cfg.slow_critic_weight)
                 cm["critic/grad_norm"] = ag._step(ag.critic_opt, ag.critic.parameters(), closs, ag.cfg.critic_grad_clip)
                 dist = ag.actor(S_c[idx], S_f[idx])
-                ratio = (dist.log_prob(A.index(idx)) - OLD[idx]).exp()
-                a_i = ADV[idx]
-                surr = torch.minimum(ratio * a_i, ratio.clamp(1 - c.mf_clip, 1 + c.mf_clip) * a_i)
                 ent = dist.entropy()
-                loss = -(surr + c.entropy_coef * ent).mean()
+                loss, clip_frac = surrogate_loss(dist.log_prob(A.index(idx)), OLD[idx], ADV[idx], ent, c.mf_clip, c.entropy_coef)
                 if beta > 0:
                     bc = bc_loss(dist, OR[idx])
                     loss = loss + beta * bc
                     cm["actor/bc"] = float(bc.detach())
                 cm["actor/grad_norm"] = ag._step(ag.actor_opt, ag.actor.parameters(), loss, ag.cfg.actor_grad_clip)
                 ema_update(ag.slow, ag.critic, ag.cfg.slow_critic_rate)
-                cm.update({"actor/loss": float(loss.detach()), "actor/entropy": float(ent.detach().mean()), "mf/clip_frac": float(((ratio - 1).abs() > c.mf_clip).float().mean())})
+                cm.update({"actor/loss": float(loss.detach()), "actor/entropy": float(ent.detach().mean()), "mf/clip_frac": float(clip_frac)})
                 m = cm
         rows = {k: flat(v) for k, v in st.items()}
         m.update({"real/reward_per_step": float(reward.mean()), "mf/return": float(ret[0].mean()), "return_scale": scale})
