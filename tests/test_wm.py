@@ -136,6 +136,55 @@ def test_mcap_log_names_every_field_and_lays_episodes_back_to_back(tmp_path):
     assert first["t"] == 0.0 and msgs[5]["t"] == pytest.approx(msgs[5]["step"] * 2 / 3)
 
 
+def _read_mcap(path):
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        return [(s, c, m, json.loads(m.data)) for s, c, m in make_reader(fh).iter_messages(log_time_order=False)]
+
+
+def test_every_mcap_message_carries_its_rows_values(tmp_path):
+    buf = MacroBuffer(2, 2)
+    buf.add(_rows(10, d_f=2))
+    skills = ["locomotion", "fetch", "transport", "release", "transit"]
+    write_mcap(buf, tmp_path / "t.mcap", macro_dt=0.5, names={"s_c": ["a", "b"], "s_f": ["p", "q"]}, skills=skills)
+    read = _read_mcap(tmp_path / "t.mcap")
+    schema, channel = read[0][0], read[0][1]
+    assert schema.name == "lucid.macro.Transition" and schema.encoding == "jsonschema"
+    body = json.loads(schema.data)
+    assert body["title"] == "lucid.macro.Transition" and body["additionalProperties"] is False
+    assert all(body["properties"][k]["additionalProperties"] is False for k in ("s_c", "s_f", "offset"))
+    assert channel.topic == "/macro/transitions" and channel.message_encoding == "json"
+    d = buf.data
+    row = {(int(e), int(t)): i for i, (e, t) in enumerate(zip(d["episode"], d["step"]))}
+    for _, _, _, m in read:
+        i = row[(m["episode"], m["step"])]
+        assert m["skill"] == skills[d["skill"][i]] and m["oracle"] == skills[d["oracle"][i]]
+        assert m["gate"] is bool(d["gate"][i]) and m["cont"] is bool(d["cont"][i]) and m["done"] is bool(d["done"][i])
+        for field, names in (("s_c", "ab"), ("s_c_next", "ab")):
+            assert m[field] == {n: pytest.approx(float(v)) for n, v in zip(names, d[field][i])}
+        for field in ("s_f", "s_f_next"):
+            assert m[field] == {n: bool(v) for n, v in zip("pq", d[field][i])}
+        assert m["offset"] == {"x": pytest.approx(float(d["offset"][i, 0])), "y": pytest.approx(float(d["offset"][i, 1]))}
+        assert m["t"] == pytest.approx(0.5 * m["step"])
+
+
+def test_mcap_names_default_when_the_layout_gives_none_or_the_wrong_count(tmp_path):
+    buf = MacroBuffer(2, 1)
+    rows = _rows(4)
+    rows["skill"], rows["oracle"] = np.zeros(4), np.zeros(4)
+    rows["s_f"] = rows["s_f_next"] = np.full((4, 1), 0.5)   # exactly 0.5 is not set
+    buf.add(rows)
+    write_mcap(buf, tmp_path / "t.mcap", macro_dt=1.0, names={"s_c": ["only_one"]})
+    read = _read_mcap(tmp_path / "t.mcap")
+    m = read[0][3]
+    assert set(m["s_c"]) == {"c0", "c1"} and m["s_f"] == {"f0": False} and m["skill"] == "skill0"
+    assert json.loads(read[0][0].data)["properties"]["skill"]["enum"] == ["skill0"]
+    buf.data["skill"][:] = 2
+    write_mcap(buf, tmp_path / "u.mcap", macro_dt=1.0, skills=["locomotion"])   # too few names for skill 2
+    assert json.loads(_read_mcap(tmp_path / "u.mcap")[0][0].data)["properties"]["skill"]["enum"] == ["skill0", "skill1", "skill2"]
+
+
 def test_mcap_schema_refuses_a_message_missing_a_field_or_with_an_unknown_one():
     from lucid_cli.wm.mcap_log import transition_schema
 
