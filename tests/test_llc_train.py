@@ -8,6 +8,7 @@ import torch
 
 from lucid_cli.config import load_config
 from lucid_cli.errors import LucidError
+from lucid_cli.motion.amp_features import AMP_FEATURE_DIM
 from lucid_cli.llc.train import checkpoints, train_stage
 from test_llc_toy_env import PointMassEnv, demo_windows
 
@@ -206,3 +207,44 @@ def test_a_two_rank_stage_writes_one_policy_and_counts_both_ranks_samples(tmp_pa
     assert (tmp_path / "o" / "policy.pt").is_file()
     assert len(list((tmp_path / "w").glob("events.out.tfevents.*"))) == 1, "only rank 0 logs"
     assert seeds == [(0, 2)], "the launching process is rank 0 of 2 (rank 1 runs in its own process)"
+
+
+def _llc_env_factory(cfg):
+    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from test_env import make_task
+
+    def make(n):
+        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=1, latent_dim=LATENT, episode_steps=12,
+                                        rsi_fraction=0.0, seed=3, reward_weights={"walk": 1.0})
+        return LlcEnv(env_cfg, [make_task(), make_task("t1", box=0.5)])
+
+    return make
+
+
+def _weights(path):
+    policy = torch.load(path, weights_only=False)
+    return {f"{group}.{name}": value for group in ("actor_state_dict", "critic_state_dict", "discriminator_state_dict")
+            for name, value in policy[group].items()}
+
+
+def test_a_run_interrupted_and_resumed_commits_the_same_weights_as_an_uninterrupted_one(tmp_path):
+    """Exact resume (lucid_cli/llc/resume.py): the checkpoint carries the env's physics and task
+    state, the AMP replay and every random stream, so the resumed run is the same computation."""
+    cfg = _cfg(4)
+    cfg["llc"]["ppo"].update(num_envs=4, num_steps_per_env=6)
+    cfg["llc"]["amp"].update(replay_size=30, demo_batch=16)   # the replay fills and starts replacing
+    make = _llc_env_factory(cfg)
+    demo = torch.randn(200, int(cfg["sim"]["amp_history"]) * AMP_FEATURE_DIM)
+    train_stage("llc_carry", cfg, make, demo, None, tmp_path / "w1", tmp_path / "o1")
+    with pytest.raises(Interrupt):
+        train_stage("llc_carry", cfg, make, demo, None, tmp_path / "w2", tmp_path / "o2",
+                    progress=_interrupting_progress(2))
+    assert max(it for it, _ in checkpoints(tmp_path / "w2")) == 1
+    resumed = train_stage("llc_carry", cfg, make, demo, None, tmp_path / "w2", tmp_path / "o2")
+    assert resumed["resumed_from_iteration"] == 1
+    straight, again = _weights(tmp_path / "o1" / "policy.pt"), _weights(tmp_path / "o2" / "policy.pt")
+    assert straight.keys() == again.keys()
+    assert all(torch.equal(straight[k], again[k]) for k in straight), [k for k in straight if not torch.equal(straight[k], again[k])]
+    drop = ("collect_s", "learn_s")   # wall-clock timings are the only difference in the history
+    rows = lambda out: [{k: v for k, v in r.items() if k not in drop} for r in json.loads((out / "history.json").read_text())]
+    assert rows(tmp_path / "o1") == rows(tmp_path / "o2")

@@ -64,7 +64,10 @@ def save(engine, stage: str, dest: Path, commit: str) -> dict:
     pt, meta = paths(dest, stage, engine.profile)
     pt.parent.mkdir(parents=True, exist_ok=True)
     tmp = pt.with_suffix(".pt.tmp")
-    shutil.copyfile(src, tmp)
+    # the exact-resume state (env rows, AMP replay: ~100 MB on the cpu profile) stays in the
+    # store; a shipped file carries weights, optimisers and history, and resumes from fresh resets
+    ckpt.pop("resume", None)
+    torch.save(ckpt, tmp)
     tmp.replace(pt)
     last = history[-1] if history else {}
     provenance = {

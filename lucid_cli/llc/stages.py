@@ -61,6 +61,8 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
         w = base(n).reshape(n, history, -1)
         return w.flip(1).reshape(n, -1).contiguous()
 
+    demo.rng = base.rng  # the stream an exact resume restores
+
     skills = list(rsi_skills)
     lib.clip_ids(skills)  # refuses a skill the library lacks, naming it
     boxed = {s: any(c.has_box for c in lib.clips if c.skill == s) for s in skills}

@@ -35,7 +35,7 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from lucid_cli.errors import LucidError
-from lucid_cli.llc import distributed
+from lucid_cli.llc import distributed, resume
 from lucid_cli.llc.amp_ppo import NonFiniteError
 from lucid_cli.llc.export import obs_layout
 from lucid_cli.llc.latent import SKILLS
@@ -189,6 +189,7 @@ class StageRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = {"history": list(self.logger.history), **(infos or {})}
+        saved["resume"] = resume.capture(self.env, self.alg, self.logger)  # env, replay, random streams
         tmp = f"{path}.tmp"
         torch.save(saved, tmp)
         os.replace(tmp, path)  # a kill mid-write never leaves a half checkpoint under the real name
@@ -224,6 +225,7 @@ def _demo_sampler(demo_source: DemoSource, seed: int) -> Callable[[int], torch.T
     def sample(n: int) -> torch.Tensor:
         return windows[torch.randint(0, windows.shape[0], (n,), generator=g)]
 
+    sample.generator = g  # the stream an exact resume restores
     return sample
 
 
@@ -446,6 +448,8 @@ def _resume(runner: StageRunner, work_dir: Path) -> int | None:
         runner.alg.load(loaded, None, strict=True)
         runner.current_learning_iteration = int(loaded["iter"]) + 1
         runner.logger.history = [r for r in loaded["infos"]["history"] if r["iteration"] <= it]
+        if loaded.get("resume") is not None:  # else (older files, shipped ones): fresh resets
+            resume.restore(runner.env, runner.alg, runner.logger, loaded["resume"])
         return it
     return None
 

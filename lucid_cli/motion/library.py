@@ -115,6 +115,7 @@ class MotionLibrary:
         def sampler(n: int):
             return torch.from_numpy(self.demo_windows(n, rng, history, skills))
 
+        sampler.rng = rng  # its random stream, saved for an exact resume (lucid_cli/llc/resume.py)
         return sampler
 
     def sample_states(self, n: int, rng: np.random.Generator, skills=None, history: int = 10,

@@ -55,6 +55,14 @@ class Backend(ABC):
     def forward(self, ids: np.ndarray | None = None) -> None:
         """Recompute derived fields (positions, velocities, sensors) of simulations ids."""
 
+    def get_state(self) -> np.ndarray:
+        """(nsim, nstate) copy of every simulation's integration state (exact resume)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot export its physics state")
+
+    def set_state(self, rows: np.ndarray) -> None:
+        """Write get_state's rows back (then call forward)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot import a physics state")
+
     def torch_view(self, name: str) -> torch.Tensor:
         """A torch tensor sharing memory with bind(name) (CPU backends)."""
         return torch.from_numpy(self.bind(name))
@@ -103,6 +111,12 @@ class CpuBackend(Backend):
         # same as Batch.reset to the defaults without a call into the thread pool
         if len(ids):
             self.batch.state[ids] = self._default_row
+
+    def get_state(self) -> np.ndarray:
+        return self.batch.state.copy()
+
+    def set_state(self, rows: np.ndarray) -> None:
+        self.batch.state[...] = rows
 
     def forward(self, ids: np.ndarray | None = None) -> None:
         ids = None if ids is None else np.asarray(ids, dtype=np.int64)

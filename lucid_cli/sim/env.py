@@ -54,6 +54,7 @@ from lucid_cli.sim import macro_state as MS
 from lucid_cli.sim import rewards as R
 from lucid_cli.sim.backends import Backend, make_backend
 from lucid_cli.sim.scene import box_inertia, build_scene, task_slots, write_geometry
+from lucid_cli.state_copy import copy_state, load_state
 
 PROPRIO_DIM = 223
 OBJECT_DIM = 39   # pos 3, rot 6, lin 3, ang 3, corners 24
@@ -333,6 +334,23 @@ class LlcEnv(VecEnv):
                 "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids].copy(),
                 "furniture_size": self._furn_size.copy()}
 
+    def state_dict(self) -> dict:
+        """Everything the next step depends on, for an exact resume (llc/resume.py): the physics
+        rows (they cover the live views made in _bind) and every other array, tensor, random
+        generator and number of this env. The task tables and config come from the constructor."""
+        return {"physics": self.backend.get_state(), "attrs": copy_state(self, skip=self._views)}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Back to state_dict's point: per-env arrays, each env's task geometry, the physics."""
+        load_state(self, state["attrs"])
+        ids = np.arange(self.num_envs)
+        write_geometry(self.backend.model_field, self.layout, ids, [self.slots[t] for t in self._geom_task])
+        self.backend.set_const(ids)
+        self.backend.set_state(state["physics"])
+        self.backend.forward()
+        self._S = self._read()
+        self._obs = self._observations(self._S)
+
     # ---------------------------------------------------------------- tasks
     def _load_tasks(self, tasks: list[dict]) -> None:
         cfg = self.cfg
@@ -369,6 +387,7 @@ class LlcEnv(VecEnv):
 
     # ---------------------------------------------------------------- physics views
     def _bind(self) -> None:
+        before = set(vars(self))
         b = self.backend
         self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
         self._hinge_ctrl = self._ctrl[:, :H.NUM_HINGES]
@@ -383,6 +402,7 @@ class LlcEnv(VecEnv):
         self._fall_thresh = np.where(
             np.array(L.fall_body_idx) == H.HEAD_IDX, self.cfg.fall_height_head,
             self.cfg.fall_height)
+        self._views = frozenset(set(vars(self)) - before)  # live physics views and layout constants
 
     def _read(self, ids: np.ndarray | None = None) -> dict:
         """Derived quantities of the current physics state (rows ids, or all)."""
