@@ -415,3 +415,25 @@ def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_al
     near = LlcEnv(small_cfg(num_envs=2, assist={"fraction": 1.0}), [make_task(robot=(1.4, 0.5))])
     near.step(torch.zeros(2, 28))
     assert not near.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID, :2].any()  # arrived: no push
+
+
+def test_state_dict_restores_an_env_mid_episode_so_it_steps_exactly_as_the_original():
+    """An exact resume's env part: physics rows, task arrays, random stream (resets included)."""
+    kw = dict(num_envs=6, rsi_fraction=0.0, episode_steps=15, grip={"enabled": True}, gait={"speed": 0.8})
+    g = torch.Generator().manual_seed(0)
+    actions = [torch.rand(6, H.NUM_HINGES, generator=g) * 2 - 1 for _ in range(40)]
+    tasks = [make_task(), make_task("t1", box=0.5)]
+    original = LlcEnv(EnvConfig(seed=1, **kw), tasks)
+    for a in actions[:20]:
+        original.step(a)
+    saved = original.state_dict()
+    other = LlcEnv(EnvConfig(seed=7, **kw), tasks)          # another seed, another history
+    for a in actions[:3]:
+        other.step(a)
+    other.load_state_dict(saved)
+    assert torch.equal(other.get_observations()["policy"], original.get_observations()["policy"])
+    for a in actions[20:]:                                   # 20 steps: every env resets at least once
+        o1, r1, d1, _ = original.step(a)
+        o2, r2, d2, _ = other.step(a)
+        assert torch.equal(o1["critic"], o2["critic"]) and torch.equal(r1, r2) and torch.equal(d1, d2)
+    assert np.array_equal(original.task_index, other.task_index)

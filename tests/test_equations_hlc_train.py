@@ -212,3 +212,27 @@ def test_task_done_reads_the_all_done_flag_or_every_subtask_flag():
 def test_ppo_config_takes_its_fields_from_the_hlc_section():
     c = MF.PPOConfig.from_config({"mf_rollout": 5, "mf_clip": 0.1, "gamma": 0.5, "actor_lr": 1.0})
     assert (c.mf_rollout, c.mf_clip, c.gamma, c.mf_epochs) == (5, 0.1, 0.5, 4)
+
+
+def _tensors(tree, path=""):
+    """{path: tensor} of every tensor in a nest of dicts and lists (state dicts, optimiser states)."""
+    if isinstance(tree, torch.Tensor):
+        return {path: tree}
+    items = tree.items() if isinstance(tree, dict) else enumerate(tree) if isinstance(tree, (list, tuple)) else ()
+    return {k: v for key, sub in items for k, v in _tensors(sub, f"{path}/{key}").items()}
+
+
+def test_a_run_stopped_at_a_checkpoint_and_resumed_commits_the_same_models_as_one_that_was_not(tmp_path):
+    """Exact resume: the checkpoint carries the envs mid-episode and the collector's bookkeeping
+    besides the models, buffer and random streams, so the two runs are the same computation."""
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    straight, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "a")
+    run(cfg={"iterations": 2}, work_dir=tmp_path / "b")      # stops at its iteration-2 checkpoint
+    resumed, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "b")
+    assert resumed.resumed_from == 2
+    a = _tensors({"agent": straight.agent.state_dict(), "wm": straight.wm.state_dict()})
+    b = _tensors({"agent": resumed.agent.state_dict(), "wm": resumed.wm.state_dict()})
+    assert a.keys() == b.keys() and len(a) > 10
+    assert [k for k in a if not torch.equal(a[k], b[k])] == []
+    assert straight.history == resumed.history
+    assert all(np.array_equal(straight.buffer.data[k], resumed.buffer.data[k]) for k in straight.buffer.data)

@@ -10,8 +10,10 @@ Per iteration (hlc.algo = wm):
   5. beta_BC <- bc_start * max(0, 1 - (k + 1) / bc_decay_iters).
 hlc.algo = mf replaces 3-4 by PPO on the collected real transitions (lucid_cli.hlc.mf).
 
-Both models, the optimizers, the buffer, the RNG states and the log history are checkpointed
-into `work_dir` every `checkpoint_every` iterations; a rerun with the same work dir resumes.
+Both models, the optimizers, the buffer, the RNG states, the log history and (where the env can
+give it) the envs' state with the collector's episode bookkeeping are checkpointed into
+`work_dir` every `checkpoint_every` iterations; a rerun with the same work dir resumes, and
+commits the same models as an uninterrupted run.
 """
 
 from __future__ import annotations
@@ -104,6 +106,10 @@ def train_hlc(
         agent.observe(torch.as_tensor(buffer.data["s_c"], device=device))  # input statistics from the prefilled buffer
     first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
     collector = Collector(env, reward_fn, first_episode=first_episode)
+    if start and sd.get("env_state") is not None:  # exact resume: the envs go on mid-episode
+        env.load_state_dict(sd["env_state"])
+        collector.load_state_dict(sd["collector"])
+        torch.set_rng_state(sd["torch_rng"].cpu())  # again: the collector's reset may have drawn from it
     # real macro transitions the HLC has learned from so far: LUCID's start with the prefill
     # buffer (its WM and imagination start states come from it); the MF baseline's do not
     seen = history[-1]["real/transitions"] if history else (len(buffer) if algo == "wm" else 0)
@@ -149,6 +155,8 @@ def train_hlc(
                 "agent": agent.state_dict(), "wm_trainer": trainer.state_dict(), "rng": rng.bit_generator.state,
                 "torch_rng": torch.get_rng_state(), "history": history, "iteration": k + 1,
                 "control_steps": int(getattr(env, "control_steps", 0)),
+                "env_state": env.state_dict() if callable(getattr(env, "state_dict", None)) else None,
+                "collector": collector.state_dict(),
             })
     return TrainResult(agent, wm, buffer, history, start)
 

@@ -14,6 +14,7 @@ import torch
 
 from lucid_cli.hlc.distribution import HLAction, offset_to_u
 from lucid_cli.macro.reward import MacroLayout
+from lucid_cli.state_copy import copy_state, load_state
 
 
 @dataclass
@@ -70,6 +71,14 @@ class Collector:
         self.t = torch.zeros(n, dtype=torch.long)
         self.ep_return = torch.zeros(n)
         self.finished: list[dict] = []  # the last `window` finished episodes
+
+    def state_dict(self) -> dict:
+        """Where each env is in its episode, and the finished-episode window (exact resume)."""
+        return {**copy_state(self), "finished": [dict(f) for f in self.finished]}
+
+    def load_state_dict(self, state: dict) -> None:
+        load_state(self, {k: v for k, v in state.items() if k != "finished"})
+        self.finished = [dict(f) for f in state["finished"]]
 
     def step(self, action: HLAction, oracle: torch.Tensor | None = None) -> tuple[dict, torch.Tensor, MacroStep]:
         """One macro step for every env: (buffer rows, reward (B,), the raw MacroStep).

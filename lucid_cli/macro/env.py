@@ -53,6 +53,15 @@ class HumanoidMacroEnv:
         self.g = torch.Generator().manual_seed(int(seed))
         self.control_steps = 0  # LLC control steps simulated, for throughput figures
 
+    def state_dict(self) -> dict:
+        """The LLC env's state and this env's random stream (hlc_train's exact resume)."""
+        return {"env": self.env.state_dict(), "g": self.g.get_state(), "control_steps": self.control_steps}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.env.load_state_dict(state["env"])
+        self.g.set_state(state["g"])
+        self.control_steps = int(state["control_steps"])
+
     def _state(self) -> tuple[torch.Tensor, torch.Tensor]:
         c, f = self.env.macro_state()
         return torch.from_numpy(np.asarray(c, np.float32)), torch.from_numpy(np.asarray(f, np.float32))

@@ -25,6 +25,7 @@ import torch
 
 from lucid_cli.macro.collect import MacroStep
 from lucid_cli.macro.reward import MacroLayout
+from lucid_cli.state_copy import copy_state, load_state
 
 CHAIN_LAYOUT = MacroLayout(
     cont_names=("root_obj_dist", "obj_goal_dist", "lift"),
@@ -49,6 +50,12 @@ class ChainMacroEnv:
         self.s_c = torch.zeros(self.num_envs, 3)
         self.s_f = torch.zeros(self.num_envs, 3)
         self.t = torch.zeros(self.num_envs, dtype=torch.long)
+
+    def state_dict(self) -> dict:
+        return copy_state(self)
+
+    def load_state_dict(self, state: dict) -> None:
+        load_state(self, state)
 
     def _new_object(self, n: int) -> torch.Tensor:
         d = torch.empty(n, 2)
