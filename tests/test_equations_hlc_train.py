@@ -146,8 +146,14 @@ def test_the_mf_baseline_collects_mf_rollout_steps_per_iteration_without_imagina
 # ---------------------------------------------------------------- mf: returns and loss
 
 def agent(d_c=3, d_f=3):
+    """A small agent whose critic is not zero (a fresh one is, by design, which would hide value terms)."""
     torch.manual_seed(0)
-    return ActorCritic(d_c, d_f, 5, 0.5, ACConfig(hidden=[8]))
+    ag = ActorCritic(d_c, d_f, 5, 0.5, ACConfig(hidden=[8]))
+    g = torch.Generator().manual_seed(2)
+    with torch.no_grad():
+        for p in ag.critic.parameters():
+            p.copy_(torch.randn(p.shape, generator=g))
+    return ag
 
 
 def rollout(T_=3, B=2, done=None, cont=None, task=None):
@@ -163,9 +169,11 @@ def test_real_returns_cut_the_value_after_a_completed_task_but_bootstrap_a_time_
     task = torch.tensor([[False, False], [True, False], [False, False]])  # column 0 completed, column 1 timed out
     st, reward, task = rollout(done=done, task=task)
     ag = agent()
+    ag.scale.p_low, ag.scale.p_high = -2.0, 3.0            # a return scale of about 5 from earlier rollouts
     ret, adv, scale = MF.real_returns(ag, st, reward, task, gamma=0.9, lam=0.8)
     v_next = ag.critic.value(st["s_c_next"], st["s_f_next"]).detach()
     v = ag.critic.value(st["s_c"], st["s_f"]).detach()
+    assert v_next.abs().min() > 1e-3 and v.abs().min() > 1e-3 and scale != 1.0   # the value terms show
     assert ret[1, 0] == pytest.approx(float(reward[1, 0]))                        # success: no future value
     assert ret[1, 1] == pytest.approx(float(reward[1, 1] + 0.9 * v_next[1, 1]))   # time-out: v of the true last state
     assert ret[2, 0] == pytest.approx(float(reward[2, 0] + 0.9 * v_next[2, 0]))   # the last step bootstraps
@@ -174,7 +182,16 @@ def test_real_returns_cut_the_value_after_a_completed_task_but_bootstrap_a_time_
     expect = lambda_returns(reward, st["cont"] * torch.tensor([[1.0, 1.0], [0.0, 1.0], [1.0, 1.0]]),
                             torch.cat([v_next[:1], v_next]), 0.9, 0.8, done=done)
     assert torch.allclose(ret, expect)
-    assert scale == pytest.approx(ag.scale.scale) and torch.allclose(adv, (ret - v) / max(scale, 1e-8))
+    assert scale == pytest.approx(ag.scale.scale) and torch.allclose(adv, (ret - v) / scale)
+
+
+def test_the_task_flag_alone_does_not_cut_a_transition_that_did_not_end():
+    task = torch.tensor([[True, False], [False, False], [False, False]])   # flagged, but not done
+    st, reward, task = rollout(task=task)
+    ag = agent()
+    ret, _, _ = MF.real_returns(ag, st, reward, task, gamma=0.9, lam=0.8)
+    v_next = ag.critic.value(st["s_c_next"], st["s_f_next"]).detach()
+    assert ret[0, 0] == pytest.approx(float(reward[0, 0] + 0.9 * (0.2 * v_next[0, 0] + 0.8 * ret[1, 0])))
 
 
 def test_a_fall_ends_the_trace_without_value_whatever_the_task_flag():
@@ -186,8 +203,8 @@ def test_a_fall_ends_the_trace_without_value_whatever_the_task_flag():
 
 
 def test_the_surrogate_clips_the_ratio_in_the_direction_of_the_advantage_and_adds_entropy():
-    old = torch.zeros(4)
-    logp = torch.log(torch.tensor([1.5, 1.5, 0.5, 1.0]))
+    old = torch.full((4,), -0.7)                          # ratios are exp(log_prob - old)
+    logp = torch.log(torch.tensor([1.5, 1.5, 0.5, 1.0])) + old
     adv = torch.tensor([1.0, -1.0, -1.0, 2.0])
     ent = torch.tensor([0.5, 0.5, 0.5, 0.5])
     loss, frac = MF.surrogate_loss(logp, old, adv, ent, clip=0.2, entropy_coef=0.1)
@@ -198,6 +215,7 @@ def test_the_surrogate_clips_the_ratio_in_the_direction_of_the_advantage_and_add
     MF.surrogate_loss(logp, old, adv, ent, 0.2, 0.1)[0].backward()
     assert logp.grad[0] == 0.0 and logp.grad[2] == 0.0 and logp.grad[1] != 0.0   # clipped terms carry no gradient
     more_entropy, _ = MF.surrogate_loss(logp.detach(), old, adv, ent + 1.0, 0.2, 0.1)
+    assert float(MF.surrogate_loss(old, old, adv, ent, 0.2, 0.0)[0]) == pytest.approx(-float(adv.mean()))
     assert float(more_entropy) == pytest.approx(float(loss) - 0.1)
 
 
@@ -236,3 +254,60 @@ def test_a_run_stopped_at_a_checkpoint_and_resumed_commits_the_same_models_as_on
     assert [k for k in a if not torch.equal(a[k], b[k])] == []
     assert straight.history == resumed.history
     assert all(np.array_equal(straight.buffer.data[k], resumed.buffer.data[k]) for k in straight.buffer.data)
+
+
+def _mf_iterate(monkeypatch, beta, envs=4, **cfg):
+    """One PPOTrainer.iterate on the chain env; records every optimiser step's loss and the loss terms."""
+    env = ChainMacroEnv(envs, seed=0)
+    ag = agent()
+    ag.cfg = ACConfig(hidden=[8], slow_critic_weight=0.25)
+    seen = {"steps": [], "critic_weight": [], "returns": []}
+    step = ag._step
+
+    def record_step(opt, params, loss, clip):
+        seen["steps"].append(("actor" if opt is ag.actor_opt else "critic", float(loss.detach())))
+        return step(opt, params, loss, clip)
+
+    real_critic_loss, real_returns = MF.critic_loss, MF.real_returns
+    monkeypatch.setattr(ag, "_step", record_step)
+    monkeypatch.setattr(MF, "critic_loss", lambda *a: (seen["critic_weight"].append(a[-1]), real_critic_loss(*a))[1])
+    monkeypatch.setattr(MF, "real_returns", lambda *a: (lambda out: (seen["returns"].append(out[0]), out)[1])(real_returns(*a)))
+    monkeypatch.setattr(MF, "surrogate_loss", lambda *a: (torch.tensor(2.0, requires_grad=True), torch.tensor(0.5)))
+    monkeypatch.setattr(MF, "bc_loss", lambda dist, oracle: torch.tensor(3.0, requires_grad=True))
+    trainer = MF.PPOTrainer(ag, MF.PPOConfig(**{"mf_rollout": 3, "mf_epochs": 2, "mf_minibatches": 2, **cfg}))
+    rows, m = trainer.iterate(Collector(env, MacroReward(env.layout, "dense")), beta)
+    return rows, m, seen
+
+
+def test_ppo_takes_epochs_x_minibatches_critic_then_actor_steps_with_the_bc_term_weighted_by_beta(monkeypatch):
+    rows, m, seen = _mf_iterate(monkeypatch, beta=0.5)
+    # 3 steps x 4 envs = 12 transitions, minibatches of 6: 2 per epoch, 2 epochs; critic, then actor
+    assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 4
+    assert [loss for kind, loss in seen["steps"] if kind == "actor"] == pytest.approx([2.0 + 0.5 * 3.0] * 4)
+    assert seen["critic_weight"] == [0.25] * 4                      # the config's slow-critic weight
+    assert m["actor/bc"] == 3.0 and m["actor/loss"] == pytest.approx(3.5) and m["mf/clip_frac"] == 0.5
+    assert m["critic/grad_norm"] >= 0 and m["actor/grad_norm"] >= 0 and np.isfinite(m["actor/entropy"])
+    ret = seen["returns"][0]
+    assert m["mf/return"] == pytest.approx(float(ret[0].mean())) and m["return_scale"] > 0
+    assert m["real/reward_per_step"] == pytest.approx(float(rows_reward(rows)))
+    assert len(rows["s_c"]) == 12 and rows["s_c"].shape == (12, 3)
+
+
+def rows_reward(rows):
+    env = ChainMacroEnv(1)
+    from lucid_cli.hlc.distribution import HLAction
+
+    reward = MacroReward(env.layout, "dense")
+    a = HLAction(rows["skill"], torch.zeros(len(rows["skill"])), rows["offset"], rows["gate"])
+    return reward(rows["s_c"], rows["s_f"], a, rows["s_c_next"], rows["s_f_next"]).mean()
+
+
+def test_ppo_without_bc_leaves_the_bc_term_out(monkeypatch):
+    _, m, seen = _mf_iterate(monkeypatch, beta=0.0)
+    assert "actor/bc" not in m
+    assert [loss for kind, loss in seen["steps"] if kind == "actor"] == pytest.approx([2.0] * 4)
+
+
+def test_ppo_minibatches_cover_the_rollout_once_per_epoch(monkeypatch):
+    _, _, seen = _mf_iterate(monkeypatch, beta=0.0, mf_minibatches=3, mf_epochs=1)   # 12 / 3 = 4 per minibatch
+    assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 3
