@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from lucid_cli.config import load_config
 from lucid_cli.errors import LucidError
 from lucid_cli.hlc import mf as MF
 from lucid_cli.hlc import train as T
@@ -18,10 +19,11 @@ from lucid_cli.macro.synthetic import ChainMacroEnv
 from lucid_cli.wm import MacroBuffer, WMTrainer, WorldModel
 from lucid_cli.wm.buffer import WM_FIELDS
 
-HLC = dict(algo="wm", iterations=3, collect_steps=2, batch_size=2, seq_len=3, imagine_horizon=4, hidden=[16],
+BASE = load_config("paper")  # base.yaml's hlc and wm sections: the paper profile overrides neither
+HLC = {**BASE["hlc"], **dict(algo="wm", iterations=3, collect_steps=2, batch_size=2, seq_len=3, imagine_horizon=4, hidden=[16],
            bc_start=0.8, bc_decay_iters=4, updates_per_iter=3, wm_updates=2, checkpoint_every=2,
-           mf_rollout=3, mf_epochs=2, mf_minibatches=2, buffer_capacity=10_000)
-WM_CFG = {"learning_rate": 1e-3, "batch_size": 7}
+           mf_rollout=3, mf_epochs=2, mf_minibatches=2, buffer_capacity=10_000)}
+WM_CFG = {**BASE["wm"], "learning_rate": 1e-3, "batch_size": 7}
 ENVS = 4
 
 
@@ -34,7 +36,7 @@ def prefilled(envs=ENVS, steps=5, seed=0):
     return ChainMacroEnv(envs, seed=seed + 1), buf
 
 
-def run(monkeypatch=None, cfg=None, work_dir=None, envs=ENVS, calls=None):
+def run(monkeypatch=None, cfg=None, work_dir=None, envs=ENVS, calls=None, advance=None):
     """train_hlc on the chain env with HLC (+ cfg); `calls` (a dict) records what the loop called."""
     torch.manual_seed(0)
     env, buf = prefilled(envs)
@@ -54,13 +56,25 @@ def run(monkeypatch=None, cfg=None, work_dir=None, envs=ENVS, calls=None):
         monkeypatch.setattr(WMTrainer, "update", count_wm)
         monkeypatch.setattr(ActorCritic, "update_imagined", count_ac)
     prefill_last_episode = int(buf.data["episode"].max())
-    res = T.train_hlc(env, wm, buf, reward, {**HLC, **(cfg or {})}, WM_CFG, seed=0, work_dir=work_dir)
+    res = T.train_hlc(env, wm, buf, reward, {**HLC, **(cfg or {})}, WM_CFG, seed=0, work_dir=work_dir, advance=advance)
     return res, prefill_last_episode
 
 
 def test_beta_bc_is_linear_from_start_to_zero_and_zero_without_a_decay():
     assert [T.beta_bc(k, 0.8, 4) for k in range(6)] == pytest.approx([0.8, 0.6, 0.4, 0.2, 0.0, 0.0])
     assert T.beta_bc(0, 1.0, 0) == 0.0 and T.beta_bc(3, 1.0, -1) == 0.0
+    assert [T.beta_bc(k, 0.8, 1) for k in range(2)] == [0.8, 0.0]      # one iteration of BC, then none
+
+
+def test_the_seed_decides_the_run_and_nothing_else_does():
+    first, _ = run(cfg={"iterations": 2})
+    again, _ = run(cfg={"iterations": 2})
+    assert first.history == again.history
+    torch.manual_seed(0)
+    env, buf = prefilled()
+    other = T.train_hlc(env, WorldModel(3, 3, 5, 0.5, [16]), buf, MacroReward(env.layout, "dense"),
+                        {**HLC, "iterations": 2}, WM_CFG, seed=1)
+    assert other.history[-1]["wm/loss"] != first.history[-1]["wm/loss"]
 
 
 def test_each_iteration_collects_updates_the_wm_and_then_the_actor_critic_as_configured(monkeypatch):
@@ -246,8 +260,9 @@ def test_a_run_stopped_at_a_checkpoint_and_resumed_commits_the_same_models_as_on
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
     straight, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "a")
     run(cfg={"iterations": 2}, work_dir=tmp_path / "b")      # stops at its iteration-2 checkpoint
-    resumed, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "b")
-    assert resumed.resumed_from == 2
+    calls = []
+    resumed, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "b", advance=lambda n, info="": calls.append((n, info)))
+    assert resumed.resumed_from == 2 and calls[0] == (2, "resumed") and len(calls) == 3   # the bar starts at 2
     a = _tensors({"agent": straight.agent.state_dict(), "wm": straight.wm.state_dict()})
     b = _tensors({"agent": resumed.agent.state_dict(), "wm": resumed.wm.state_dict()})
     assert a.keys() == b.keys() and len(a) > 10

@@ -7,17 +7,19 @@ import numpy as np
 import pytest
 import torch
 
+from lucid_cli.config import load_config
 from lucid_cli.macro import Collector, MacroReward, random_policy
 from lucid_cli.macro.synthetic import ChainMacroEnv
 from lucid_cli.hlc.train import train_hlc
 from lucid_cli.wm import MacroBuffer, WMTrainer, WorldModel, fit
 
-HLC = dict(
+BASE = load_config("paper")  # base.yaml's hlc and wm sections: the paper profile overrides neither
+HLC = {**BASE["hlc"], **dict(
     algo="wm", iterations=30, collect_steps=1, batch_size=8, seq_len=16, imagine_horizon=12, gamma=0.99,
     lambda_ret=0.95, entropy_coef=3e-4, actor_lr=3e-3, critic_lr=1e-3, hidden=[64, 64], bc_start=0.0,
     bc_decay_iters=0, updates_per_iter=3, wm_updates=1, mf_rollout=8, mf_epochs=4, mf_minibatches=4,
-)
-WM = {"learning_rate": 1e-3, "batch_size": 256}
+)}
+WM = {**BASE["wm"], "learning_rate": 1e-3, "batch_size": 256}
 
 
 def _prefilled(reward, seed=0):

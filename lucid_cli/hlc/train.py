@@ -69,7 +69,9 @@ def train_hlc(
     advance: Callable | None = None,
     device: str = "cpu",
 ) -> TrainResult:
-    algo = hlc.get("algo", "wm")
+    """Algorithm 1 (or the MF baseline) from `buffer`; `hlc` and `wm_cfg` are whole validated
+    config sections (every key base.yaml gives them), so no default is repeated here."""
+    algo = hlc["algo"]
     if algo not in ALGOS:
         raise LucidError(f"hlc.algo is {algo!r}; use one of {', '.join(ALGOS)}")
     torch.manual_seed(seed)
@@ -78,8 +80,8 @@ def train_hlc(
     agent = ActorCritic(env.layout.d_c, env.layout.d_f, env.n_skills, env.offset_max, cfg)
     for net in (agent.actor, agent.critic, agent.slow, wm):
         net.to(device)  # in place: the optimizers keep their parameters
-    trainer = WMTrainer(wm, wm_cfg.get("learning_rate", 1e-4), wm_cfg.get("grad_clip", 1000.0), wm_cfg.get("lambda_flags", 1.0), wm_cfg.get("lambda_cont", 1.0))
-    buffer.capacity = int(hlc.get("buffer_capacity", buffer.capacity))
+    trainer = WMTrainer(wm, wm_cfg["learning_rate"], wm_cfg["grad_clip"], wm_cfg["lambda_flags"], wm_cfg["lambda_cont"])
+    buffer.capacity = int(hlc["buffer_capacity"])
     mf = None
     if algo == "mf":
         from lucid_cli.hlc.mf import PPOConfig, PPOTrainer
@@ -93,9 +95,9 @@ def train_hlc(
         sd = torch.load(ckpt, map_location=device, weights_only=False)
         agent.load_state_dict(sd["agent"])
         trainer.load_state_dict(sd["wm_trainer"])
-        buffer = MacroBuffer.load(work_dir / sd.get("buffer_file", "buffer.npz"), capacity=buffer.capacity)
+        buffer = MacroBuffer.load(work_dir / sd["buffer_file"], capacity=buffer.capacity)
         if hasattr(env, "control_steps"):  # the throughput count goes on from the checkpoint
-            env.control_steps = int(sd.get("control_steps", 0))
+            env.control_steps = int(sd["control_steps"])
         rng.bit_generator.state = sd["rng"]
         torch.set_rng_state(sd["torch_rng"].cpu())
         history, start = sd["history"], int(sd["iteration"])
@@ -106,7 +108,7 @@ def train_hlc(
         agent.observe(torch.as_tensor(buffer.data["s_c"], device=device))  # input statistics from the prefilled buffer
     first_episode = int(buffer.data["episode"].max()) + 1 if len(buffer) else 0
     collector = Collector(env, reward_fn, first_episode=first_episode)
-    if start and sd.get("env_state") is not None:  # exact resume: the envs go on mid-episode
+    if start and sd["env_state"] is not None:  # exact resume: the envs go on mid-episode
         env.load_state_dict(sd["env_state"])
         collector.load_state_dict(sd["collector"])
         torch.set_rng_state(sd["torch_rng"].cpu())  # again: the collector's reset may have drawn from it
@@ -114,24 +116,24 @@ def train_hlc(
     # buffer (its WM and imagination start states come from it); the MF baseline's do not
     seen = history[-1]["real/transitions"] if history else (len(buffer) if algo == "wm" else 0)
     iterations = int(hlc["iterations"])
-    collect_steps = int(hlc.get("collect_steps", 1))
-    n_start = int(hlc.get("batch_size", 64)) * int(hlc.get("seq_len", 32))
-    horizon = int(hlc.get("imagine_horizon", 12))
-    every = int(hlc.get("checkpoint_every", 10))
+    collect_steps = int(hlc["collect_steps"])
+    n_start = int(hlc["batch_size"]) * int(hlc["seq_len"])
+    horizon = int(hlc["imagine_horizon"])
+    every = int(hlc["checkpoint_every"])
 
     def policy(s_c, s_f, oracle):
         return agent.actor.act(s_c.to(device), s_f.to(device))
 
     for k in range(start, iterations):
-        beta = beta_bc(k, hlc.get("bc_start", 1.0), int(hlc.get("bc_decay_iters", 0)))
+        beta = beta_bc(k, hlc["bc_start"], int(hlc["bc_decay_iters"]))
         m: dict = {"iteration": k, "beta_bc": beta}
         if algo == "wm":
             rows, cstats = collector.collect(policy, collect_steps)
             buffer.add(rows)
             agent.observe(rows["s_c"].to(device))
-            for _ in range(int(hlc.get("wm_updates", 1))):
-                m.update(trainer.update(buffer.sample(int(wm_cfg.get("batch_size", 1024)), rng, device=device, fields=WM_FIELDS)))
-            for _ in range(int(hlc.get("updates_per_iter", 1))):
+            for _ in range(int(hlc["wm_updates"])):
+                m.update(trainer.update(buffer.sample(int(wm_cfg["batch_size"]), rng, device=device, fields=WM_FIELDS)))
+            for _ in range(int(hlc["updates_per_iter"])):
                 d = buffer.sample(n_start, rng, device=device, fields=("s_c", "s_f", "oracle"))
                 traj = imagine(wm, agent.actor, d["s_c"], d["s_f"], horizon, reward_fn)
                 m.update(agent.update_imagined(traj, d["oracle"], beta))
