@@ -83,6 +83,22 @@ def test_buffer_round_trips_through_npz_and_refreshes_fifo(tmp_path):
         MacroBuffer.load(tmp_path / "missing.npz")
 
 
+def test_buffer_load_keeps_the_saved_capacity_or_a_smaller_one_and_names_missing_fields(tmp_path):
+    from lucid_cli.errors import ArtifactError
+
+    buf = MacroBuffer(2, 1, capacity=10)
+    buf.add(_rows(8))
+    buf.save(tmp_path / "b.npz")
+    assert MacroBuffer.load(tmp_path / "b.npz").capacity == 10
+    small = MacroBuffer.load(tmp_path / "b.npz", capacity=5)          # the newest 5 rows
+    assert small.capacity == 5 and np.array_equal(small.data["s_c"], buf.data["s_c"][-5:])
+    with np.load(tmp_path / "b.npz") as z:
+        kept = {k: z[k] for k in z.files if k not in ("oracle", "step")}
+    np.savez(tmp_path / "old.npz", **kept)
+    with pytest.raises(ArtifactError, match=r"lacks fields \['oracle', 'step'\]; rerun `lucid run --stage prefill`"):
+        MacroBuffer.load(tmp_path / "old.npz")
+
+
 def test_holdout_split_keeps_whole_episodes_and_sequences_are_consecutive():
     buf = MacroBuffer(2, 1)
     buf.add(_rows(40))  # 10 episodes of 4 steps
