@@ -77,7 +77,7 @@ class AMPPPO(PPO):
         disc_learning_rate: float | None = None,
         bound_loss_coef: float = 10.0,
         latent_kind: str = "structured",
-        encoder_weight: float = 5.0,
+        encoder_loss_weight: float = 5.0,
         encoder_reward_weight: float = 0.5,
         diversity_weight: float = 0.01,
         seed: int = 0,
@@ -91,7 +91,7 @@ class AMPPPO(PPO):
         self.style_weight, self.task_weight, self.reward_scale = style_weight, task_weight, reward_scale
         self.grad_penalty, self.logit_reg, self.weight_decay = grad_penalty, logit_reg, weight_decay
         self.demo_batch, self.bound_loss_coef = int(demo_batch), bound_loss_coef
-        self.encoder_weight, self.encoder_reward_weight = encoder_weight, encoder_reward_weight
+        self.encoder_loss_weight, self.encoder_reward_weight = encoder_loss_weight, encoder_reward_weight
         self.diversity_weight = diversity_weight
         latent_dim = getattr(actor, "latent_dim", 0)
         self.discriminator = Discriminator(
@@ -251,7 +251,7 @@ class AMPPPO(PPO):
             if self.unstructured:
                 q = self.discriminator.encode(amp_policy[idx])
                 enc = -(q * latents[idx]).sum(-1).mean()
-                disc_loss = disc_loss + self.encoder_weight * enc
+                disc_loss = disc_loss + self.encoder_loss_weight * enc
                 terms["encoder"] = enc
             terms["disc_total"] = disc_loss
             for name, value in {**terms, **disc_terms}.items():

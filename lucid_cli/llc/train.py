@@ -52,17 +52,18 @@ def latent_embed_hidden(llc: dict) -> list[int] | None:
     """ASE's style-MLP sizes for the unstructured latent (none for the structured one)."""
     if llc["latent"]["kind"] != "unstructured":
         return None
-    return list(llc["policy"].get("latent_embed_hidden", [512, 256]))  # ASE
+    return list(llc["policy"]["latent_embed_hidden"])
 
 
 # --- config -> rsl-rl train_cfg -------------------------------------------------------------
 def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "critic") -> dict:
-    """The rsl-rl runner config for the `llc` config section."""
+    """The rsl-rl runner config for the validated `llc` config section (every key of base.yaml's:
+    no default is repeated here; the names are rsl-rl's or AMPPPO's, which are ours)."""
     ppo, amp, pol, lat = llc["ppo"], llc["amp"], llc["policy"], llc["latent"]
     model = {"class_name": "lucid_cli.llc.models:LatentMLPModel", "activation": "relu", "obs_normalization": True}
     return {
         "num_steps_per_env": int(ppo["num_steps_per_env"]),
-        "save_interval": int(ppo.get("save_interval", 10)),
+        "save_interval": int(ppo["save_interval"]),
         "check_for_nan": False,  # AMPPPO checks NaN *and* inf and names the term
         "obs_groups": {"actor": ["policy", "latent"], "critic": [critic_group, "latent"]},
         "logger": "tensorboard",
@@ -79,8 +80,8 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "learning_rate": float(ppo["learning_rate"]),
             "max_grad_norm": float(ppo["max_grad_norm"]),
             "use_clipped_value_loss": False,  # ASE: no value clipping
-            "schedule": str(ppo.get("schedule", "fixed")),
-            "desired_kl": float(ppo.get("desired_kl", 0.01)),
+            "schedule": str(ppo["schedule"]),
+            "desired_kl": float(ppo["desired_kl"]),
             "bound_loss_coef": float(ppo["bound_loss_coef"]),
             "amp_obs_dim": int(amp_obs_dim),
             "disc_hidden": list(pol["disc_hidden"]),
@@ -93,8 +94,8 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "replay_size": int(amp["replay_size"]),
             "demo_batch": int(amp["demo_batch"]),
             "latent_kind": lat["kind"],
-            "encoder_reward_weight": float(amp.get("encoder_reward_weight", 0.5)),
-            "encoder_weight": float(amp.get("encoder_loss_weight", 5.0)),
+            "encoder_reward_weight": float(amp["encoder_reward_weight"]),
+            "encoder_loss_weight": float(amp["encoder_loss_weight"]),
             "diversity_weight": float(amp.get("diversity_weight", 0.01)),
             "seed": int(seed),
         },
