@@ -1,10 +1,12 @@
 # The README's main job: visible learning and a full report in about 20 minutes on 2 cores.
-# The LLC starts from the shipped controller (pretrained/llc_carry-cpu.pt, trained with the cpu
-# profile) and fine-tunes briefly; `--set llc.init_from=none` trains from scratch instead. Its
-# networks, AMP window and noise therefore match the cpu profile's.
+# The LLC starts from the shipped controller (pretrained/gait/llc_carry-cpu.pt, the cpu profile's
+# long run) and fine-tunes briefly; `--set llc.init_from=none` trains from scratch instead. Its
+# networks, AMP window, noise, gait prior and grip assist therefore match the cpu profile's.
 sim:
   episode_steps: 300
   amp_history: 2
+  gait: {speed: 0.8}          # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
+  grip: {enabled: true}       # as in the cpu profile that trains it
 tasks:
   n_id: 62
   n_ood: 20
@@ -12,7 +14,7 @@ tasks:
 motion:
   clips_per_skill: 2
 llc:
-  init_from: pretrained/llc_carry-cpu.pt
+  init_from: pretrained/gait/llc_carry-cpu.pt
   policy: {actor_hidden: [256, 256], critic_hidden: [256, 256], disc_hidden: [256, 128], latent_embed_hidden: [128, 128],
            action_std: 0.025}
   ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
