@@ -185,6 +185,84 @@ class AMPPPO(PPO):
         for tensor in self.discriminator.state_dict().values():
             torch.distributed.broadcast(tensor, src=0)
 
+    def _ppo_terms(self, batch) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The actor-critic loss of one minibatch under the current parameters: rsl-rl's clipped
+        surrogate and value loss, minus the entropy bonus, plus ASE's action-bound penalty (and,
+        for the unstructured latent, ASE's diversity term)."""
+        self.actor(batch.observations, stochastic_output=True)
+        log_prob = self.actor.get_output_log_prob(batch.actions)
+        if self.schedule == "adaptive" and self.desired_kl is not None:
+            self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
+        mu = self.actor.output_mean
+        entropy = self.actor.output_entropy
+        values = self.critic(batch.observations)
+        advantages = torch.squeeze(batch.advantages)
+        if self.normalize_advantage_per_mini_batch:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        ratio = torch.exp(log_prob - torch.squeeze(batch.old_actions_log_prob))
+        surrogate = torch.max(
+            -advantages * ratio, -advantages * torch.clamp(ratio, 1.0 - self.clip_param, 1.0 + self.clip_param)
+        ).mean()
+        if self.use_clipped_value_loss:
+            clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+            value_loss = torch.max((values - batch.returns).pow(2), (clipped - batch.returns).pow(2)).mean()
+        else:
+            value_loss = (batch.returns - values).pow(2).mean()
+        b_loss = bound_loss(mu)
+        loss = (
+            surrogate
+            + self.value_loss_coef * value_loss
+            - self.entropy_coef * entropy.mean()
+            + self.bound_loss_coef * b_loss
+        )
+        terms = {"surrogate": surrogate, "value": value_loss, "bound": b_loss, "entropy": entropy.mean()}
+        if self.unstructured and self.diversity_weight > 0:
+            z = batch.observations[LATENT_GROUP]
+            z_other = hypersphere_latent(z.shape[0], z.shape[1], self.generator, self.device)
+            other = batch.observations.clone()
+            other[LATENT_GROUP] = z_other
+            mu_other = self.actor(other)
+            div = diversity_loss(mu, mu_other, z, z_other)
+            loss = loss + self.diversity_weight * div
+            terms["diversity"] = div
+        return loss, terms
+
+    def _disc_terms(self, amp_policy: torch.Tensor, latents: torch.Tensor | None,
+                    disc_batch: int) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """The discriminator loss of one minibatch (paper Eq. 2, AMP): a slice of this rollout's
+        windows plus replayed older ones against demo windows (and ASE's encoder loss for the
+        unstructured latent)."""
+        idx = torch.randint(0, amp_policy.shape[0], (disc_batch,), generator=self.generator, device=self.device)
+        policy_windows = amp_policy[idx]
+        if self.replay.size > 0:
+            policy_windows = torch.cat([policy_windows, self.replay.sample(disc_batch)])
+        disc_loss, terms = self.discriminator.loss(
+            self._demo(disc_batch), policy_windows, self.grad_penalty, self.logit_reg, self.weight_decay
+        )
+        if self.unstructured:
+            q = self.discriminator.encode(amp_policy[idx])
+            enc = -(q * latents[idx]).sum(-1).mean()
+            disc_loss = disc_loss + self.encoder_loss_weight * enc
+            terms["encoder"] = enc
+        terms["disc_total"] = disc_loss
+        return disc_loss, terms
+
+    def _step(self, loss: torch.Tensor, disc_loss: torch.Tensor) -> None:
+        """One optimiser step of the actor-critic and one of the discriminator (gradients averaged
+        over data-parallel ranks first)."""
+        self.optimizer.zero_grad()
+        loss.backward()
+        if self.is_multi_gpu:  # data-parallel ranks: average the gradients before clipping
+            self.reduce_parameters()
+        nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self.disc_optimizer.zero_grad()
+        disc_loss.backward()
+        if self.is_multi_gpu:
+            reduce_gradients_in_buckets(self.discriminator.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb)
+        self.disc_optimizer.step()
+
     def update(self) -> dict[str, float]:
         n_updates = self.num_learning_epochs * self.num_mini_batches
         amp_policy = self.amp_rollout.flatten(0, 1)
@@ -196,81 +274,15 @@ class AMPPPO(PPO):
         self.discriminator.update_normalization(torch.cat([amp_policy, self._demo(min(n_samples, 4 * disc_batch))]))
 
         sums: dict[str, float] = {}
-
-        def add(name: str, value: torch.Tensor) -> None:
-            sums[name] = sums.get(name, 0.0) + float(value.detach())
-
-        generator = self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs)
-        for batch in generator:
-            # PPO terms, recomputed under the current parameters.
-            self.actor(batch.observations, stochastic_output=True)
-            log_prob = self.actor.get_output_log_prob(batch.actions)
-            if self.schedule == "adaptive" and self.desired_kl is not None:
-                self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
-            mu = self.actor.output_mean
-            entropy = self.actor.output_entropy
-            values = self.critic(batch.observations)
-            advantages = torch.squeeze(batch.advantages)
-            if self.normalize_advantage_per_mini_batch:
-                advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-            ratio = torch.exp(log_prob - torch.squeeze(batch.old_actions_log_prob))
-            surrogate = torch.max(
-                -advantages * ratio, -advantages * torch.clamp(ratio, 1.0 - self.clip_param, 1.0 + self.clip_param)
-            ).mean()
-            if self.use_clipped_value_loss:
-                clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
-                value_loss = torch.max((values - batch.returns).pow(2), (clipped - batch.returns).pow(2)).mean()
-            else:
-                value_loss = (batch.returns - values).pow(2).mean()
-            b_loss = bound_loss(mu)
-            loss = (
-                surrogate
-                + self.value_loss_coef * value_loss
-                - self.entropy_coef * entropy.mean()
-                + self.bound_loss_coef * b_loss
-            )
-            terms = {"surrogate": surrogate, "value": value_loss, "bound": b_loss, "entropy": entropy.mean()}
-            if self.unstructured and self.diversity_weight > 0:
-                z = batch.observations[LATENT_GROUP]
-                z_other = hypersphere_latent(z.shape[0], z.shape[1], self.generator, self.device)
-                other = batch.observations.clone()
-                other[LATENT_GROUP] = z_other
-                mu_other = self.actor(other)
-                div = diversity_loss(mu, mu_other, z, z_other)
-                loss = loss + self.diversity_weight * div
-                terms["diversity"] = div
-
-            # Discriminator terms: a slice of this rollout plus replayed older windows vs demo.
-            idx = torch.randint(0, n_samples, (disc_batch,), generator=self.generator, device=self.device)
-            policy_windows = amp_policy[idx]
-            if self.replay.size > 0:
-                policy_windows = torch.cat([policy_windows, self.replay.sample(disc_batch)])
-            disc_loss, disc_terms = self.discriminator.loss(
-                self._demo(disc_batch), policy_windows, self.grad_penalty, self.logit_reg, self.weight_decay
-            )
-            if self.unstructured:
-                q = self.discriminator.encode(amp_policy[idx])
-                enc = -(q * latents[idx]).sum(-1).mean()
-                disc_loss = disc_loss + self.encoder_loss_weight * enc
-                terms["encoder"] = enc
-            terms["disc_total"] = disc_loss
-            for name, value in {**terms, **disc_terms}.items():
+        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+            loss, terms = self._ppo_terms(batch)
+            disc_loss, disc_terms = self._disc_terms(amp_policy, latents, disc_batch)
+            terms.update(disc_terms)
+            for name, value in terms.items():
                 self._check(f"loss term '{name}'", value)
-
-            self.optimizer.zero_grad()
-            loss.backward()
-            if self.is_multi_gpu:  # data-parallel ranks: average the gradients before clipping
-                self.reduce_parameters()
-            nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
-            nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
-            self.optimizer.step()
-            self.disc_optimizer.zero_grad()
-            disc_loss.backward()
-            if self.is_multi_gpu:
-                reduce_gradients_in_buckets(self.discriminator.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb)
-            self.disc_optimizer.step()
-            for name, value in {**terms, **disc_terms}.items():
-                add(name, value)
+            self._step(loss, disc_loss)
+            for name, value in terms.items():
+                sums[name] = sums.get(name, 0.0) + float(value.detach())
 
         obs = self.storage.observations.flatten(0, 1)
         self.actor.update_normalization(obs)
