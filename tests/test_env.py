@@ -257,6 +257,19 @@ def test_reference_state_init_uses_the_sampler():
     assert np.allclose(q[:, 2], H.default_qpos()[2] + 0.05)
 
 
+def test_reference_state_init_asks_for_clips_of_the_side_the_hands_hold_across():
+    sizes = []
+
+    def sampler(n, rng, box_size=None):
+        sizes.extend(np.asarray(box_size).tolist())
+        return {"qpos": np.tile(H.default_qpos(), (n, 1)), "qvel": np.zeros((n, 34))}
+
+    task = make_task()
+    task["objects"]["a"]["size"] = [0.5, 0.3, 0.4]           # x 0.5, y (lateral in a clip's frame) 0.3
+    LlcEnv(small_cfg(num_envs=4, rsi_fraction=1.0), [task], rsi_sampler=sampler)
+    assert sizes == [0.3] * 4                                # not the largest side (0.5)
+
+
 def test_per_env_box_sizes_and_slot_overflow():
     env = LlcEnv(small_cfg(num_envs=2), [make_task("small", box=0.2), make_task("big", box=0.6)])
     hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))

@@ -608,7 +608,9 @@ class LlcEnv(VecEnv):
         if self.rsi_sampler is not None and cfg.rsi_fraction > 0:
             use = np.flatnonzero(self.rng.random(k) < cfg.rsi_fraction)
             if len(use):
-                sides = self._T_box_size[tix, 0].max(axis=-1) if L.n_boxes else None
+                # the side the clip's hands close on: its box's y (lateral) extent, where the
+                # largest side put a third of the fetch starts' hands 0.16 m off the faces
+                sides = self._T_box_size[tix, 0, 1] if L.n_boxes else None
                 history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v, sides)
         self._qpos[ids, :H.NQ] = qpos
         self._qvel[ids, :H.NV] = qvel
@@ -793,7 +795,8 @@ class LlcEnv(VecEnv):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).
 
         The sampler is called as sampler(n, rng, box_size=sides[use]), `sides` (k,) being the
-        largest side of each task's first object (None without boxes), and returns states in
+        lateral (box y) side of each task's first object, the one a clip's hands hold across
+        (None without boxes), and returns states in
         its clip frame. A row whose state holds an object (finite box_pos) is translated so that
         its object lands on the task's first object (xy); a row without one is moved and turned
         so that its root lands on the task's start pose.
