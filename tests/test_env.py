@@ -450,3 +450,13 @@ def test_state_dict_restores_an_env_mid_episode_so_it_steps_exactly_as_the_origi
         o2, r2, d2, _ = other.step(a)
         assert torch.equal(o1["critic"], o2["critic"]) and torch.equal(r1, r2) and torch.equal(d1, d2)
     assert np.array_equal(original.task_index, other.task_index)
+
+
+def test_the_oracle_reads_the_last_placed_object_from_the_public_state():
+    from lucid_cli.llc.skill_env import skill_inputs
+
+    env = LlcEnv(small_cfg(num_envs=2), [make_task()])
+    env._prev_pos[:] = [[1.0, 2.0, 0.1], [0.0, 0.0, 0.0]]
+    env._has_prev[:] = [True, False]
+    got = skill_inputs(env)
+    assert got["prev_object_pos"][0].tolist() == pytest.approx([1.0, 2.0, 0.1]) and got["has_prev"].tolist() == [True, False]

@@ -6,7 +6,7 @@ random number of steps, so the frozen LLC has seen the HLC's action range (Guida
 
 The env must provide `set_latent(z)` and the oracle's inputs, either as `skill_state()` (a dict
 with oracle_skill's argument names) or, like lucid_cli.sim.env.LlcEnv, via `state()` (body_pos,
-box_pos, goal_pos, active, placed) plus `obj_start_z` and, for chains, `_prev_pos`/`_has_prev`.
+box_pos, goal_pos, active, placed and, for chains, prev_object_pos and has_prev) plus `obj_start_z`.
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ def skill_inputs(env) -> dict[str, torch.Tensor]:
         "goal_pos": t(st["goal_pos"][i, act]),
         "placed": torch.as_tensor(st["placed"][i, act]),
     }
-    if hasattr(env, "_prev_pos") and hasattr(env, "_has_prev"):
-        out["prev_object_pos"] = t(env._prev_pos)
-        out["has_prev"] = torch.as_tensor(np.asarray(env._has_prev))
+    if "prev_object_pos" in st:
+        out["prev_object_pos"] = t(st["prev_object_pos"])
+        out["has_prev"] = torch.as_tensor(np.asarray(st["has_prev"]))
     return out
 
 

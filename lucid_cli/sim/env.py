@@ -164,6 +164,7 @@ class LlcEnv(VecEnv):
         self.backend: Backend = make_backend(cfg.backend, self.model, n, cfg.threads)
         self._bind()
         self._load_tasks(tasks)
+        self._allocate_task_arrays()
 
         M = cfg.max_boxes
         self.task_index = np.arange(n) % len(self.tasks)
@@ -332,7 +333,8 @@ class LlcEnv(VecEnv):
                 "placed": self.placed.copy(), "n_move": self._n_move.copy(),
                 "waypoint": self._waypoint(), "task_index": self.task_index.copy(),
                 "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids].copy(),
-                "furniture_size": self._furn_size.copy()}
+                "furniture_size": self._furn_size.copy(),
+                "prev_object_pos": self._prev_pos.copy(), "has_prev": self._has_prev.copy()}
 
     def state_dict(self) -> dict:
         """Everything the next step depends on, for an exact resume (llc/resume.py): the physics
@@ -762,22 +764,24 @@ class LlcEnv(VecEnv):
         box_q[..., 3:7] = K.quat_mul(K.yaw_quat(u((k, m), j["box_yaw"])), box_q[..., 3:7])
         return robot, yaw, box_q
 
+    def _allocate_task_arrays(self) -> None:
+        """Per-env copies of the task tables (filled by _gather_task at each reset)."""
+        n, M = self.num_envs, self.cfg.max_boxes
+        self._paths = np.zeros((n,) + self._T_paths.shape[1:])
+        self._npre = np.ones((n, M), dtype=np.int64)
+        self._nlast = np.zeros((n, M), dtype=np.int64)
+        self._goal_pos = np.zeros((n, M, 3))
+        self._goal_mat = np.tile(np.eye(3), (n, M, 1, 1))
+        self._n_move = np.zeros(n, dtype=np.int64)
+        self._box_size = np.zeros((n, M, 3))
+        self._box_active = np.zeros((n, M), dtype=bool)
+        self._box_mass = np.ones((n, M))
+        self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
+        self._prev_pos = np.zeros((n, 3))
+        self._has_prev = np.zeros(n, dtype=bool)
+
     def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
         """Per-env copies of the task arrays the step reads (vectorised lookups)."""
-        if not hasattr(self, "_paths"):
-            n, M = self.num_envs, self.cfg.max_boxes
-            self._paths = np.zeros((n,) + self._T_paths.shape[1:])
-            self._npre = np.ones((n, M), dtype=np.int64)
-            self._nlast = np.zeros((n, M), dtype=np.int64)
-            self._goal_pos = np.zeros((n, M, 3))
-            self._goal_mat = np.tile(np.eye(3), (n, M, 1, 1))
-            self._n_move = np.zeros(n, dtype=np.int64)
-            self._box_size = np.zeros((n, M, 3))
-            self._box_active = np.zeros((n, M), dtype=bool)
-            self._box_mass = np.ones((n, M))
-            self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
-            self._prev_pos = np.zeros((n, 3))
-            self._has_prev = np.zeros(n, dtype=bool)
         self._paths[ids] = self._T_paths[tix]
         self._npre[ids] = self._T_npre[tix]
         self._nlast[ids] = self._T_nlast[tix]
