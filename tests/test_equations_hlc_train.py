@@ -326,3 +326,14 @@ def test_ppo_without_bc_leaves_the_bc_term_out(monkeypatch):
 def test_ppo_minibatches_cover_the_rollout_once_per_epoch(monkeypatch):
     _, _, seen = _mf_iterate(monkeypatch, beta=0.0, mf_minibatches=3, mf_epochs=1)   # 12 / 3 = 4 per minibatch
     assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 3
+
+
+def test_ppo_trains_on_single_transition_minibatches_when_asked(monkeypatch):
+    _, _, seen = _mf_iterate(monkeypatch, beta=0.0, mf_minibatches=12, mf_epochs=1)    # 12 transitions
+    assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 12
+
+
+def test_ppo_leaves_out_a_remainder_too_small_for_a_minibatch(monkeypatch):
+    # 11 envs x 1 step, 3 minibatches of 3: the last 2 shuffled transitions wait for the next epoch
+    _, _, seen = _mf_iterate(monkeypatch, beta=0.0, envs=11, mf_rollout=1, mf_minibatches=3, mf_epochs=1)
+    assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 3

@@ -161,10 +161,18 @@ def _read_mcap(path):
 
 def test_every_mcap_message_carries_its_rows_values(tmp_path):
     buf = MacroBuffer(2, 2)
-    buf.add(_rows(10, d_f=2))
+    rows = _rows(10, d_f=2)
+    rows["done"] = (np.arange(10) % 4 == 3).astype(float)      # each episode's last step
+    buf.add(rows)
     skills = ["locomotion", "fetch", "transport", "release", "transit"]
-    write_mcap(buf, tmp_path / "t.mcap", macro_dt=0.5, names={"s_c": ["a", "b"], "s_f": ["p", "q"]}, skills=skills)
+    write_mcap(buf, tmp_path / "t.mcap", macro_dt=2 / 3, names={"s_c": ["a", "b"], "s_f": ["p", "q"]}, skills=skills)
     read = _read_mcap(tmp_path / "t.mcap")
+    from mcap.reader import make_reader
+
+    with open(tmp_path / "t.mcap", "rb") as fh:
+        header = make_reader(fh).get_header()
+    assert (header.library, header.profile) == ("lucid", "")
+    assert [m.sequence for _, _, m, _ in read] == list(range(10))
     schema, channel = read[0][0], read[0][1]
     assert schema.name == "lucid.macro.Transition" and schema.encoding == "jsonschema"
     body = json.loads(schema.data)
@@ -182,7 +190,7 @@ def test_every_mcap_message_carries_its_rows_values(tmp_path):
         for field in ("s_f", "s_f_next"):
             assert m[field] == {n: bool(v) for n, v in zip("pq", d[field][i])}
         assert m["offset"] == {"x": pytest.approx(float(d["offset"][i, 0])), "y": pytest.approx(float(d["offset"][i, 1]))}
-        assert m["t"] == pytest.approx(0.5 * m["step"])
+        assert m["t"] == round(m["step"] * 2 / 3, 6)
 
 
 def test_mcap_names_default_when_the_layout_gives_none_or_the_wrong_count(tmp_path):
@@ -190,15 +198,22 @@ def test_mcap_names_default_when_the_layout_gives_none_or_the_wrong_count(tmp_pa
     rows = _rows(4)
     rows["skill"], rows["oracle"] = np.zeros(4), np.zeros(4)
     rows["s_f"] = rows["s_f_next"] = np.full((4, 1), 0.5)   # exactly 0.5 is not set
+    rows["gate"] = rows["cont"] = rows["done"] = np.full(4, 0.5)
     buf.add(rows)
     write_mcap(buf, tmp_path / "t.mcap", macro_dt=1.0, names={"s_c": ["only_one"]})
     read = _read_mcap(tmp_path / "t.mcap")
     m = read[0][3]
     assert set(m["s_c"]) == {"c0", "c1"} and m["s_f"] == {"f0": False} and m["skill"] == "skill0"
+    assert (m["gate"], m["cont"], m["done"]) == (False, False, False)
     assert json.loads(read[0][0].data)["properties"]["skill"]["enum"] == ["skill0"]
     buf.data["skill"][:] = 2
     write_mcap(buf, tmp_path / "u.mcap", macro_dt=1.0, skills=["locomotion"])   # too few names for skill 2
     assert json.loads(_read_mcap(tmp_path / "u.mcap")[0][0].data)["properties"]["skill"]["enum"] == ["skill0", "skill1", "skill2"]
+
+
+def test_an_empty_buffer_writes_a_readable_log_without_messages(tmp_path):
+    assert write_mcap(MacroBuffer(2, 1), tmp_path / "e.mcap", macro_dt=1.0) == {"/macro/transitions": 0}
+    assert read_mcap_counts(tmp_path / "e.mcap") == {}
 
 
 def test_mcap_schema_refuses_a_message_missing_a_field_or_with_an_unknown_one():
