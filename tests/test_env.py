@@ -432,7 +432,10 @@ def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_al
 
 def test_state_dict_restores_an_env_mid_episode_so_it_steps_exactly_as_the_original():
     """An exact resume's env part: physics rows, task arrays, random stream (resets included)."""
-    kw = dict(num_envs=6, rsi_fraction=0.0, episode_steps=15, grip={"enabled": True}, gait={"speed": 0.8})
+    from lucid_cli.config import load_config
+
+    grip = {**load_config("paper")["sim"]["grip"], "enabled": True}
+    kw = dict(num_envs=6, rsi_fraction=0.0, episode_steps=15, grip=grip, gait={"speed": 0.8})
     g = torch.Generator().manual_seed(0)
     actions = [torch.rand(6, H.NUM_HINGES, generator=g) * 2 - 1 for _ in range(40)]
     tasks = [make_task(), make_task("t1", box=0.5)]

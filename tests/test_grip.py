@@ -8,12 +8,14 @@ import torch
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
+from lucid_cli.config import load_config  # noqa: E402
 from lucid_cli.errors import LucidError  # noqa: E402
 from lucid_cli.sim import grip as GR  # noqa: E402
 from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
 from test_env import make_task  # noqa: E402
 
-P = GR.GripParams(enabled=True)
+GRIP = {**load_config("paper")["sim"]["grip"], "enabled": True}   # base.yaml's values, switched on
+P = GR.GripParams(**GRIP)
 HALF = np.array([[0.2, 0.2, 0.2]])
 EYE = np.eye(3)[None]
 
@@ -92,11 +94,11 @@ def box_between_the_hands(grip):
 
 def test_in_the_env_a_box_between_the_hands_falls_without_the_assist_and_is_held_with_it():
     free, log = box_between_the_hands({})
-    held, log_on = box_between_the_hands({"enabled": True})
+    held, log_on = box_between_the_hands(GRIP)
     assert free[-1] < 0.2 and "/sim/gripping" not in log       # on the floor (half height 0.125)
     assert np.abs(held - 0.83).max() < 0.03 and log_on["/sim/gripping"] == 1.0
 
 
 def test_an_unknown_grip_key_is_one_line_naming_the_section():
     with pytest.raises(LucidError, match="sim.grip"):
-        LlcEnv(EnvConfig(num_envs=1, grip={"stifness": 1.0}), [make_task()])
+        LlcEnv(EnvConfig(num_envs=1, grip={**GRIP, "stifness": 1.0}), [make_task()])

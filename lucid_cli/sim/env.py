@@ -101,7 +101,7 @@ class EnvConfig:
     self_collision: bool = False
     episode_steps: int = 600
     gait: dict = field(default_factory=dict)  # sim.gait: speed (0 = off), stop_radius, blend_seconds; see sim/gait.py
-    grip: dict = field(default_factory=dict)  # sim.grip: the grip assist (sim/grip.py), off unless enabled
+    grip: dict = field(default_factory=dict)  # sim.grip: the grip assist (sim/grip.py); empty or enabled false = off
     assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _assist_push
     start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
@@ -189,14 +189,16 @@ class LlcEnv(VecEnv):
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
-        try:
-            self._grip = GR.GripParams(**cfg.grip)
-        except TypeError as err:
-            raise LucidError(f"sim.grip: {err}; the keys are those of GripParams in lucid_cli/sim/grip.py") from None
+        self._grip = None  # sim.grip off (the default): friction alone
+        if cfg.grip.get("enabled"):
+            try:
+                self._grip = GR.GripParams(**cfg.grip)
+            except TypeError as err:
+                raise LucidError(f"sim.grip: {err}; give the keys of base.yaml's sim.grip") from None
         self._held = np.zeros(n, dtype=bool)      # grip assist: box clamped between the hands
         self._grip_offset = np.zeros((n, 3))       # its centre - hands' midpoint at grip, heading frame
         self._held_obj = np.zeros(n, dtype=np.int64)  # the active index it was gripped under
-        if self._assist_on or self._grip.enabled:
+        if self._assist_on or self._grip is not None:
             self._xfrc = self.backend.bind("xfrc_applied")
         if self._assist_on:
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
@@ -248,7 +250,7 @@ class LlcEnv(VecEnv):
             ref = self._gait.reference(self._phase, self._gait_w)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
-        if self._grip.enabled:
+        if self._grip is not None:
             self._grip_update(self._S)
         if self._assist_on or self._held.any():  # forces follow the state every substep
             fade = self._assist_push(self._S) if self._assist_on else 0.0
@@ -292,7 +294,7 @@ class LlcEnv(VecEnv):
         self.diverged_total += n_bad
         log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
                "/sim/placed": float(self.placed.sum(axis=1).mean())}
-        if self._grip.enabled:
+        if self._grip is not None:
             log["/sim/gripping"] = float(self._held.mean())
         for name, value in terms.items():
             log[f"/reward/{name}"] = float(value.mean())
@@ -708,7 +710,7 @@ class LlcEnv(VecEnv):
     def _grip_apply(self, release_all: bool = False) -> None:
         """Write the grip's force pair (sim/grip.py) from the current physics state: on the held
         boxes and the hands; zero elsewhere (and everywhere with release_all, after a step)."""
-        if not self._grip.enabled:
+        if self._grip is None:
             return
         L = self.layout
         hand_ids = L.body_ids[list(H.HAND_IDX)]

@@ -25,15 +25,15 @@ GRAVITY = 9.81  # m/s^2; the scene's default gravity (-z)
 
 @dataclass(frozen=True)
 class GripParams:
-    """`sim.grip`: enabled, and the assist's contact and spring constants."""
+    """`sim.grip` (configs/base.yaml holds the values and their meaning: one source)."""
 
-    enabled: bool = False
-    reach: float = 0.08        # m; hand centre to box surface that counts as touching (hand radius 0.04 + 0.04)
-    release: float = 0.15      # m; either hand farther than this from the surface lets go
-    stiffness: float = 200.0   # 1/s^2; box acceleration per metre off its held position
-    damping: float = 25.0      # 1/s; box acceleration per m/s of velocity relative to the hands
-    spin_damping: float = 10.0  # 1/s; angular acceleration per rad/s of box spin relative to the pelvis
-    max_accel: float = 40.0    # m/s^2; cap on the spring-damper's acceleration (beyond weight support)
+    enabled: bool
+    reach: float          # m
+    release: float        # m
+    stiffness: float      # 1/s^2
+    damping: float        # 1/s
+    spin_damping: float   # 1/s
+    max_accel: float      # m/s^2
 
 
 def surface_distance(hands: np.ndarray, box_pos: np.ndarray, box_mat: np.ndarray,
