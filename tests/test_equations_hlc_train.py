@@ -103,6 +103,52 @@ def test_new_episodes_continue_the_prefill_ids_and_the_capacity_refreshes_fifo()
     assert new.min() == prefill_last + 1              # the first collected episodes take the next ids
 
 
+def test_the_loop_builds_its_world_model_trainer_from_the_wm_section_and_logs_every_iteration(monkeypatch):
+    built, stats = [], []
+
+    class Recording(WMTrainer):
+        def __init__(self, *a, **kw):
+            super().__init__(*a, **kw)
+            built.append(self)
+
+    real_collect = Collector.collect
+
+    def collect(self, policy, steps):
+        rows, cstats = real_collect(self, policy, steps)
+        stats.append(cstats["reward_per_step"])
+        return rows, cstats
+
+    torch.manual_seed(0)
+    env, buf = prefilled()
+    monkeypatch.setattr(T, "WMTrainer", Recording)
+    monkeypatch.setattr(Collector, "collect", collect)
+    logged = []
+    wm_cfg = {**WM_CFG, "learning_rate": 7e-4, "grad_clip": 3.0, "lambda_flags": 0.5, "lambda_cont": 2.0}
+    res = T.train_hlc(env, WorldModel(3, 3, 5, 0.5, [16]), buf, MacroReward(env.layout, "dense"), {**HLC, "iterations": 2},
+                      wm_cfg, seed=0, log=lambda k, m: logged.append((k, m)))
+    (trainer,) = built
+    assert trainer.opt.param_groups[0]["lr"] == 7e-4 and (trainer.grad_clip, trainer.lambda_flags, trainer.lambda_cont) == (3.0, 0.5, 2.0)
+    assert logged == list(enumerate(res.history))
+    assert [m["real/reward_per_step"] for m in res.history] == pytest.approx(stats)
+
+
+def test_the_mf_baseline_starts_from_an_empty_buffer_with_episode_zero():
+    torch.manual_seed(0)
+    env = ChainMacroEnv(ENVS, seed=1)
+    res = T.train_hlc(env, WorldModel(3, 3, 5, 0.5, [16]), MacroBuffer(3, 3), MacroReward(env.layout, "dense"),
+                      {**HLC, "algo": "mf", "iterations": 1}, WM_CFG, seed=0)
+    assert res.buffer.data["episode"].min() == 0 and len(res.buffer) == 3 * ENVS
+    assert np.isfinite(res.history[0]["real/reward_per_step"])
+
+
+def test_save_history_writes_one_json_line_per_iteration(tmp_path):
+    import json
+
+    T.save_history([{"iteration": 0, "wm/loss": 1.5}, {"iteration": 1}], tmp_path / "h.jsonl")
+    assert [json.loads(line) for line in (tmp_path / "h.jsonl").read_text().splitlines()] == [
+        {"iteration": 0, "wm/loss": 1.5}, {"iteration": 1}]
+
+
 def test_the_world_model_learns_inside_the_loop_and_the_agent_starts_from_the_prefills_statistics():
     torch.manual_seed(0)
     env, buf = prefilled()
@@ -126,6 +172,7 @@ def test_checkpoints_land_every_checkpoint_every_iterations_and_at_the_end(monke
     assert saved == [(2, 2, 2), (4, 4, 4), (5, 5, 5)]
     sd = torch.load(tmp_path / "hlc_train.pt", weights_only=False)
     assert sd["buffer_file"] == "buffer-5.npz" and len(MacroBuffer.load(tmp_path / "buffer-5.npz")) == 5 * ENVS + 5 * 2 * ENVS
+    assert sorted(p.name for p in tmp_path.glob("*.npz")) == ["buffer-5.npz"]      # older resume points' buffers go
 
 
 def test_a_resume_restores_the_rng_and_history_and_goes_on_from_the_checkpoint(tmp_path):
@@ -258,11 +305,13 @@ def test_a_run_stopped_at_a_checkpoint_and_resumed_commits_the_same_models_as_on
     """Exact resume: the checkpoint carries the envs mid-episode and the collector's bookkeeping
     besides the models, buffer and random streams, so the two runs are the same computation."""
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
-    straight, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "a")
-    run(cfg={"iterations": 2}, work_dir=tmp_path / "b")      # stops at its iteration-2 checkpoint
+    small = {"buffer_capacity": 30}                            # FIFO evicts: the buffer size is not the real count
+    straight, _ = run(cfg={**small, "iterations": 5}, work_dir=tmp_path / "a")
+    run(cfg={**small, "iterations": 3}, work_dir=tmp_path / "b")   # ends with its iteration-3 checkpoint
     calls = []
-    resumed, _ = run(cfg={"iterations": 4}, work_dir=tmp_path / "b", advance=lambda n, info="": calls.append((n, info)))
-    assert resumed.resumed_from == 2 and calls[0] == (2, "resumed") and len(calls) == 3   # the bar starts at 2
+    resumed, _ = run(cfg={**small, "iterations": 5}, work_dir=tmp_path / "b", advance=lambda n, info="": calls.append((n, info)))
+    assert resumed.resumed_from == 3 and calls[0] == (3, "resumed") and len(calls) == 3   # the bar starts at 3
+    assert [n for n, _ in calls[1:]] == [1, 1] and all(info.startswith("SR ") for _, info in calls[1:])
     a = _tensors({"agent": straight.agent.state_dict(), "wm": straight.wm.state_dict()})
     b = _tensors({"agent": resumed.agent.state_dict(), "wm": resumed.wm.state_dict()})
     assert a.keys() == b.keys() and len(a) > 10

@@ -80,7 +80,8 @@ def train_hlc(
     agent = ActorCritic(env.layout.d_c, env.layout.d_f, env.n_skills, env.offset_max, cfg)
     for net in (agent.actor, agent.critic, agent.slow, wm):
         net.to(device)  # in place: the optimizers keep their parameters
-    trainer = WMTrainer(wm, wm_cfg["learning_rate"], wm_cfg["grad_clip"], wm_cfg["lambda_flags"], wm_cfg["lambda_cont"])
+    trainer = WMTrainer(wm, lr=wm_cfg["learning_rate"], grad_clip=wm_cfg["grad_clip"],
+                        lambda_flags=wm_cfg["lambda_flags"], lambda_cont=wm_cfg["lambda_cont"])
     buffer.capacity = int(hlc["buffer_capacity"])
     mf = None
     if algo == "mf":
@@ -96,8 +97,6 @@ def train_hlc(
         agent.load_state_dict(sd["agent"])
         trainer.load_state_dict(sd["wm_trainer"])
         buffer = MacroBuffer.load(work_dir / sd["buffer_file"], capacity=buffer.capacity)
-        if hasattr(env, "control_steps"):  # the throughput count goes on from the checkpoint
-            env.control_steps = int(sd["control_steps"])
         rng.bit_generator.state = sd["rng"]
         torch.set_rng_state(sd["torch_rng"].cpu())
         history, start = sd["history"], int(sd["iteration"])
@@ -156,7 +155,6 @@ def train_hlc(
             _checkpoint(work_dir, ckpt, k + 1, buffer, {
                 "agent": agent.state_dict(), "wm_trainer": trainer.state_dict(), "rng": rng.bit_generator.state,
                 "torch_rng": torch.get_rng_state(), "history": history, "iteration": k + 1,
-                "control_steps": int(getattr(env, "control_steps", 0)),
                 "env_state": env.state_dict() if callable(getattr(env, "state_dict", None)) else None,
                 "collector": collector.state_dict(),
             })
