@@ -112,6 +112,44 @@ def test_holdout_split_keeps_whole_episodes_and_sequences_are_consecutive():
         assert np.array_equal(np.diff(buf.data["step"][row]), [1, 1])
 
 
+def _buffer(episodes, steps):
+    rows = _rows(len(episodes))
+    rows["episode"], rows["step"] = np.asarray(episodes), np.asarray(steps)
+    buf = MacroBuffer(2, 1, capacity=50)
+    buf.add(rows)
+    return buf
+
+
+def test_subset_keeps_the_buffers_shape_and_capacity():
+    part = _buffer(range(6), [0] * 6).subset(np.array([1, 3]))
+    assert (part.d_c, part.d_f, part.capacity, len(part)) == (2, 1, 50, 2)
+    assert part.data["episode"].tolist() == [1, 3]
+
+
+def test_holdout_split_is_seeded_and_bounded():
+    buf = _buffer(range(10), [0] * 10)                     # 10 one-step episodes
+    held = lambda holdout, seed=0: sorted(buf.split_by_episode(holdout, seed)[1].data["episode"].tolist())
+    assert held(0.3) == held(0.3) and held(0.3, seed=0) != held(0.3, seed=5)   # the seed decides
+    assert len(held(0.3)) == 3
+    assert len(held(0.01)) == 1 and len(held(0.99)) == 9        # at least one, never all
+    assert held(0.0) == [] and held(-1.0) == []
+    two = _buffer([0, 1], [0, 0])
+    assert len(two.split_by_episode(0.5, 0)[1]) == 1            # two episodes: one each way
+    one = _buffer([7, 7], [0, 1])
+    train, hold = one.split_by_episode(0.5, 0)
+    assert len(train) == 2 and len(hold) == 0                   # one episode cannot be split
+
+
+def test_sequences_stay_inside_one_episode_even_where_step_counts_run_on():
+    buf = _buffer([0, 0, 1, 1], [0, 1, 2, 3])                  # episode 1's steps continue episode 0's count
+    seq = buf.sequences(2)
+    assert seq.tolist() == [[0, 1], [2, 3]]
+    exact = _buffer([0, 0, 0], [0, 1, 2]).sequences(3)
+    assert exact.tolist() == [[0, 1, 2]]                        # a buffer exactly one window long
+    short = _buffer([0, 0], [0, 1]).sequences(3)
+    assert short.shape == (0, 3) and short.dtype == np.int64
+
+
 def _matches(schema: dict, value) -> bool:
     """value against the subset of JSON schema write_mcap uses (object, number, integer, boolean, string enum)."""
     kind = schema["type"]
