@@ -119,17 +119,20 @@ def test_the_loop_builds_its_world_model_trainer_from_the_wm_section_and_logs_ev
         return rows, cstats
 
     torch.manual_seed(0)
-    env, buf = prefilled()
+    _, buf = prefilled()
+    env = ChainMacroEnv(ENVS, max_steps=2, seed=1)           # episodes end within the run
     monkeypatch.setattr(T, "WMTrainer", Recording)
     monkeypatch.setattr(Collector, "collect", collect)
-    logged = []
+    logged, bars = [], []
     wm_cfg = {**WM_CFG, "learning_rate": 7e-4, "grad_clip": 3.0, "lambda_flags": 0.5, "lambda_cont": 2.0}
     res = T.train_hlc(env, WorldModel(3, 3, 5, 0.5, [16]), buf, MacroReward(env.layout, "dense"), {**HLC, "iterations": 2},
-                      wm_cfg, seed=0, log=lambda k, m: logged.append((k, m)))
+                      wm_cfg, seed=0, log=lambda k, m: logged.append((k, m)), advance=lambda n, info: bars.append(info))
     (trainer,) = built
     assert trainer.opt.param_groups[0]["lr"] == 7e-4 and (trainer.grad_clip, trainer.lambda_flags, trainer.lambda_cont) == (3.0, 0.5, 2.0)
     assert logged == list(enumerate(res.history))
     assert [m["real/reward_per_step"] for m in res.history] == pytest.approx(stats)
+    assert "real/success" in res.history[-1] and "real/return" in res.history[-1]
+    assert bars == [f"SR {m['real/success']:.2f} R {m['real/return']:.2f} beta {m['beta_bc']:.2f}" for m in res.history]
 
 
 def test_the_mf_baseline_starts_from_an_empty_buffer_with_episode_zero():
@@ -168,6 +171,10 @@ def test_checkpoints_land_every_checkpoint_every_iterations_and_at_the_end(monke
     saved = []
     real = T._checkpoint
     monkeypatch.setattr(T, "_checkpoint", lambda wd, ck, it, buf, state: (saved.append((it, state["iteration"], len(state["history"]))), real(wd, ck, it, buf, state)))
+    (tmp_path / "every3").mkdir()
+    run(cfg={"iterations": 7, "checkpoint_every": 3}, work_dir=tmp_path / "every3")
+    assert saved == [(3, 3, 3), (6, 6, 6), (7, 7, 7)]
+    saved.clear()
     run(cfg={"iterations": 5}, work_dir=tmp_path)
     assert saved == [(2, 2, 2), (4, 4, 4), (5, 5, 5)]
     sd = torch.load(tmp_path / "hlc_train.pt", weights_only=False)
@@ -311,7 +318,10 @@ def test_a_run_stopped_at_a_checkpoint_and_resumed_commits_the_same_models_as_on
     calls = []
     resumed, _ = run(cfg={**small, "iterations": 5}, work_dir=tmp_path / "b", advance=lambda n, info="": calls.append((n, info)))
     assert resumed.resumed_from == 3 and calls[0] == (3, "resumed") and len(calls) == 3   # the bar starts at 3
-    assert [n for n, _ in calls[1:]] == [1, 1] and all(info.startswith("SR ") for _, info in calls[1:])
+    assert [n for n, _ in calls[1:]] == [1, 1]
+    expect = [f"SR {m.get('real/success', 0):.2f} R {m.get('real/return', 0):.2f} beta {m['beta_bc']:.2f}"
+              for m in resumed.history[3:]]
+    assert [info for _, info in calls[1:]] == expect
     a = _tensors({"agent": straight.agent.state_dict(), "wm": straight.wm.state_dict()})
     b = _tensors({"agent": resumed.agent.state_dict(), "wm": resumed.wm.state_dict()})
     assert a.keys() == b.keys() and len(a) > 10
@@ -386,3 +396,27 @@ def test_ppo_leaves_out_a_remainder_too_small_for_a_minibatch(monkeypatch):
     # 11 envs x 1 step, 3 minibatches of 3: the last 2 shuffled transitions wait for the next epoch
     _, _, seen = _mf_iterate(monkeypatch, beta=0.0, envs=11, mf_rollout=1, mf_minibatches=3, mf_epochs=1)
     assert [kind for kind, _ in seen["steps"]] == ["critic", "actor"] * 3
+
+
+class StatelessChain:
+    """The chain env behind a wrapper that cannot give its state (like an env of another project)."""
+
+    def __init__(self, envs):
+        self._env = ChainMacroEnv(envs, seed=1)
+
+    def __getattr__(self, name):
+        if name in ("state_dict", "load_state_dict"):
+            raise AttributeError(name)
+        return getattr(self._env, name)
+
+
+def test_an_env_without_state_resumes_from_fresh_resets(tmp_path):
+    torch.manual_seed(0)
+    _, buf = prefilled()
+    cfg = {**HLC, "iterations": 2, "checkpoint_every": 2}
+    reward = MacroReward(ChainMacroEnv.layout, "dense")
+    T.train_hlc(StatelessChain(ENVS), WorldModel(3, 3, 5, 0.5, [16]), buf, reward, cfg, WM_CFG, seed=0, work_dir=tmp_path)
+    assert torch.load(tmp_path / "hlc_train.pt", weights_only=False)["env_state"] is None
+    more = T.train_hlc(StatelessChain(ENVS), WorldModel(3, 3, 5, 0.5, [16]), prefilled()[1], reward, {**cfg, "iterations": 3},
+                       WM_CFG, seed=0, work_dir=tmp_path)
+    assert more.resumed_from == 2 and len(more.history) == 3
