@@ -120,6 +120,24 @@ def _buffer(episodes, steps):
     return buf
 
 
+def test_buffer_add_and_sample_refuse_bad_input_by_name_and_reach_every_row():
+    buf = MacroBuffer(2, 1)
+    rows = _rows(4)
+    with pytest.raises(KeyError, match="missing field 'oracle'"):
+        buf.add({k: v for k, v in rows.items() if k != "oracle"})
+    with pytest.raises(ValueError, match="field 's_f' has 3 rows, expected 4"):
+        buf.add({**rows, "s_f": rows["s_f"][:3]})
+    with pytest.raises(ValueError, match="MacroBuffer.sample: the buffer is empty"):
+        buf.sample(1, np.random.default_rng(0))
+    buf.add({k: torch.as_tensor(np.asarray(v)[:2]) for k, v in rows.items()})    # torch rows too
+    assert len(buf) == 2 and buf.data["skill"].dtype == np.int64
+    drawn = buf.sample(64, np.random.default_rng(0))["step"]
+    assert set(drawn.tolist()) == {0, 1}                                       # row 0 as well
+    one = MacroBuffer(2, 1)
+    one.add({k: np.asarray(v)[:1] for k, v in rows.items()})
+    assert one.sample(3, np.random.default_rng(0))["s_c"].shape == (3, 2)
+
+
 def test_subset_keeps_the_buffers_shape_and_capacity():
     part = _buffer(range(6), [0] * 6).subset(np.array([1, 3]))
     assert (part.d_c, part.d_f, part.capacity, len(part)) == (2, 1, 50, 2)
@@ -242,7 +260,7 @@ def test_mcap_names_default_when_the_layout_gives_none_or_the_wrong_count(tmp_pa
     read = _read_mcap(tmp_path / "t.mcap")
     m = read[0][3]
     assert set(m["s_c"]) == {"c0", "c1"} and m["s_f"] == {"f0": False} and m["skill"] == "skill0"
-    assert (m["gate"], m["cont"], m["done"]) == (False, False, False)
+    assert (m["gate"], m["cont"], m["done"]) == (False, False, False) and m["s_f_next"] == {"f0": False}
     assert json.loads(read[0][0].data)["properties"]["skill"]["enum"] == ["skill0"]
     buf.data["skill"][:] = 2
     write_mcap(buf, tmp_path / "u.mcap", macro_dt=1.0, skills=["locomotion"])   # too few names for skill 2
