@@ -127,7 +127,7 @@ def test_buffer_add_and_sample_refuse_bad_input_by_name_and_reach_every_row():
         buf.add({k: v for k, v in rows.items() if k != "oracle"})
     with pytest.raises(ValueError, match="field 's_f' has 3 rows, expected 4"):
         buf.add({**rows, "s_f": rows["s_f"][:3]})
-    with pytest.raises(ValueError, match="MacroBuffer.sample: the buffer is empty"):
+    with pytest.raises(ValueError, match=r"^MacroBuffer\.sample: the buffer is empty$"):
         buf.sample(1, np.random.default_rng(0))
     buf.add({k: torch.as_tensor(np.asarray(v)[:2]) for k, v in rows.items()})    # torch rows too
     assert len(buf) == 2 and buf.data["skill"].dtype == np.int64
