@@ -463,3 +463,9 @@ def test_the_oracle_reads_the_last_placed_object_from_the_public_state():
     env._has_prev[:] = [True, False]
     got = skill_inputs(env)
     assert got["prev_object_pos"][0].tolist() == pytest.approx([1.0, 2.0, 0.1]) and got["has_prev"].tolist() == [True, False]
+
+
+def test_an_env_on_a_backend_without_exportable_physics_gives_no_resume_state(monkeypatch):
+    env = LlcEnv(small_cfg(num_envs=2), [make_task()])
+    monkeypatch.setattr(env.backend, "get_state", lambda: None)   # as the warp backend
+    assert env.state_dict() is None

@@ -42,11 +42,12 @@ def capture(tracked, alg, logger) -> dict | None:
     """The resume state of one stage (the SkillEnv `tracked`, AMPPPO `alg`, the runner's logger),
     or None when the env cannot give its state."""
     env = tracked.env
-    if not callable(getattr(env, "state_dict", None)):
+    env_state = env.state_dict() if callable(getattr(env, "state_dict", None)) else None
+    if env_state is None:
         return None
     demo = _sampler_stream(alg.demo_sampler)
     return {
-        "env": env.state_dict(),
+        "env": env_state,
         "skill_env": {"skill": tracked.skill.clone(), "sampler": copy_state(tracked.sampler),
                       "tracker": copy_state(tracked.tracker),
                       "guidance": copy_state(tracked.guidance) if tracked.guidance is not None else None},

@@ -55,7 +55,10 @@ class HumanoidMacroEnv:
 
     def state_dict(self) -> dict:
         """The LLC env's state and this env's random stream (hlc_train's exact resume)."""
-        return {"env": self.env.state_dict(), "g": self.g.get_state(), "control_steps": self.control_steps}
+        inner = self.env.state_dict()
+        if inner is None:  # a backend without exportable physics: resume from fresh resets
+            return None
+        return {"env": inner, "g": self.g.get_state(), "control_steps": self.control_steps}
 
     def load_state_dict(self, state: dict) -> None:
         self.env.load_state_dict(state["env"])

@@ -55,13 +55,15 @@ class Backend(ABC):
     def forward(self, ids: np.ndarray | None = None) -> None:
         """Recompute derived fields (positions, velocities, sensors) of simulations ids."""
 
-    def get_state(self) -> np.ndarray:
-        """(nsim, nstate) copy of every simulation's integration state (exact resume)."""
-        raise NotImplementedError(f"{type(self).__name__} cannot export its physics state")
+    def get_state(self) -> np.ndarray | None:
+        """(nsim, nstate) copy of every simulation's integration state for an exact resume, or None
+        where a backend does not offer one (warp): a resume then starts from fresh resets."""
+        return None
 
     def set_state(self, rows: np.ndarray) -> None:
         """Write get_state's rows back (then call forward)."""
-        raise NotImplementedError(f"{type(self).__name__} cannot import a physics state")
+        raise LucidError(f"the {type(self).__name__} physics backend cannot load a saved physics state; "
+                         "resume with the backend that wrote the checkpoint")
 
     def torch_view(self, name: str) -> torch.Tensor:
         """A torch tensor sharing memory with bind(name) (CPU backends)."""

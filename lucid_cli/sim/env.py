@@ -341,8 +341,12 @@ class LlcEnv(VecEnv):
     def state_dict(self) -> dict:
         """Everything the next step depends on, for an exact resume (llc/resume.py): the physics
         rows (they cover the live views made in _bind) and every other array, tensor, random
-        generator and number of this env. The task tables and config come from the constructor."""
-        return {"physics": self.backend.get_state(), "attrs": copy_state(self, skip=self._views)}
+        generator and number of this env. The task tables and config come from the constructor.
+        None where the physics backend cannot export its state (warp)."""
+        physics = self.backend.get_state()
+        if physics is None:
+            return None
+        return {"physics": physics, "attrs": copy_state(self, skip=self._views)}
 
     def load_state_dict(self, state: dict) -> None:
         """Back to state_dict's point: per-env arrays, each env's task geometry, the physics."""
