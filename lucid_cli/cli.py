@@ -14,6 +14,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from lucid_cli.config.choices import BACKENDS
 from lucid_cli.errors import ArtifactError, LucidError
 
 app = typer.Typer(no_args_is_help=True, help="LUCID on MuJoCo: hierarchical model-based RL for humanoid loco-manipulation.")
@@ -483,8 +484,8 @@ def bench_sim(
     from lucid_cli.bench.sim import bench_sim as bench
 
     try:
-        if backend not in ("cpu", "warp"):
-            raise LucidError(f"--backend {backend!r}: use cpu or warp")
+        if backend not in BACKENDS:
+            raise LucidError(f"--backend {backend!r}: use one of {', '.join(BACKENDS)}")
         res = bench(envs_list=tuple(envs), steps=steps, backend=backend)
     except LucidError as e:
         _fail(e)

@@ -104,14 +104,15 @@ def test_the_envs_window_after_a_reference_reset_is_the_librarys_demo_window_of_
     from lucid_cli.llc.stages import motion_sources
     from lucid_cli.motion.library import MotionLibrary
     from lucid_cli.motion.procedural import locomotion_clip
-    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.sim.env import LlcEnv
+    from helpers import env_config
     from scenes import TWO_BOX_TASK
 
     lib = MotionLibrary([locomotion_clip(30.0, 1.0, 0, "walk")])
     lib.save(tmp_path)
     history = 3
     demo, rsi = motion_sources(tmp_path, ["locomotion"], seed=0, history=history)
-    env = LlcEnv(EnvConfig(num_envs=4, max_boxes=2, max_furniture=2, threads=1, task_mode="fixed", latent_dim=8,
+    env = LlcEnv(env_config(num_envs=4, max_boxes=2, max_furniture=2, threads=1, task_mode="fixed", latent_dim=8,
                            amp_history=history, rsi_fraction=1.0), [TWO_BOX_TASK], rsi_sampler=rsi)
     clip = lib.clips[0]
     for i in range(4):

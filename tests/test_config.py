@@ -5,7 +5,7 @@ import re
 import pytest
 
 from lucid_cli.config import default_config_dir, load_config, read_yaml
-from lucid_cli.errors import ConfigError
+from lucid_cli.errors import ConfigError, LucidError
 
 
 def test_every_knob_in_base_yaml_has_a_comment():
@@ -47,3 +47,44 @@ def test_a_repeated_yaml_key_is_refused_with_file_and_line(tmp_path):
     path.write_text("llc:\n  ppo: {num_envs: 8}\nwm: {hidden: [8]}\nllc:\n  policy: {action_std: 0.1}\n")
     with pytest.raises(ConfigError, match=r"p.yaml:4:1: duplicate key 'llc' \(first at line 1\)"):
         read_yaml(path)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("sim.backend=gpu", r"sim.backend = 'gpu': 'gpu' is not one of cpu, warp"),
+    ("hlc.algo=dreamer", r"hlc.algo = 'dreamer': 'dreamer' is not one of wm, mf"),
+    ("evaluate.methods=[lucid, orcale]", r"'orcale' is not one of lucid, fsm, oracle \(did you mean oracle\?\)"),
+    ("llc.chain.rsi_skills=[walk]", r"llc.chain.rsi_skills = \['walk'\]: 'walk' is not one of locomotion, fetch"),
+])
+def test_a_value_outside_its_knobs_set_is_refused_at_load_naming_the_knob_and_the_set(override, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config("smoke", overrides=[override])
+
+
+def test_every_fixed_set_names_a_knob_of_base_yaml_whose_values_lie_in_it():
+    from lucid_cli.config.choices import CHOICES
+    from lucid_cli.config.loader import get_path
+
+    base = read_yaml(default_config_dir() / "base.yaml")
+    for path, allowed in CHOICES.items():
+        value = get_path(base, path)
+        assert set(value if isinstance(value, list) else [value]) <= set(allowed), path
+
+
+def test_the_env_config_reads_every_sim_knob_and_holds_no_default_of_its_own():
+    """One source per quantity: EnvConfig's sim fields are exactly base.yaml's sim keys, with no
+    default to drift from base.yaml's value; a sim section missing a key is one clear line."""
+    import dataclasses
+
+    from lucid_cli.sim.env import EnvConfig
+
+    sim = read_yaml(default_config_dir() / "base.yaml")["sim"]
+    by_name = {f.name: f for f in dataclasses.fields(EnvConfig)}
+    assert set(sim) <= set(by_name)
+    assert all(by_name[k].default is dataclasses.MISSING and by_name[k].default_factory is dataclasses.MISSING
+               for k in sim)
+    cfg = EnvConfig.from_config(sim, num_envs=2, latent_dim=8)
+    assert cfg.gait.stop_radius == sim["gait"]["stop_radius"] and cfg.rewards.walk_speed == sim["rewards"]["walk_speed"]
+    with pytest.raises(LucidError, match="EnvConfig: no value for fall_height"):
+        EnvConfig.from_config({k: v for k, v in sim.items() if k != "fall_height"}, num_envs=2, latent_dim=8)
+    with pytest.raises(LucidError, match=r"sim.gait: .*stride"):
+        EnvConfig.from_config({**sim, "gait": {**sim["gait"], "stride": 1.0}}, num_envs=2, latent_dim=8)

@@ -13,7 +13,8 @@ from lucid_cli.errors import LucidError  # noqa: E402
 from lucid_cli.motion.amp_features import AMP_FEATURE_DIM  # noqa: E402
 from lucid_cli.sim import humanoid as H  # noqa: E402
 from lucid_cli.sim import kinematics as K  # noqa: E402
-from lucid_cli.sim.env import CRITIC_DIM, OBS_LAYOUT, POLICY_DIM, EnvConfig, LlcEnv  # noqa: E402
+from lucid_cli.sim.env import CRITIC_DIM, OBS_LAYOUT, POLICY_DIM, LlcEnv  # noqa: E402
+from helpers import env_config
 
 
 def make_task(tid="t0", box=0.3, robot=(0.0, 0.0), yaw=0.0):
@@ -63,7 +64,7 @@ def small_cfg(**kw):
     base = dict(num_envs=4, max_boxes=2, max_furniture=2, episode_steps=50, threads=1,
                 task_mode="fixed", latent_dim=8)
     base.update(kw)
-    return EnvConfig(**base)
+    return env_config(**base)
 
 
 def random_actions(rng, n):
@@ -439,11 +440,11 @@ def test_state_dict_restores_an_env_mid_episode_so_it_steps_exactly_as_the_origi
     g = torch.Generator().manual_seed(0)
     actions = [torch.rand(6, H.NUM_HINGES, generator=g) * 2 - 1 for _ in range(40)]
     tasks = [make_task(), make_task("t1", box=0.5)]
-    original = LlcEnv(EnvConfig(seed=1, **kw), tasks)
+    original = LlcEnv(env_config(seed=1, **kw), tasks)
     for a in actions[:20]:
         original.step(a)
     saved = original.state_dict()
-    other = LlcEnv(EnvConfig(seed=7, **kw), tasks)          # another seed, another history
+    other = LlcEnv(env_config(seed=7, **kw), tasks)          # another seed, another history
     for a in actions[:3]:
         other.step(a)
     other.load_state_dict(saved)

@@ -86,12 +86,14 @@ def test_task_bonus_is_paid_once_when_the_task_flag_rises():
     assert r.tolist() == pytest.approx([11.0, 0.0])
 
 
-def test_from_config_reads_mode_and_weights_and_defaults_to_sparse_unit_bonuses():
+def test_from_config_reads_mode_and_weights_and_base_yaml_gives_sparse_unit_bonuses():
     """The config keys macro.reward / subtask_bonus / task_bonus / progress_weight reach r^H."""
     rew = MacroReward.from_config(LAYOUT, {"reward": "dense", "subtask_bonus": 2, "task_bonus": 3, "progress_weight": 0.25})
     assert (rew.layout, rew.mode, rew.subtask_bonus, rew.task_bonus, rew.progress_weight) == (LAYOUT, "dense", 2.0, 3.0, 0.25)
     assert all(isinstance(v, float) for v in (rew.subtask_bonus, rew.task_bonus, rew.progress_weight))
-    d = MacroReward.from_config(LAYOUT, {})
+    from lucid_cli.config import base_config
+
+    d = MacroReward.from_config(LAYOUT, base_config()["macro"])
     assert (d.layout, d.mode, d.subtask_bonus, d.task_bonus, d.progress_weight) == (LAYOUT, "sparse", 1.0, 1.0, 0.1)
 
 

@@ -5,7 +5,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from lucid_cli.evaluation.handoff import HandoffTeleport
-from lucid_cli.sim.env import EnvConfig, LlcEnv
+from lucid_cli.sim.env import LlcEnv
+from helpers import env_config
 
 SCENE = {"id": "t0", "room": "warehouse", "split": "id",
          "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
@@ -17,7 +18,7 @@ SCENE = {"id": "t0", "room": "warehouse", "split": "id",
 
 
 def test_teleport_to_the_active_objects_approach_point_facing_it():
-    llc = LlcEnv(EnvConfig(num_envs=2, task_mode="fixed", rsi_fraction=0.0), [SCENE])
+    llc = LlcEnv(env_config(num_envs=2, task_mode="fixed", rsi_fraction=0.0), [SCENE])
     task = SimpleNamespace(move=SCENE["move"], plan=SCENE["plan"],
                            objects={k: SimpleNamespace(init_pos=v["init_pos"]) for k, v in SCENE["objects"].items()})
     tele = HandoffTeleport(SimpleNamespace(env=llc, num_envs=2), [task, task])

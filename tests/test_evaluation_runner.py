@@ -102,7 +102,8 @@ def test_report_reads_what_the_runner_writes(tmp_path):
 
 
 def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
-    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.sim.env import LlcEnv
+    from helpers import env_config
 
     scene = {"id": "t0", "room": "warehouse", "split": "id",
              "robot": {"init_pos": [0.0, 0.0, 0.0], "init_rot": [1.0, 0.0, 0.0, 0.0]},
@@ -112,7 +113,7 @@ def test_recordings_are_written_from_the_llc_state_of_the_first_envs(tmp_path):
     class WithLlc(ChainEvalEnv):
         def __init__(self, tasks, seed):
             super().__init__(tasks, seed)
-            self.llc_env = LlcEnv(EnvConfig(num_envs=len(tasks), task_mode="fixed"), [scene])
+            self.llc_env = LlcEnv(env_config(num_envs=len(tasks), task_mode="fixed"), [scene])
 
     proto = EvalProtocol(seeds=(0,), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle",),
                          recordings_per_split=1, frames_per_episode=3)

@@ -11,7 +11,8 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 from lucid_cli.config import load_config  # noqa: E402
 from lucid_cli.errors import LucidError  # noqa: E402
 from lucid_cli.sim import grip as GR  # noqa: E402
-from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
+from lucid_cli.sim.env import LlcEnv  # noqa: E402
+from helpers import env_config
 from test_env import make_task  # noqa: E402
 
 GRIP = {**load_config("paper")["sim"]["grip"], "enabled": True}   # base.yaml's values, switched on
@@ -83,7 +84,7 @@ def box_between_the_hands(grip):
     """A standing humanoid with a box placed between its hands (default pose), held still."""
     task = make_task()
     task["objects"]["a"].update(size=[0.25, 0.41, 0.25], init_pos=[0.2, 0.0, 0.83])
-    env = LlcEnv(EnvConfig(num_envs=1, rsi_fraction=0.0, grip=grip), [task])
+    env = LlcEnv(env_config(num_envs=1, rsi_fraction=0.0, grip=grip), [task])
     hold = torch.as_tensor((env._hinge_ctrl - env._offset_pd) / env._scale_pd, dtype=torch.float32)
     heights = []
     for _ in range(20):
@@ -101,4 +102,4 @@ def test_in_the_env_a_box_between_the_hands_falls_without_the_assist_and_is_held
 
 def test_an_unknown_grip_key_is_one_line_naming_the_section():
     with pytest.raises(LucidError, match="sim.grip"):
-        LlcEnv(EnvConfig(num_envs=1, grip={**GRIP, "stifness": 1.0}), [make_task()])
+        LlcEnv(env_config(num_envs=1, grip={**GRIP, "stifness": 1.0}), [make_task()])

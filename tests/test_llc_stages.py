@@ -46,7 +46,7 @@ def test_smoke_curriculum_and_export(tmp_path):
     from lucid_cli.sim.env import EnvConfig, LlcEnv
     from lucid_cli.llc.stages import load_training_tasks
 
-    env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=2), load_training_tasks(done["tasks"].path, 1))
+    env = LlcEnv(EnvConfig.from_config(cfg["sim"], num_envs=2, latent_dim=cfg["llc"]["latent"]["dim"]), load_training_tasks(done["tasks"].path, 1))
     llc = load_llc(export.path, env_layout=obs_layout(env))
     actions = llc.act(env.get_observations()["policy"], llc.command_latent(torch.tensor([0, 1])))
     assert actions.shape == (2, 28) and torch.isfinite(actions).all()

@@ -12,7 +12,8 @@ from lucid_cli.llc.export import FrozenLLC
 from lucid_cli.macro import Collector, MacroReward, random_policy
 from lucid_cli.macro.env import HumanoidMacroEnv, humanoid_layout
 from lucid_cli.sim import macro_state as MS
-from lucid_cli.sim.env import EnvConfig, LlcEnv
+from lucid_cli.sim.env import LlcEnv
+from helpers import env_config
 from scenes import TWO_BOX_TASK  # tests/fixtures
 
 TASK = {**TWO_BOX_TASK, "id": "m0"}
@@ -33,7 +34,7 @@ def _llc(dim=8):
 
 
 def _env(n=3, episode_steps=25, k=10, goal=False):
-    cfg = EnvConfig(num_envs=n, max_boxes=3, max_furniture=1, episode_steps=episode_steps, threads=1, task_mode="fixed", latent_dim=8)
+    cfg = env_config(num_envs=n, max_boxes=3, max_furniture=1, episode_steps=episode_steps, threads=1, task_mode="fixed", latent_dim=8)
     return HumanoidMacroEnv(LlcEnv(cfg, [TASK]), _llc(), k_steps=k, seed=0, goal_distances=goal)
 
 

@@ -218,3 +218,28 @@ def test_procedural_clips_move_in_every_channel_the_discriminator_sees():
     assert roll.std() > 0.01
     again = procedural.locomotion_clip(30.0, 1.0, 0, "walk")
     np.testing.assert_array_equal(clip.qpos, again.qpos)  # deterministic per clip name
+
+
+def test_a_walk_is_footsteps_that_alternate_and_end_with_both_feet_beside_the_path_end():
+    """Script.walk's pure steps: the path arrives where the arcs say, the steps alternate feet,
+    each foot is planted (not swinging) at the end, and the pelvis stays within the legs' reach."""
+    from lucid_cli.motion import procedural as P
+
+    sc = P.Script(30.0)
+    path = P._arc_path(np.zeros(2), 0.0, [(1.0, 0.0), (1.0, np.pi / 2)], 1.0, False, 30.0)
+    assert path.speed[0] == 0 and path.speed[-1] == pytest.approx(0, abs=1e-9) and path.speed.max() == pytest.approx(1.0)
+    # 1 m east, then a quarter circle of 1 m arc length (radius 2/pi) turning north
+    r = 2 / np.pi
+    assert path.xy[-1] == pytest.approx([1.0 + r, r], abs=0.01) and path.psi[-1] == pytest.approx(np.pi / 2)
+    steps = P._footsteps(path, 1, 30.0, sc._footprint)
+    sides = [st[0] for st in steps]
+    assert sides[0] == 1 and all(a != b for a, b in zip(sides, sides[1:]))
+    path = P._padded(path, steps, 30.0)
+    feet, swinging = P._foot_tracks(sc.feet, steps, len(path.xy), 0.8 * path.step_time, 0.07, sc.sk.sole_offset, 30.0)
+    assert not swinging[-1].any() and swinging.sum(axis=1).max() == 1      # never both feet in the air
+    for side in (0, 1):
+        assert feet[-1, side] == pytest.approx(sc._footprint(path.xy[-1], path.psi[-1], side), abs=0.02)
+    root_xy, z = P._pelvis_track(sc.sk, path, feet, swinging, 30.0)
+    assert z.max() <= P.STAND_Z + 0.015 and z.min() > 0.7 and np.abs(root_xy - path.xy).max() < 0.1
+    turn = P._turn_path(np.zeros(2), 0.0, np.pi, 30.0)
+    assert (turn.xy == 0).all() and turn.psi[-1] == pytest.approx(np.pi) and len(turn.xy) == 4 * 30 + 1

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from lucid_cli.config import base_config
 from lucid_cli.sim import rewards as R
 
 DT = 1.0 / 30.0
@@ -21,7 +22,7 @@ def state(speed=0.0, dist=3.0, heading=(1.0, 0.0), lifted=False):
         prev_pos=z, has_prev=np.zeros(1, bool), power=np.zeros(1))
 
 
-P = R.RewardParams()
+P = R.RewardParams(**base_config()["sim"]["rewards"])
 
 
 def walk(**kw):

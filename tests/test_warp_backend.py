@@ -221,10 +221,11 @@ def test_make_backend_builds_warp(runs):
 
 
 def test_env_observations_match_cpu_backend(runs):
-    from lucid_cli.sim.env import EnvConfig, LlcEnv
+    from lucid_cli.sim.env import LlcEnv
+    from helpers import env_config
 
     tasks = [box_task(0.3, "a"), box_task(0.5, "b")]
-    envs = [LlcEnv(EnvConfig(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
+    envs = [LlcEnv(env_config(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
                              max_furniture=N_FURNITURE, task_mode="fixed", latent_dim=8),
                    tasks) for kind in ("cpu", "warp")]
     assert isinstance(envs[1].backend, WarpBackend)

@@ -85,18 +85,22 @@ class _RawWarp:
 
 
 def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, rounds: int = 10,
-              sim: dict | None = None, seed: int = 0, backend: str = "cpu") -> dict:
+              cfg: dict | None = None, seed: int = 0, backend: str = "cpu") -> dict:
     """Control steps/s of the full env and of raw physics (mujoco.batch, or MuJoCo Warp with
     backend="warp") for each env count.
 
     Returns {"results": [{"envs", "env_steps_per_s", "raw_steps_per_s", "ratio"}, ...]}.
-    `sim` is a configs/base.yaml `sim:` section (defaults: EnvConfig's).
+    `cfg` is a loaded config (default: configs/base.yaml's); its `sim:` section shapes the env.
     """
+    from lucid_cli.config import base_config
+
+    cfg = cfg or base_config()
     results = []
     for n in envs_list:
-        cfg = EnvConfig.from_config(sim or {}, num_envs=int(n), threads=int(threads), seed=seed,
-                                    episode_steps=300, rsi_fraction=0.0, backend=backend)
-        env = LlcEnv(cfg, [BENCH_TASK])
+        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=int(n), latent_dim=int(cfg["llc"]["latent"]["dim"]),
+                                        threads=int(threads), seed=seed, episode_steps=300, rsi_fraction=0.0,
+                                        backend=backend)
+        env = LlcEnv(env_cfg, [BENCH_TASK])
         if backend == "warp":
             raw = _RawWarp(env)
         else:
@@ -111,7 +115,7 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
             t0 = time.perf_counter()
             for k in range(per_round):
                 ctrl[:, :H.NUM_HINGES] = targets[k % 32]
-                raw.step(nstep=cfg.substeps)
+                raw.step(nstep=env_cfg.substeps)
                 fallen = qpos[:, 2] < 0.5
                 if fallen.any():
                     if backend == "warp":

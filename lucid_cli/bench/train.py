@@ -82,7 +82,7 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
     envs: list = []
 
     def env_factory(n: int):
-        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=int(cfg["run"].get("threads", 0)),
+        env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=int(cfg["run"]["threads"]),
                                         latent_dim=int(llc["latent"]["dim"]),
                                         reward_weights=dict(stage_cfg["reward_weights"]), seed=int(cfg["seed"]))
         env = LlcEnv(env_cfg, tasks, device="cpu")
@@ -124,7 +124,7 @@ def bench_train(cfg: dict, iterations: int = 3, stage: str = "llc_carry") -> dic
     from lucid_cli.bench.sim import bench_sim
 
     raw = bench_sim(envs_list=(int(llc["ppo"]["num_envs"]),), steps=100, rounds=3,
-                    threads=int(cfg["run"].get("threads", 0)), sim=cfg["sim"])["results"][0]["raw_steps_per_s"]
+                    threads=int(cfg["run"]["threads"]), cfg=cfg)["results"][0]["raw_steps_per_s"]
     row = {
         "envs": int(llc["ppo"]["num_envs"]),
         "horizon": int(llc["ppo"]["num_steps_per_env"]),
@@ -162,7 +162,7 @@ def bench_processes(cfg: dict, iterations: int = 3, counts: tuple[int, ...] = (1
     tmp = Path(tempfile.mkdtemp(prefix="lucid-bench-processes-"))
     tasks = _training_tasks(cfg, tmp / "tasks", stage_cfg)
     demo = _demo_source(cfg, tmp / "motion", int(cfg["seed"]))
-    threads = int(cfg["run"].get("threads", 0))
+    threads = int(cfg["run"]["threads"])
 
     def env_factory(n: int, rank: int = 0, world: int = 1):
         env_cfg = EnvConfig.from_config(cfg["sim"], num_envs=n, threads=rank_threads(threads, world),

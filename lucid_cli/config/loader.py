@@ -17,6 +17,7 @@ from typing import Any
 
 import yaml
 
+from lucid_cli.config.choices import CHOICES
 from lucid_cli.errors import ConfigError
 
 CHECKOUT_CONFIGS = Path(__file__).resolve().parents[2] / "configs"
@@ -168,6 +169,22 @@ def check_values(cfg: dict, prefix: str = "") -> None:
                 raise ConfigError(f"config value {path} = {value}: must be > 0")
 
 
+def check_choices(cfg: dict) -> None:
+    """Refuse a value outside its knob's set (config/choices.py), naming the knob and the set.
+    Sections a config lacks (the test fixtures' own DAG) are skipped."""
+    for path, allowed in CHOICES.items():
+        node: Any = cfg
+        for part in path.split("."):
+            node = node.get(part) if isinstance(node, dict) else None
+        if node is None:
+            continue
+        for v in node if isinstance(node, list) else [node]:
+            if v not in allowed:
+                close = difflib.get_close_matches(str(v), allowed, n=1)
+                hint = f" (did you mean {close[0]}?)" if close else ""
+                raise ConfigError(f"config value {path} = {node!r}: {v!r} is not one of {', '.join(allowed)}{hint}")
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """`a.b.c=VALUE` -> ("a.b.c", typed VALUE); the value is parsed as YAML (3e-5, true, [1, 2])."""
     if "=" not in text:
@@ -232,6 +249,16 @@ def load_config(
     cfg.setdefault("profile", profile)
     cfg["profile"] = profile
     check_values(cfg)
+    check_choices(cfg)
+    return cfg
+
+
+def base_config(config_dir: Path | None = None) -> dict:
+    """configs/base.yaml alone, validated: every knob at its base value, no profile applied (what
+    library code and tests build from when no profile is chosen)."""
+    cfg = read_yaml(Path(config_dir or default_config_dir()) / "base.yaml")
+    check_values(cfg)
+    check_choices(cfg)
     return cfg
 
 

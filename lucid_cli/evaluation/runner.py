@@ -60,8 +60,8 @@ class EvalProtocol:
     @classmethod
     def from_config(cls, evaluate: dict, macro: dict) -> "EvalProtocol":
         return cls(tuple(int(s) for s in evaluate["seeds"]), float(evaluate["threshold"]), float(macro["seconds_per_object"]),
-                   int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate.get("recordings_per_split", 0)),
-                   int(evaluate.get("frames_per_episode", 0)))
+                   int(evaluate["fsm_dwell"]), int(macro["k_steps"]), tuple(evaluate["methods"]), int(evaluate["recordings_per_split"]),
+                   int(evaluate["frames_per_episode"]))
 
 
 class Policy(Protocol):

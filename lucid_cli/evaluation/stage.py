@@ -34,7 +34,7 @@ def default_env_factory(ctx) -> Callable:
     # plain values only: the factory travels to Ray workers with the evaluation shards
     llc_dir = ctx.inputs["llc_export"].path
     sim, macro, jitter = ctx.cfg["sim"], ctx.cfg["macro"], ctx.cfg["evaluate"]["start_jitter"]
-    threads = int(ctx.cfg.get("run", {}).get("threads", 0))
+    threads = int(ctx.cfg["run"]["threads"])
 
     def make(tasks, seed):
         return make_macro_env(tasks=tasks, llc_dir=llc_dir, sim=sim, macro=macro, seed=int(seed), threads=threads,

@@ -26,14 +26,13 @@ from typing import Callable
 import numpy as np
 import torch
 
+from lucid_cli.config.choices import HLC_ALGOS as ALGOS
 from lucid_cli.errors import LucidError
 from lucid_cli.hlc.dreamer import ACConfig, ActorCritic, imagine
 from lucid_cli.macro.collect import Collector
 from lucid_cli.wm.buffer import WM_FIELDS, MacroBuffer
 from lucid_cli.wm.losses import WMTrainer
 from lucid_cli.wm.model import WorldModel
-
-ALGOS = ("wm", "mf")
 
 
 def beta_bc(k: int, start: float, decay_iters: int) -> float:

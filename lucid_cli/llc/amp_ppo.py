@@ -27,6 +27,7 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.utils.utils import reduce_gradients_in_buckets
 from tensordict import TensorDict
 
+from lucid_cli.config.choices import LR_SCHEDULES
 from lucid_cli.errors import LucidError
 from lucid_cli.llc.discriminator import Discriminator, ReplayBuffer
 from lucid_cli.llc.distributed import all_reduce_mean, normalize_globally
@@ -84,7 +85,7 @@ class AMPPPO(PPO):
         **ppo_kwargs,
     ) -> None:
         ppo_kwargs.setdefault("schedule", "fixed")
-        if ppo_kwargs["schedule"] not in ("fixed", "adaptive"):
+        if ppo_kwargs["schedule"] not in LR_SCHEDULES:
             raise ValueError(f"AMPPPO schedule {ppo_kwargs['schedule']!r}: use fixed (ASE) or adaptive (rsl-rl's KL rule)")
         super().__init__(actor, critic, storage, **ppo_kwargs)
         self.unstructured = latent_kind == "unstructured"

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import torch
 
-SKILLS: tuple[str, ...] = ("locomotion", "fetch", "transport", "release", "transit")
+from lucid_cli.config.choices import LATENT_KINDS, SKILLS
+
 LOCOMOTION, FETCH, TRANSPORT, RELEASE, TRANSIT = range(5)
-LATENT_KINDS = ("structured", "unstructured")
 
 
 def structured_latent(skill: torch.Tensor, eps: torch.Tensor, sigma_z: float, n_skills: int) -> torch.Tensor:

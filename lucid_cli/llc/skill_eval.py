@@ -54,7 +54,7 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     control_hz = _control_rate(cfg)
     horizon = int(cfg["sim"]["episode_steps"])
     env_cfg = EnvConfig.from_config(
-        cfg["sim"], num_envs=len(tasks), threads=int(cfg.get("run", {}).get("threads", 0)),
+        cfg["sim"], num_envs=len(tasks), threads=int(cfg["run"]["threads"]),
         latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
         seed=seed, task_mode="fixed", rsi_fraction=0.0, episode_steps=horizon)
     env = LlcEnv(env_cfg, tasks)

@@ -98,7 +98,7 @@ def default_pose_action(sim: dict):
 
     from lucid_cli.sim import humanoid as H
 
-    if float((sim.get("gait") or {}).get("speed", 0.0)) > 0:
+    if sim["gait"]["speed"] > 0:
         return torch.zeros(H.NUM_HINGES)
 
     hinges = H.default_qpos()[7:]
@@ -114,7 +114,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     tasks = load_training_tasks(ctx.inputs["tasks"].path, int(stage_cfg["objects_per_episode"]))
     demo, rsi = motion_sources(ctx.inputs["motion"].path, list(stage_cfg["rsi_skills"]), ctx.seed,
                                history=int(cfg["sim"]["amp_history"]))
-    threads, seed = int(cfg.get("run", {}).get("threads", 0)), ctx.seed
+    threads, seed = int(cfg["run"]["threads"]), ctx.seed
 
     def env_factory(num_envs: int, rank: int = 0, world: int = 1) -> LlcEnv:
         # data-parallel ranks (llc.ppo.num_processes) get their own seeds and share the cores;
@@ -123,7 +123,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
             cfg["sim"], num_envs=num_envs, threads=rank_threads(threads, world),
             latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
             seed=seed + RANK_SEED_STRIDE * rank,
-            assist=dict(stage_cfg.get("assist") or {}),
+            assist=stage_cfg.get("assist"),  # only the carry stage has training wheels
         )
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 

@@ -96,7 +96,7 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "latent_kind": lat["kind"],
             "encoder_reward_weight": float(amp["encoder_reward_weight"]),
             "encoder_loss_weight": float(amp["encoder_loss_weight"]),
-            "diversity_weight": float(amp.get("diversity_weight", 0.01)),
+            "diversity_weight": float(amp["diversity_weight"]),
             "seed": int(seed),
         },
         "actor": {
@@ -274,7 +274,7 @@ def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stag
     """The env, the oracle wrapper, the runner with our logger and the demo sampler."""
     llc = cfg["llc"]
     rank, world = distributed.world()
-    seed = int(cfg.get("seed", 0)) + distributed.RANK_SEED_STRIDE * rank  # each rank its own envs and noise
+    seed = int(cfg["seed"]) + distributed.RANK_SEED_STRIDE * rank  # each rank its own envs and noise
     torch.manual_seed(seed)
     sampler = _demo_sampler(demo_source, seed)
     amp_obs_dim = int(sampler(1).shape[-1])
@@ -325,7 +325,7 @@ def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) 
         # the std is fixed, not learned: the config's value holds, not the checkpoint's
         with torch.no_grad():
             runner.alg.actor.distribution.std_param.fill_(float(llc["policy"]["action_std"]))
-    elif resumed_from is None and llc["policy"].get("init_action", "zero") == "default_pose":
+    elif resumed_from is None and llc["policy"]["init_action"] == "default_pose":
         if default_action is None:
             raise LucidError(f"{stage.name}: llc.policy.init_action is default_pose but the env gave no default action")
         init_action_mean(runner.alg.actor, default_action)
@@ -379,13 +379,13 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
                  default_action) -> dict:
     if stage_name not in STAGE_KEYS:
         raise LucidError(f"unknown LLC stage {stage_name!r}; expected one of {sorted(STAGE_KEYS)}")
-    n = int(cfg["llc"]["ppo"].get("num_processes", 1))
+    n = int(cfg["llc"]["ppo"]["num_processes"])
     rank, world = distributed.world()
     if n > 1 and world == 1:  # the launcher: n ranks train, rank 0's metrics come back
         common = (stage_name, cfg, env_factory, demo_source, warm_start, work_dir, out_dir)
         return distributed.launch(n, _train_stage, (*common, None, default_action), what=stage_name,
                                   rank0_args=(*common, progress, default_action))
-    device = distributed.rank_device(cfg.get("run", {}).get("device", "cpu"))  # ranks > 0 got no progress
+    device = distributed.rank_device(cfg["run"]["device"])  # ranks > 0 got no progress
     work_dir, out_dir = Path(work_dir), Path(out_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -146,7 +146,7 @@ def build_macro_env(sim_cfg: dict, k_steps: int, tasks: list, llc, num_envs: int
     tasks = [t.to_dict() if hasattr(t, "to_dict") else t for t in tasks]
     env_cfg = EnvConfig.from_config(sim_cfg, num_envs=num_envs, threads=threads, latent_dim=llc.latent_dim, seed=seed,
                                     task_mode=task_mode, seconds_per_object=float(seconds_per_object),
-                                    start_jitter=dict(start_jitter or {}))
+                                    start_jitter=start_jitter)
     env = LlcEnv(env_cfg, tasks, device="cpu")
     check_layout(llc.interface, obs_layout(env))
     return HumanoidMacroEnv(env, llc, k_steps, seed=seed, goal_distances=goal_distances)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import torch
 
-REWARD_MODES = ("sparse", "dense")
+from lucid_cli.config.choices import MACRO_REWARDS as REWARD_MODES
 
 
 @dataclass(frozen=True)
@@ -104,5 +104,5 @@ class MacroReward:
 
     @classmethod
     def from_config(cls, layout: MacroLayout, macro: dict) -> "MacroReward":
-        return cls(layout, macro.get("reward", "sparse"), float(macro.get("subtask_bonus", 1.0)),
-                   float(macro.get("task_bonus", 1.0)), float(macro.get("progress_weight", 0.1)))
+        return cls(layout, macro["reward"], float(macro["subtask_bonus"]),
+                   float(macro["task_bonus"]), float(macro["progress_weight"]))

@@ -18,17 +18,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lucid_cli.config.choices import MF_BUDGETS
 from lucid_cli.errors import LucidError
 from lucid_cli.macro.collect import Collector, random_policy
 from lucid_cli.macro.reward import MacroLayout, MacroReward
 
 
 def _threads(cfg: dict) -> int:
-    return int(cfg.get("run", {}).get("threads", 0))
+    return int(cfg["run"]["threads"])
 
 
 def _device(cfg: dict) -> str:
-    dev = cfg.get("run", {}).get("device", "cpu")
+    dev = cfg["run"]["device"]
     return dev if dev == "cpu" or torch.cuda.is_available() else "cpu"
 
 
@@ -85,7 +86,7 @@ def run_prefill(ctx) -> dict:
     buf.save(ctx.out / "buffer.npz")
     meta = _meta(env)
     (ctx.out / "layout.json").write_text(json.dumps(meta, indent=1))
-    if pre.get("mcap", True):
+    if pre["mcap"]:
         names = {"s_c": list(env.layout.cont_names), "s_f": list(env.layout.flag_names)}
         write_mcap(buf, ctx.out / "transitions.mcap", env.macro_dt, names, meta["skills"])
     d = buf.data
@@ -141,7 +142,7 @@ def run_wm_pretrain(ctx) -> dict:
         tb.close()
     wm.cpu()  # evaluation and the artifact are on the CPU
     wm.save(ctx.out / "wm.pt")
-    horizon = int(w.get("eval_horizon", 12))
+    horizon = int(w["eval_horizon"])
     ev = evaluate_wm(wm, held if len(held) else train, horizon)
     ev["held_out"] = bool(len(held))
     ev["dims"] = ev["cont_names"] = meta["layout"]["cont_names"]
@@ -173,7 +174,7 @@ def real_transitions(hlc: dict, iterations: int, num_envs: int, prefilled: int) 
     per iteration for LUCID; `mf_rollout` per env per iteration for the MF baseline (no prefill)."""
     if hlc["algo"] == "mf":
         return iterations * int(hlc["mf_rollout"]) * num_envs
-    return prefilled + iterations * int(hlc.get("collect_steps", 1)) * num_envs
+    return prefilled + iterations * int(hlc["collect_steps"]) * num_envs
 
 
 def mf_iterations_at_lucid_budget(hlc: dict, num_envs: int, prefilled: int) -> int:
@@ -196,8 +197,8 @@ def run_hlc_train(ctx) -> dict:
     prefilled = len(buf)
     if hlc["algo"] == "mf" and hlc["mf_budget"] == "lucid":
         hlc = {**hlc, "iterations": mf_iterations_at_lucid_budget(hlc, int(hlc["num_envs"]), prefilled)}
-    elif hlc["mf_budget"] not in ("own", "lucid"):
-        raise LucidError(f"hlc.mf_budget is {hlc['mf_budget']!r}; use own or lucid")
+    elif hlc["mf_budget"] not in MF_BUDGETS:
+        raise LucidError(f"hlc.mf_budget is {hlc['mf_budget']!r}; use one of {', '.join(MF_BUDGETS)}")
     env = _env(ctx, int(hlc["num_envs"]))
     layout = MacroLayout.from_dict(meta["layout"])
     if layout != env.layout:

@@ -23,7 +23,7 @@ def _sources(cfg: dict) -> list[tuple[str, Callable[[], list[Clip]]]]:
                 out.append((f"procedural:{skill}", lambda s=skill: skill_clips(
                     s, int(cfg["clips_per_skill"]), fps, cfg["walk_speeds"], cfg["box_sizes"], cfg["surface_heights"])))
         elif src == "deepmimic":
-            for name in cfg.get("deepmimic_clips", ["walk"]):
+            for name in cfg["deepmimic_clips"]:
                 out.append((f"deepmimic:{name}", lambda n=name: [load_clip(deepmimic_path(n), "locomotion", fps)]))
         else:  # relative to the checkout, as the key hashes it
             skill, path = _file_source(src)
@@ -71,7 +71,7 @@ def build_library(cfg: dict, control_dt: float | None = None, progress=None) -> 
         try:
             got = loader()
         except LucidError as e:
-            if not cfg.get("skip_bad", False):
+            if not cfg["skip_bad"]:
                 raise
             skipped.append({"source": label, "error": str(e)})
             got = []

@@ -14,11 +14,10 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from lucid_cli.config.choices import SKILLS
 from lucid_cli.errors import LucidError
 from lucid_cli.motion.skeleton import humanoid_model
 from lucid_cli.sim import humanoid as H
-
-SKILLS = ("locomotion", "fetch", "transport", "release", "transit")  # the latent's order
 
 
 class ClipError(LucidError):

@@ -96,6 +96,138 @@ class Channels:
         return len(self.root_xy)
 
 
+@dataclass
+class _Path:
+    """A walk's pelvis path sampled per frame, before the sway: positions, headings, speeds."""
+
+    xy: np.ndarray        # (F, 2)
+    psi: np.ndarray       # (F,)
+    speed: np.ndarray     # (F,) m/s along the path
+    step_time: float      # s per step at this speed
+
+
+def _turn_path(xy0, psi0, turn: float, fps: float) -> _Path:
+    """Turning on the spot by `turn` rad at up to 45 deg/s, min-jerk."""
+    T = max(1.0, abs(turn) / np.radians(45))
+    n = int(round(T * fps))
+    u = minjerk(np.arange(n + 1) / n)
+    return _Path(np.repeat(xy0[None], n + 1, axis=0), psi0 + turn * u, np.zeros(n + 1), 0.6)
+
+
+def _arc_path(xy0, psi0, legs, speed: float, backward: bool, fps: float) -> _Path:
+    """Arcs [(distance, turn), ...] from rest to rest: min-jerk ramps to `speed` and back, the
+    heading turning linearly in arc length within each leg."""
+    dt = 1.0 / fps
+    total = sum(d for d, _ in legs)
+    ramp = min(1.0, total / max(speed, 1e-6))  # s to reach full speed
+    cruise = max(0.0, (total - speed * ramp) / speed)
+    T = 2 * ramp + cruise
+    n = int(np.ceil(T * fps))
+    t = np.arange(n + 1) * dt
+    v = speed * np.minimum(1.0, np.minimum(minjerk(t / ramp) if ramp > 0 else 1.0,
+                                            minjerk((T - t) / ramp) if ramp > 0 else 1.0))
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
+    s *= total / max(s[-1], 1e-9)
+    bounds = np.cumsum([0.0] + [d for d, _ in legs])
+    turns = np.cumsum([0.0] + [a for _, a in legs])
+
+    def psi_of(sv):
+        k = np.clip(np.searchsorted(bounds, sv, side="right") - 1, 0, len(legs) - 1)
+        frac = (sv - bounds[k]) / np.maximum(bounds[k + 1] - bounds[k], 1e-9)
+        return psi0 + turns[k] + frac * (turns[k + 1] - turns[k])
+
+    fine = np.linspace(0, total, 2000)
+    dirs = psi_of(fine) + (np.pi if backward else 0.0)
+    ds = np.diff(fine, prepend=0.0)
+    fx = xy0[0] + np.cumsum(np.cos(dirs) * ds)
+    fy = xy0[1] + np.cumsum(np.sin(dirs) * ds)
+    xy = np.stack([np.interp(s, fine, fx), np.interp(s, fine, fy)], axis=1)
+    return _Path(xy, psi_of(s), v, float(np.clip(0.5 - 0.15 * (speed - 1.0), 0.42, 0.62)))
+
+
+def _footsteps(path: _Path, first: int, fps: float, footprint) -> list[tuple]:
+    """Alternating steps (side, t_liftoff, t_touchdown, target (4,)) at a fixed cadence, `first`
+    foot first, until both feet rest at the path's end; each lands beside the pelvis's position
+    at its mid-stance. `footprint(xy, psi, side)` places a foot."""
+    swing = 0.8 * path.step_time  # single support; each foot stands for 2 steps - swing
+    t_end = (len(path.xy) - 1) * (1.0 / fps)
+    steps, done, i = [], [False, False], 0
+    while not all(done) and i < 200:
+        side = first if i % 2 == 0 else 1 - first
+        t_td = 0.1 + swing + i * path.step_time
+        t_ref = min(t_td + path.step_time - 0.5 * swing, t_end)  # the pelvis passes over at mid-stance
+        k = int(round(t_ref * fps))
+        steps.append((side, t_td - swing, t_td, footprint(path.xy[k], path.psi[k], side)))
+        done[side] = t_ref >= t_end
+        i += 1
+    return steps
+
+
+def _padded(path: _Path, steps: list[tuple], fps: float) -> _Path:
+    """The path held at its end until the last foot has landed (plus 0.15 s)."""
+    n_path = len(path.xy) - 1
+    t_last = max(st[2] for st in steps) + 0.15
+    pad = max(n_path, int(np.ceil(t_last * fps))) - n_path
+    return _Path(np.concatenate([path.xy, np.repeat(path.xy[-1:], pad, axis=0)]),
+                 np.concatenate([path.psi, np.repeat(path.psi[-1:], pad)]),
+                 np.concatenate([path.speed, np.zeros(pad)]), path.step_time)
+
+
+def _foot_tracks(feet0: np.ndarray, steps: list[tuple], F: int, swing: float, lift: float,
+                 sole: float, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame feet (F, 2, 4) from their rest poses `feet0` through the steps, and which foot
+    swings (F, 2): each swing lifts first, travels min-jerk, sets down; apex `lift` m."""
+    times = np.arange(F) * (1.0 / fps)
+    feet = np.repeat(feet0[None], F, axis=0).copy()
+    swinging = np.zeros((F, 2))
+    for side, t_lo, t_td, target in steps:
+        start = feet[int(np.clip(np.floor(t_lo * fps), 0, F - 1)), side].copy()
+        for f in range(F):
+            tau = (times[f] - t_lo) / swing
+            if tau <= 0:
+                continue
+            if tau >= 1:
+                feet[f, side] = target
+                continue
+            h = minjerk((tau - 0.12) / 0.76)  # lift first, then travel, then set down
+            feet[f, side, :2] = start[:2] + h * (target[:2] - start[:2])
+            feet[f, side, 3] = start[3] + h * _wrap(target[3] - start[3])
+            feet[f, side, 2] = sole + lift * 16 * tau ** 2 * (1 - tau) ** 2
+            swinging[f, side] = 1.0
+    return feet, swinging
+
+
+def _pelvis_track(sk: Skeleton, path: _Path, feet: np.ndarray, swinging: np.ndarray,
+                  fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pelvis xy (F, 2) and height (F,): sway toward the support foot, bob down while stepping,
+    the height capped so each hip stays within its leg's reach of its foot, then smoothed."""
+    support = _gauss_smooth(swinging[:, 1] - swinging[:, 0], 0.08 * fps)  # +1: right foot carries
+    mid = 0.5 * (feet[:, 0, :2] + feet[:, 1, :2])
+    sup_pt = mid + 0.5 * support[:, None] * (feet[:, 0, :2] - feet[:, 1, :2])
+    lat = np.stack([-np.sin(path.psi), np.cos(path.psi)], axis=1)
+    sway = 0.35 * np.sum((sup_pt - path.xy) * lat, axis=1)
+    root_xy = path.xy + sway[:, None] * lat
+    activity = _gauss_smooth(np.any(swinging > 0, axis=1).astype(float), 0.1 * fps)
+    z_nom = STAND_Z + 0.012 * np.abs(support) - 0.02 * activity
+    leg = sk.legs["right"]
+    d_max = np.sqrt(leg.upper ** 2 + leg.lower ** 2 + 2 * leg.upper * leg.lower * np.cos(KNEE_MIN))
+    cap = np.full(len(feet), np.inf)
+    for side, name in ((0, "right"), (1, "left")):
+        hip = root_xy + sk.legs[name].offset[1] * lat
+        h2 = np.sum((hip - feet[:, side, :2]) ** 2, axis=1)
+        cap = np.minimum(cap, feet[:, side, 2] + np.sqrt(np.maximum(d_max ** 2 - h2, 0.0)))
+    z = np.minimum(z_nom, cap)
+    r = int(np.ceil(3 * 0.07 * fps))
+    return root_xy, _gauss_smooth(_min_filter(z, r), 0.07 * fps)
+
+
+def _arm_swing(feet: np.ndarray, root_xy: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """Shoulder swing (F, 2): a foot ahead of the pelvis brings the same-side arm back."""
+    fwd = np.stack([np.cos(psi), np.sin(psi)], axis=1)
+    arm = np.stack([0.9 * np.sum((feet[:, s, :2] - root_xy) * fwd, axis=1) for s in (0, 1)], axis=1)
+    return np.clip(arm, -0.45, 0.45)
+
+
 class Script:
     """Builds one clip phase by phase; every phase starts where the previous one ended."""
 
@@ -189,117 +321,25 @@ class Script:
     def walk(self, legs, speed: float, backward: bool = False, turn_in_place: float = 0.0):
         """Walk a path of arcs [(distance m, turn rad), ...] at `speed` m/s from rest to rest,
         or turn on the spot by `turn_in_place` rad. Feet follow planned footsteps."""
-        fps, dt = self.fps, 1.0 / self.fps
-        xy0, psi0 = self.xy.copy(), self.psi
-        # 1. the pelvis path, sampled per frame
+        fps = self.fps
         if turn_in_place:
-            T = max(1.0, abs(turn_in_place) / np.radians(45))
-            n = int(round(T * fps))
-            u = minjerk(np.arange(n + 1) / n)
-            path_xy = np.repeat(xy0[None], n + 1, axis=0)
-            path_psi = psi0 + turn_in_place * u
-            speed_f = np.zeros(n + 1)
-            step_time = 0.6
+            path = _turn_path(self.xy, self.psi, turn_in_place, fps)
+            first, lift = (1 if turn_in_place > 0 else 0), 0.05
         else:
-            total = sum(d for d, _ in legs)
-            ramp = min(1.0, total / max(speed, 1e-6))  # s to reach full speed
-            cruise = max(0.0, (total - speed * ramp) / speed)
-            T = 2 * ramp + cruise
-            n = int(np.ceil(T * fps))
-            t = np.arange(n + 1) * dt
-            v = speed * np.minimum(1.0, np.minimum(minjerk(t / ramp) if ramp > 0 else 1.0,
-                                                    minjerk((T - t) / ramp) if ramp > 0 else 1.0))
-            s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * dt)])
-            s *= total / max(s[-1], 1e-9)
-            # heading along the arcs as a function of arc length
-            bounds = np.cumsum([0.0] + [d for d, _ in legs])
-            turns = np.cumsum([0.0] + [a for _, a in legs])
-
-            def psi_of(sv):
-                k = np.clip(np.searchsorted(bounds, sv, side="right") - 1, 0, len(legs) - 1)
-                frac = (sv - bounds[k]) / np.maximum(bounds[k + 1] - bounds[k], 1e-9)
-                return psi0 + turns[k] + frac * (turns[k + 1] - turns[k])
-
-            fine = np.linspace(0, total, 2000)
-            dirs = psi_of(fine) + (np.pi if backward else 0.0)
-            ds = np.diff(fine, prepend=0.0)
-            fx = xy0[0] + np.cumsum(np.cos(dirs) * ds)
-            fy = xy0[1] + np.cumsum(np.sin(dirs) * ds)
-            path_xy = np.stack([np.interp(s, fine, fx), np.interp(s, fine, fy)], axis=1)
-            path_psi = psi_of(s)
-            speed_f = v
-            step_time = float(np.clip(0.5 - 0.15 * (speed - 1.0), 0.42, 0.62))
-        # 2. footsteps: alternate feet at a fixed cadence until both rest at the final footprints
-        swing = 0.8 * step_time  # single support; each foot stands for 2 steps - swing
-        n_path = len(path_xy) - 1
-        first = 1 if (turn_in_place > 0 or (not turn_in_place and sum(a for _, a in legs) > 0)) else 0
-        steps = []  # (side, t_liftoff, t_touchdown, target (4,))
-        t_end_path = n_path * dt
-        done = [False, False]
-        i = 0
-        while not all(done) and i < 200:
-            side = first if i % 2 == 0 else 1 - first
-            t_td = 0.1 + swing + i * step_time
-            t_ref = min(t_td + step_time - 0.5 * swing, t_end_path)  # the pelvis passes over at mid-stance
-            k = int(round(t_ref * fps))
-            steps.append((side, t_td - swing, t_td, self._footprint(path_xy[k], path_psi[k], side)))
-            done[side] = t_ref >= t_end_path
-            i += 1
-        t_last = max(st[2] for st in steps) + 0.15
-        n_total = max(n_path, int(np.ceil(t_last * fps)))
-        pad = n_total - n_path
-        path_xy = np.concatenate([path_xy, np.repeat(path_xy[-1:], pad, axis=0)])
-        path_psi = np.concatenate([path_psi, np.repeat(path_psi[-1:], pad)])
-        speed_f = np.concatenate([speed_f, np.zeros(pad)])
-        F = n_total + 1
-        times = np.arange(F) * dt
-        # 3. foot trajectories and which foot swings
-        feet = np.repeat(self.feet[None], F, axis=0).copy()
-        swinging = np.zeros((F, 2))
-        lift = 0.05 if turn_in_place else 0.07
-        for side, t_lo, t_td, target in steps:
-            start = feet[int(np.clip(np.floor(t_lo * fps), 0, F - 1)), side].copy()
-            for f in range(F):
-                tau = (times[f] - t_lo) / swing
-                if tau <= 0:
-                    continue
-                if tau >= 1:
-                    feet[f, side] = target
-                    continue
-                h = minjerk((tau - 0.12) / 0.76)  # lift first, then travel, then set down
-                feet[f, side, :2] = start[:2] + h * (target[:2] - start[:2])
-                feet[f, side, 3] = start[3] + h * _wrap(target[3] - start[3])
-                feet[f, side, 2] = self.sk.sole_offset + lift * 16 * tau ** 2 * (1 - tau) ** 2
-                swinging[f, side] = 1.0
-        # 4. pelvis: sway toward the support foot, bob, lean, all inside the legs' reach
-        support = _gauss_smooth(swinging[:, 1] - swinging[:, 0], 0.08 * fps)  # +1: right foot carries
-        mid = 0.5 * (feet[:, 0, :2] + feet[:, 1, :2])
-        sup_pt = mid + 0.5 * support[:, None] * (feet[:, 0, :2] - feet[:, 1, :2])
-        lat = np.stack([-np.sin(path_psi), np.cos(path_psi)], axis=1)
-        sway = 0.35 * np.sum((sup_pt - path_xy) * lat, axis=1)
-        root_xy = path_xy + sway[:, None] * lat
-        activity = _gauss_smooth(np.any(swinging > 0, axis=1).astype(float), 0.1 * fps)
-        z_nom = STAND_Z + 0.012 * np.abs(support) - 0.02 * activity
-        d_max = np.sqrt(self.sk.legs["right"].upper ** 2 + self.sk.legs["right"].lower ** 2
-                        + 2 * self.sk.legs["right"].upper * self.sk.legs["right"].lower * np.cos(KNEE_MIN))
-        cap = np.full(F, np.inf)
-        for side, name in ((0, "right"), (1, "left")):
-            hip = root_xy + self.sk.legs[name].offset[1] * lat
-            h2 = np.sum((hip - feet[:, side, :2]) ** 2, axis=1)
-            cap = np.minimum(cap, feet[:, side, 2] + np.sqrt(np.maximum(d_max ** 2 - h2, 0.0)))
-        z = np.minimum(z_nom, cap)
-        r = int(np.ceil(3 * 0.07 * fps))
-        z = _gauss_smooth(_min_filter(z, r), 0.07 * fps)
-        pitch = 0.06 * np.clip(speed_f, 0, 1.5) * (-1 if backward else 1)
-        # arm swing: a foot ahead of the pelvis brings the same-side arm back
-        fwd = np.stack([np.cos(path_psi), np.sin(path_psi)], axis=1)
-        arm = np.stack([0.9 * np.sum((feet[:, s, :2] - root_xy) * fwd, axis=1) for s in (0, 1)], axis=1)
-        arm = np.clip(arm, -0.45, 0.45)
-        for f in range(1, F):  # frame 0 equals the previous phase's last frame
-            self.psi = path_psi[f]
+            path = _arc_path(self.xy, self.psi, legs, speed, backward, fps)
+            first, lift = (1 if sum(a for _, a in legs) > 0 else 0), 0.07
+        steps = _footsteps(path, first, fps, self._footprint)
+        path = _padded(path, steps, fps)
+        feet, swinging = _foot_tracks(self.feet, steps, len(path.xy), 0.8 * path.step_time, lift,
+                                      self.sk.sole_offset, fps)
+        root_xy, z = _pelvis_track(self.sk, path, feet, swinging, fps)
+        pitch = 0.06 * np.clip(path.speed, 0, 1.5) * (-1 if backward else 1)
+        arm = _arm_swing(feet, root_xy, path.psi)
+        for f in range(1, len(feet)):  # frame 0 equals the previous phase's last frame
+            self.psi = path.psi[f]
             self.feet = feet[f]
             if self.held:
-                R_root = rot_z(path_psi[f]) @ rot_y(pitch[f])
+                R_root = rot_z(path.psi[f]) @ rot_y(pitch[f])
                 root = np.array([root_xy[f, 0], root_xy[f, 1], z[f]])
                 tp, tR = self.sk.torso_frame(root, R_root, np.array([0.0, self.posture[3], 0.0]))
                 box = self._carried_box(tp, tR)
@@ -307,9 +347,9 @@ class Script:
                 self.box = box
             else:
                 box, hands = self.box, self.hand_targets
-            self._push(root_xy[f], path_psi[f], z[f], pitch[f], [0.0, self.posture[3], 0.0], feet[f], arm[f],
+            self._push(root_xy[f], path.psi[f], z[f], pitch[f], [0.0, self.posture[3], 0.0], feet[f], arm[f],
                        hands, self.hand_w, box, self.held)
-        self.xy = path_xy[-1].copy()
+        self.xy = path.xy[-1].copy()
         self.feet = feet[-1].copy()
         # the gait's height is back at STAND_Z once the feet rest (activity -> 0)
         self.posture = np.array([0.0, STAND_Z, 0.0, self.posture[3]])

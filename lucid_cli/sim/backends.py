@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import torch
 
+from lucid_cli.config.choices import BACKENDS
 from lucid_cli.errors import LucidError
 
 # warnings that mean the integration blew up (MuJoCo resets such a simulation itself)
@@ -135,4 +136,4 @@ def make_backend(kind: str, model: mujoco.MjModel, nsim: int, nthread: int = 0) 
         from lucid_cli.sim.warp_backend import WarpBackend  # a LucidError names a missing extra
 
         return WarpBackend(model, nsim)  # nthread: warp picks its own parallelism
-    raise LucidError(f"sim.backend: unknown backend {kind!r}; use cpu or warp")
+    raise LucidError(f"sim.backend: unknown backend {kind!r}; use one of {', '.join(BACKENDS)}")

@@ -44,6 +44,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from lucid_cli.config.choices import TASK_MODES
 from lucid_cli.errors import LucidError
 from lucid_cli.motion.amp_features import AMP_FEATURE_DIM, amp_features
 from lucid_cli.sim import gait as G
@@ -85,54 +86,105 @@ def _route_mujoco_warnings() -> None:
         mujoco.set_mju_user_warning(lambda msg: _log.debug("MuJoCo: %s", msg))
 
 
+@dataclass(frozen=True)
+class AssistParams:
+    """Training wheels of an LLC curriculum stage (`llc.<stage>.assist`; base.yaml holds the values)."""
+
+    fraction: float        # share of envs assisted
+    gain: float            # 1/s
+    max_accel: float       # m/s^2
+    balance_kp: float      # N m/rad
+    balance_kd: float      # N m s/rad
+    decay_samples: int     # training samples over which it fades out (0 = never)
+
+
+@dataclass(frozen=True)
+class StartJitter:
+    """Evaluation start perturbation (`evaluate.start_jitter`): uniform +- these per reset."""
+
+    root_xy: float    # m
+    root_yaw: float   # rad
+    box_xy: float     # m
+    box_yaw: float    # rad
+
+
+def _typed(kind, value, where: str):
+    """A config mapping as its dataclass (None stays None: off); a wrong key is one line naming
+    the section."""
+    if value is None or isinstance(value, kind):
+        return value
+    try:
+        return kind(**dict(value))
+    except TypeError as err:
+        raise LucidError(f"{where}: {err}; give the keys of configs/base.yaml's {where}") from None
+
+
 @dataclass
 class EnvConfig:
-    """Knobs of the LLC env; from_config reads configs/base.yaml's `sim:` section."""
+    """Knobs of the LLC env. Every field of the first block is a key of configs/base.yaml's `sim:`
+    section, which holds the values and their meaning (one source: no defaults here); the second
+    block is what the caller wires in from other sections; the third is off unless given."""
 
-    num_envs: int = 16
-    backend: str = "cpu"
-    threads: int = 0
-    timestep: float = 1.0 / 120.0
-    substeps: int = 4
-    integrator: str = "implicitfast"
-    max_boxes: int = 5
-    max_furniture: int = 10
-    box_density: float = 100.0
-    self_collision: bool = False
-    episode_steps: int = 600
-    gait: dict = field(default_factory=dict)  # sim.gait: speed (0 = off), stop_radius, blend_seconds; see sim/gait.py
-    grip: dict = field(default_factory=dict)  # sim.grip: the grip assist (sim/grip.py); empty or enabled false = off
-    assist: dict = field(default_factory=dict)  # LLC training only (llc.<stage>.assist): pelvis push and balance, see _assist_push
-    start_jitter: dict = field(default_factory=dict)  # evaluation: uniform +- root_xy (m), root_yaw (rad), box_xy, box_yaw of each reset
+    backend: str
+    timestep: float
+    substeps: int
+    integrator: str
+    max_boxes: int
+    max_furniture: int
+    box_density: float
+    waypoint_radius: float
+    guidance_offset_max: float
+    episode_steps: int
+    fall_height: float
+    fall_height_head: float
+    amp_history: int
+    rsi_fraction: float
+    gait: G.GaitParams
+    grip: GR.GripParams
+    self_collision: bool
+    task_mode: str
+    lift_threshold: float
+    near_radius: float
+    hold_radius: float
+    at_target: float
+    place_xy: float
+    place_z: float
+    place_speed: float
+    rewards: R.RewardParams
+
+    num_envs: int                 # llc.ppo.num_envs, or the caller's count
+    latent_dim: int               # llc.latent.dim
+
+    reward_weights: dict = field(default_factory=dict)  # llc.<stage>.reward_weights; empty = no task reward (envs not trained on)
+    threads: int = 0              # run.threads
+    assist: AssistParams | None = None        # llc.<stage>.assist, LLC training only; None = off
+    start_jitter: StartJitter | None = None   # evaluate.start_jitter; None = the tasks' own start poses
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
-    fall_height: float = 0.15
-    fall_height_head: float = 0.3
-    amp_history: int = 10
-    rsi_fraction: float = 0.5
-    waypoint_radius: float = 0.5
-    guidance_offset_max: float = 0.5
-    latent_dim: int = 64
-    task_mode: str = "random"
-    lift_threshold: float = 0.1
-    near_radius: float = 0.7
-    hold_radius: float = 0.45
-    at_target: float = 0.3
-    place_xy: float = 0.2
-    place_z: float = 0.05
-    place_speed: float = 0.5
-    reward_weights: dict = field(default_factory=lambda: {"walk": 0.4, "hands": 0.3, "lift": 0.3})
-    reward_params: dict = field(default_factory=dict)
     seed: int = 0
 
+    def __post_init__(self):
+        self.gait = _typed(G.GaitParams, self.gait, "sim.gait")
+        self.grip = _typed(GR.GripParams, self.grip, "sim.grip")
+        self.rewards = _typed(R.RewardParams, self.rewards, "sim.rewards")
+        self.assist = _typed(AssistParams, self.assist, "llc.<stage>.assist")
+        self.start_jitter = _typed(StartJitter, self.start_jitter, "evaluate.start_jitter")
+
     @classmethod
-    def from_config(cls, sim: dict, **overrides) -> "EnvConfig":
-        """Build from a `sim:` config section (unknown keys ignored) plus keyword overrides."""
+    def from_config(cls, sim: dict, **wiring) -> "EnvConfig":
+        """From a loaded `sim:` section (load_config's, so every key is there) plus the wired-in
+        fields and any overrides of sim keys by keyword."""
         names = {f.name for f in fields(cls)}
-        kw = {k: v for k, v in dict(sim).items() if k in names}
-        if "rewards" in sim:
-            kw["reward_params"] = dict(sim["rewards"])
-        kw.update(overrides)
-        return cls(**kw)
+        unknown = sorted(set(sim) - names)
+        if unknown:
+            raise LucidError(f"sim.{unknown[0]}: no EnvConfig field reads it; add it to EnvConfig or remove it from base.yaml")
+        missing = sorted(names - set(sim) - set(wiring) - _WIRED_OFF)
+        if missing:
+            raise LucidError(f"EnvConfig: no value for {', '.join(missing)}; pass a sim section from load_config "
+                             "(configs/base.yaml has every key) and num_envs, latent_dim")
+        return cls(**{**sim, **wiring})
+
+
+_WIRED_OFF = {"reward_weights", "threads", "assist", "start_jitter", "seconds_per_object", "seed"}
 
 
 class LlcEnv(VecEnv):
@@ -143,8 +195,8 @@ class LlcEnv(VecEnv):
                  device: str = "cpu"):
         if not tasks:
             raise LucidError("env: no tasks given; pass at least one task spec")
-        if cfg.task_mode not in ("random", "fixed"):
-            raise LucidError(f"env task_mode {cfg.task_mode!r}: use random or fixed")
+        if cfg.task_mode not in TASK_MODES:
+            raise LucidError(f"env task_mode {cfg.task_mode!r}: use one of {', '.join(TASK_MODES)}")
         self.cfg = cfg
         self.device = device
         self.num_envs = n = int(cfg.num_envs)
@@ -155,7 +207,6 @@ class LlcEnv(VecEnv):
         self.rsi_sampler = rsi_sampler
         self.rng = np.random.default_rng(cfg.seed)
         self.reward_weights = R.check_weights(cfg.reward_weights)
-        self.reward_params = R.RewardParams(**cfg.reward_params)
 
         _route_mujoco_warnings()
         self.model, self.layout = build_scene(cfg.max_boxes, cfg.max_furniture,
@@ -180,21 +231,16 @@ class LlcEnv(VecEnv):
         self._geom_task = np.full(n, -1)
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
         dt = cfg.timestep * cfg.substeps
-        speed = float(cfg.gait.get("speed", 0.0))
+        speed = cfg.gait.speed
         self._gait = G.gait_cycle(speed, dt) if speed > 0 else None
         self._gait_speed = speed
-        self._gait_stop = float(cfg.gait.get("stop_radius", 0.45))
-        self._gait_rate = dt / max(float(cfg.gait.get("blend_seconds", 0.5)), dt)
+        self._gait_stop = cfg.gait.stop_radius
+        self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
         self._phase, self._gait_w = np.zeros(n), np.zeros(n)
         self._limits = H.hinge_ranges()
-        self._assisted = np.arange(n) < round(n * float(cfg.assist.get("fraction", 0.0)))
+        self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
-        self._grip = None  # sim.grip off (the default): friction alone
-        if cfg.grip.get("enabled"):
-            try:
-                self._grip = GR.GripParams(**cfg.grip)
-            except TypeError as err:
-                raise LucidError(f"sim.grip: {err}; give the keys of base.yaml's sim.grip") from None
+        self._grip = cfg.grip if cfg.grip.enabled else None  # off: friction alone
         self._held = np.zeros(n, dtype=bool)      # grip assist: box clamped between the hands
         self._grip_offset = np.zeros((n, 3))       # its centre - hands' midpoint at grip, heading frame
         self._held_obj = np.zeros(n, dtype=np.int64)  # the active index it was gripped under
@@ -271,7 +317,7 @@ class LlcEnv(VecEnv):
         epn = ep.numpy()
         prog = self._progress(S)
         rew, terms = R.compute(self._reward_state(S, prog, root_prev), self.reward_weights,
-                               self.reward_params)
+                               self.cfg.rewards)
         fell = self._fallen(S) & (epn > 1)
         time_out = (epn >= self.horizon) | bad
         done = fell | time_out
@@ -668,12 +714,12 @@ class LlcEnv(VecEnv):
         fade = self._assist_fade
         d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
         dist = np.linalg.norm(d, axis=-1)
-        want = self.reward_params.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
-        force = self._mass * float(a.get("gain", 2.0)) * (want - S["root_vel"][ids, :2])
-        cap = self._mass * float(a.get("max_accel", 3.0))
+        want = self.cfg.rewards.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
+        force = self._mass * a.gain * (want - S["root_vel"][ids, :2])
+        cap = self._mass * a.max_accel
         force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
         lifted = S["obj_pos"][ids, 2] - self.obj_start_z[ids] > self.cfg.lift_threshold
-        force[(dist < self.reward_params.near_object) | lifted] = 0.0
+        force[(dist < self.cfg.rewards.near_object) | lifted] = 0.0
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
         return fade
 
@@ -681,7 +727,7 @@ class LlcEnv(VecEnv):
         """Training wheels at full strength scaled by max(0, 1 - samples / assist.decay_samples)
         (Yu et al.'s curriculum on a fixed schedule of the run's samples; decay_samples 0 = never
         fade). The trainer calls this every iteration with the samples collected so far."""
-        decay = float(self.cfg.assist.get("decay_samples", 0))
+        decay = self.cfg.assist.decay_samples if self.cfg.assist else 0
         self._assist_fade = max(0.0, 1.0 - samples / decay) if decay > 0 else 1.0
 
     def _assist_balance(self, fade: float) -> None:
@@ -691,8 +737,8 @@ class LlcEnv(VecEnv):
         a, ids = self.cfg.assist, self._assisted
         up = self._xmat[ids, H.ROOT_BODY_ID].reshape(-1, 3, 3)[:, :, 2]   # the pelvis z axis, world frame
         w = self._cvel[ids, H.ROOT_BODY_ID, :2]
-        torque = float(a.get("balance_kp", 1500.0)) * np.stack([up[:, 1], -up[:, 0]], -1) \
-            - float(a.get("balance_kd", 30.0)) * w
+        torque = a.balance_kp * np.stack([up[:, 1], -up[:, 0]], -1) \
+            - a.balance_kd * w
         self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
 
     def _grip_update(self, S: dict) -> None:
@@ -759,15 +805,15 @@ class LlcEnv(VecEnv):
         """The task's start pose and object poses, each moved by a seeded uniform perturbation
         (cfg.start_jitter), so evaluation seeds play different episodes of the same task. Objects
         turn about their own centre and keep their height."""
-        j = {"root_xy": 0.0, "root_yaw": 0.0, "box_xy": 0.0, "box_yaw": 0.0, **self.cfg.start_jitter}
+        j = self.cfg.start_jitter
         k, m = len(yaw), box_q.shape[1]
         u = lambda size, half: self.rng.uniform(-half, half, size)  # noqa: E731
         robot = robot.copy()
-        robot[:, :2] += u((k, 2), j["root_xy"])
-        yaw = yaw + u(k, j["root_yaw"])
+        robot[:, :2] += u((k, 2), j.root_xy)
+        yaw = yaw + u(k, j.root_yaw)
         box_q = box_q.copy()
-        box_q[..., :2] += u((k, m, 2), j["box_xy"])
-        box_q[..., 3:7] = K.quat_mul(K.yaw_quat(u((k, m), j["box_yaw"])), box_q[..., 3:7])
+        box_q[..., :2] += u((k, m, 2), j.box_xy)
+        box_q[..., 3:7] = K.quat_mul(K.yaw_quat(u((k, m), j.box_yaw)), box_q[..., 3:7])
         return robot, yaw, box_q
 
     def _allocate_task_arrays(self) -> None:

@@ -27,6 +27,15 @@ OBS_DIM = 3  # sin phase, cos phase, blend weight
 
 
 @dataclass(frozen=True)
+class GaitParams:
+    """`sim.gait` (configs/base.yaml holds the values and their meaning)."""
+
+    speed: float          # m/s of the looped stride; 0 = off
+    stop_radius: float    # m
+    blend_seconds: float  # s
+
+
+@dataclass(frozen=True)
 class GaitCycle:
     """One stride of hinge angles sampled at the control rate, and the stand pose."""
 

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lucid_cli.config.choices import ROOMS
 from lucid_cli.errors import LucidError
 from lucid_cli.sim.planner import Footprint, MoveSpec, PlannerConfig, PlanningError, plan_moves
 
-ROOMS = ("warehouse", "kitchen", "bedroom", "living_room")
 ROBOT_HEIGHT = 0.88  # m, pelvis height of the standing humanoid (humanoid.md)
 
 

@@ -14,17 +14,19 @@ import numpy as np
 from lucid_cli.errors import LucidError
 
 
-@dataclass
+@dataclass(frozen=True)
 class RewardParams:
-    walk_speed: float = 1.0        # m/s target approach speed (ASE location task; the clips walk 0.6-1.4)
-    near_object: float = 0.5       # m; walk reward is 1 within this xy distance
-    hands_radius: float = 0.7      # m; hands reward only within this root-object xy distance
-    lift_height: float = 0.3       # m; object centre gain that earns the full lift reward
-    carry_speed: float = 1.5       # m/s target object speed toward the waypoint/goal
-    place_xy: float = 0.1          # m; put-down xy tolerance
-    place_z: float = 0.01          # m; put-down height tolerance ("a few mm")
-    retreat_distance: float = 1.0  # m; retreat reward saturates beyond this from the placed box
-    object_speed_max: float = 2.5  # m/s; object_speed penalises speed above this
+    """`sim.rewards`: the shaping constants (configs/base.yaml holds the values and their meaning)."""
+
+    walk_speed: float        # m/s
+    near_object: float       # m
+    hands_radius: float      # m
+    lift_height: float       # m
+    carry_speed: float       # m/s
+    place_xy: float          # m
+    place_z: float           # m
+    retreat_distance: float  # m
+    object_speed_max: float  # m/s
 
 
 @dataclass

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from lucid_cli.config.choices import INTEGRATORS
 from lucid_cli.errors import LucidError
 from lucid_cli.sim import humanoid as H
 
@@ -80,7 +81,7 @@ def build_scene(n_boxes: int, n_furniture: int, *, timestep: float = 1.0 / 120.0
         spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
     except AttributeError as exc:
         raise LucidError(f"sim.integrator: unknown MuJoCo integrator {integrator!r}; "
-                         "use implicitfast, implicit, rk4 or euler") from exc
+                         f"use one of {', '.join(INTEGRATORS)}") from exc
     if self_collision:
         for g in spec.geoms:
             g.conaffinity = 3

@@ -25,12 +25,12 @@ from typing import Any, Callable
 
 import numpy as np
 
+from lucid_cli.config.choices import SPLITS
 from lucid_cli.errors import LucidError
 from lucid_cli.sim import kinematics as K
 from lucid_cli.sim.layouts import ROBOT_HEIGHT, ROOMS, Layout, LayoutConfig, generate_layout
 from lucid_cli.sim.planner import Footprint, MoveSpec, PlannerConfig, PlanningError, plan_moves
 
-SPLITS = ("id", "ood", "ext")
 ROBOT_HALF_WIDTH = 0.2   # m, the humanoid's start may not lie this close to an object (pelvis + arms)
 SUPPORT_TOL = 0.02       # m, how far an object's bottom may sit from the floor or a furniture top
 OVERLAP_TOL = 1e-3       # m, penetration below this counts as touching

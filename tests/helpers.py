@@ -1,0 +1,21 @@
+"""Shared test builders (import as `from helpers import ...`; pytest puts tests/ on the path)."""
+
+from __future__ import annotations
+
+from lucid_cli.config import base_config
+from lucid_cli.sim.env import EnvConfig
+
+
+def env_config(num_envs: int = 16, **kw) -> EnvConfig:
+    """An EnvConfig from configs/base.yaml's sections (the one source of every value):
+    its `sim:`, llc.latent.dim and the carry stage's reward weights, then `kw`. A partial
+    `gait`, `grip` or `assist` mapping is merged onto base's (`gait={"speed": 0.8}`)."""
+    cfg = base_config()
+    sim = dict(cfg["sim"])
+    bases = {"gait": sim["gait"], "grip": sim["grip"], "assist": cfg["llc"]["carry"]["assist"]}
+    for name, section in bases.items():
+        if isinstance(kw.get(name), dict):
+            kw[name] = {**section, **kw[name]}
+    wiring = {"latent_dim": int(cfg["llc"]["latent"]["dim"]),
+              "reward_weights": dict(cfg["llc"]["carry"]["reward_weights"])}
+    return EnvConfig.from_config(sim, num_envs=num_envs, **{**wiring, **kw})
