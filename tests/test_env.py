@@ -145,7 +145,7 @@ def test_observations_invariant_to_rotating_the_scene():
         q[qa + 3:qa + 7] = K.quat_mul(spin, q[qa + 3:qa + 7])
         v[va:va + 3] = K.quat_rotate(spin, v[va:va + 3])  # angular qvel is body-frame
     env._qpos[1], env._qvel[1] = q, v
-    env.wp_index[1] = env.wp_index[0]
+    env.task.wp_index[1] = env.task.wp_index[0]
     env.backend.forward()
     env._S = env._read()
     obs = env._observations(env._S)
@@ -212,8 +212,8 @@ def test_progress_placing_advances_the_active_object_and_pays_the_bonus():
     env._qpos[0, adr:adr + 3] = [3.0, 2.0, 0.15]             # box a at its goal, at rest
     env.backend.forward(np.array([0]))
     _, rew, _, _ = env.step(hold)
-    assert env.placed[0, 0] and not env.placed[1, 0]
-    assert env.active.tolist() == [1, 0] and rew.tolist() == [1.0, 0.0]
+    assert env.task.placed[0, 0] and not env.task.placed[1, 0]
+    assert env.task.active.tolist() == [1, 0] and rew.tolist() == [1.0, 0.0]
     # observations now describe object b for env 0
     o, n = OBS_LAYOUT["goal_pos"]
     goal_b = env.get_observations()["policy"][0, o:o + n].numpy()
@@ -234,7 +234,7 @@ def test_guidance_waypoints_advance_gate_and_offset():
         env._qpos[i, :2] = [0.7, 0.2]
     env.backend.forward(np.arange(2))
     env.step(hold)
-    assert env.wp_index.tolist() == [1, 0]                   # the closed gate holds env 1
+    assert env.task.wp_index.tolist() == [1, 0]                   # the closed gate holds env 1
     env.set_guidance(offset=torch.tensor([[3.0, 4.0], [0.1, 0.0]]))
     np.testing.assert_allclose(np.linalg.norm(env.offset, axis=1), [0.5, 0.1])  # bounded
     np.testing.assert_allclose(env.state()["waypoint"][0], [1.2 + 0.3, 0.4 + 0.4])
@@ -302,7 +302,7 @@ def test_reference_state_init_with_an_object_moves_the_clip_onto_the_task_box():
     np.testing.assert_allclose(env._qpos[:, adr:adr + 3], [[1.5, 0.5, 0.9]] * 2)  # on the task's box xy
     np.testing.assert_allclose(env._qpos[:, :2], [[1.1, 0.5]] * 2)              # same offset as the clip
     assert np.allclose(env.amp_hist[:, 1:], 0.5) and not np.allclose(env.amp_hist[:, 0], 0.5)
-    assert env.obj_start_z[0] == pytest.approx(0.15)                             # lift from the rest height
+    assert env.task.obj_start_z[0] == pytest.approx(0.15)                             # lift from the rest height
 
 
 def test_bench_sim_reports_env_and_raw_rates():
@@ -460,8 +460,8 @@ def test_the_oracle_reads_the_last_placed_object_from_the_public_state():
     from lucid_cli.llc.skill_env import skill_inputs
 
     env = LlcEnv(small_cfg(num_envs=2), [make_task()])
-    env._prev_pos[:] = [[1.0, 2.0, 0.1], [0.0, 0.0, 0.0]]
-    env._has_prev[:] = [True, False]
+    env.task.prev_pos[:] = [[1.0, 2.0, 0.1], [0.0, 0.0, 0.0]]
+    env.task.has_prev[:] = [True, False]
     got = skill_inputs(env)
     assert got["prev_object_pos"][0].tolist() == pytest.approx([1.0, 2.0, 0.1]) and got["has_prev"].tolist() == [True, False]
 

@@ -23,11 +23,11 @@ def test_teleport_to_the_active_objects_approach_point_facing_it():
                            objects={k: SimpleNamespace(init_pos=v["init_pos"]) for k, v in SCENE["objects"].items()})
     tele = HandoffTeleport(SimpleNamespace(env=llc, num_envs=2), [task, task])
     assert HandoffTeleport.supported(tele.macro_env)
-    llc.active[1] = 1  # env 1 has handed off to object b
+    llc.task.active[1] = 1  # env 1 has handed off to object b
     before = llc.state()["body_pos"][0, 0].copy()
     tele.reset_humanoid(np.array([1]))
     qpos = llc.backend.bind("qpos")
-    assert np.allclose(qpos[1, :2], [-1.2, 1.0]) and llc.wp_index[1] == 1
+    assert np.allclose(qpos[1, :2], [-1.2, 1.0]) and llc.task.wp_index[1] == 1
     yaw = np.arctan2(2 * (qpos[1, 3] * qpos[1, 6]), 1 - 2 * qpos[1, 6] ** 2)  # (w, x, y, z) about z
     assert np.isclose(yaw, np.arctan2(1.0 - 1.0, -2.0 + 1.2))  # facing b at (-2, 1)
     assert np.allclose(llc.backend.bind("qvel")[1, :34], 0.0)

@@ -34,12 +34,12 @@ class HandoffTeleport:
     @staticmethod
     def supported(macro_env) -> bool:
         inner = getattr(macro_env, "env", None)
-        return inner is not None and all(hasattr(inner, a) for a in ("backend", "active", "wp_index", "state"))
+        return inner is not None and all(hasattr(inner, a) for a in ("backend", "task", "state"))
 
     def pose_for(self, i: int) -> tuple[np.ndarray, int]:
         """(qpos (nq,), waypoint index) of the favourable pose for env i's active object."""
         task = self.tasks[i]
-        k = int(self.llc.active[i])
+        k = int(self.llc.task.active[i])
         name = task.move[min(k, len(task.move) - 1)]
         pre = task.plan.get(name, {}).get("pre") or []
         obj = np.asarray(task.objects[name].init_pos, float)  # objects not yet moved rest where they started
@@ -61,7 +61,7 @@ class HandoffTeleport:
             q, wp = self.pose_for(int(i))
             qpos[i, :self.nq] = q
             qvel[i, :self.nv] = 0.0
-            self.llc.wp_index[i] = wp
+            self.llc.task.wp_index[i] = wp
         self.llc.backend.forward(ids)
 
 

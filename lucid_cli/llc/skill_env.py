@@ -36,7 +36,7 @@ def skill_inputs(env) -> dict[str, torch.Tensor]:
         "root_pos": t(st["body_pos"][:, ROOT_BODY]),
         "hands_pos": t(st["body_pos"][:, list(H.HAND_IDX)]),
         "object_pos": t(st["box_pos"][i, act]),
-        "object_rest_z": t(env.obj_start_z),
+        "object_rest_z": t(env.task.obj_start_z),
         "goal_pos": t(st["goal_pos"][i, act]),
         "placed": torch.as_tensor(st["placed"][i, act]),
     }

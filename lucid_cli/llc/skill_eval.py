@@ -73,11 +73,11 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         done = dones.bool()
         # envs still in their first episode: the placed count before any reset this step
         still = ~first_done & ~done
-        placed = torch.where(still, torch.as_tensor(env.placed.sum(axis=1)), placed)
+        placed = torch.where(still, torch.as_tensor(env.task.placed.sum(axis=1)), placed)
         new = done & ~first_done
         first_fell |= new & extras["terminated"].bool()
         first_done |= new
-        first_object = ~first_done.numpy() & (env.active == 0)
+        first_object = ~first_done.numpy() & (env.task.active == 0)
         closest[first_object] = np.minimum(closest, _root_object_distance(env))[first_object]
     summary = tracked.tracker.summary()
     return {

@@ -53,6 +53,7 @@ from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 from lucid_cli.sim import macro_state as MS
 from lucid_cli.sim import rewards as R
+from lucid_cli.sim import task_state as TS
 from lucid_cli.sim.backends import Backend, make_backend
 from lucid_cli.sim.scene import box_inertia, build_scene, task_slots, write_geometry
 from lucid_cli.state_copy import copy_state, load_state
@@ -219,10 +220,8 @@ class LlcEnv(VecEnv):
 
         M = cfg.max_boxes
         self.task_index = np.arange(n) % len(self.tasks)
-        self.active = np.zeros(n, dtype=np.int64)
-        self.placed = np.zeros((n, M), dtype=bool)
-        self.wp_index = np.zeros(n, dtype=np.int64)
-        self.obj_start_z = np.zeros(n)
+        self.task = TS.TaskState.zeros(n, M)  # each env's progress; moved on by TS.advance in step
+        self._task_th = TS.Thresholds(cfg.lift_threshold, cfg.place_xy, cfg.place_z, cfg.place_speed, cfg.waypoint_radius)
         self.offset = np.zeros((n, 2))
         self.gate = np.ones(n, dtype=bool)
         self.latent = torch.zeros(n, cfg.latent_dim)
@@ -339,7 +338,7 @@ class LlcEnv(VecEnv):
         n_bad = int(bad.sum())
         self.diverged_total += n_bad
         log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
-               "/sim/placed": float(self.placed.sum(axis=1).mean())}
+               "/sim/placed": float(self.task.placed.sum(axis=1).mean())}
         if self._grip is not None:
             log["/sim/gripping"] = float(self._held.mean())
         for name, value in terms.items():
@@ -358,14 +357,14 @@ class LlcEnv(VecEnv):
         """(s^c (n, 19), s^f (n, 5 + max_boxes)) of the current state; see macro_state.py."""
         S = self._S
         i = np.arange(self.num_envs)
-        nxt = np.minimum(self.active + 1, self.cfg.max_boxes - 1)
+        nxt = np.minimum(self.task.active + 1, self.cfg.max_boxes - 1)
         return MS.compute(
             root_pos=S["root_pos"], root_vel=S["root_vel"], root_up=S["bmat"][:, 0, 2, 2],
             yaw=S["yaw"], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
-            obj_start_z=self.obj_start_z, goal_pos=self._goal_pos[i, self.active],
+            obj_start_z=self.task.obj_start_z, goal_pos=self._goal_pos[i, self.task.active],
             waypoint=self._waypoint(), hands_mid=S["bpos"][:, list(H.HAND_IDX)].mean(axis=1),
-            next_pos=S["box_pos"][i, nxt], has_next=self.active + 1 < self._n_move,
-            placed=self.placed, all_done=self.placed.sum(axis=1) >= self._n_move,
+            next_pos=S["box_pos"][i, nxt], has_next=self.task.active + 1 < self._n_move,
+            placed=self.task.placed, all_done=self.task.placed.sum(axis=1) >= self._n_move,
             time_frac=self.episode_length_buf.numpy() / self.horizon,
             near_radius=self.cfg.near_radius, lift_threshold=self.cfg.lift_threshold,
             hold_radius=self.cfg.hold_radius, at_target=self.cfg.at_target)
@@ -377,12 +376,12 @@ class LlcEnv(VecEnv):
                 "body_quat": self._xquat[:, 1:16].copy(), "box_pos": S["box_pos"].copy(),
                 "box_quat": self._qpos[:, self._box_qadr[:, 3:7]].copy(),
                 "box_size": self._box_size.copy(), "box_active": self._box_active.copy(),
-                "goal_pos": self._goal_pos.copy(), "active": self.active.copy(),
-                "placed": self.placed.copy(), "n_move": self._n_move.copy(),
+                "goal_pos": self._goal_pos.copy(), "active": self.task.active.copy(),
+                "placed": self.task.placed.copy(), "n_move": self._n_move.copy(),
                 "waypoint": self._waypoint(), "task_index": self.task_index.copy(),
                 "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids].copy(),
                 "furniture_size": self._furn_size.copy(),
-                "prev_object_pos": self._prev_pos.copy(), "has_prev": self._has_prev.copy()}
+                "prev_object_pos": self.task.prev_pos.copy(), "has_prev": self.task.has_prev.copy()}
 
     def state_dict(self) -> dict:
         """Everything the next step depends on, for an exact resume (llc/resume.py): the physics
@@ -392,11 +391,12 @@ class LlcEnv(VecEnv):
         physics = self.backend.get_state()
         if physics is None:
             return None
-        return {"physics": physics, "attrs": copy_state(self, skip=self._views)}
+        return {"physics": physics, "attrs": copy_state(self, skip=self._views), "task": copy_state(self.task)}
 
     def load_state_dict(self, state: dict) -> None:
         """Back to state_dict's point: per-env arrays, each env's task geometry, the physics."""
         load_state(self, state["attrs"])
+        load_state(self.task, state["task"])
         ids = np.arange(self.num_envs)
         write_geometry(self.backend.model_field, self.layout, ids, [self.slots[t] for t in self._geom_task])
         self.backend.set_const(ids)
@@ -476,7 +476,7 @@ class LlcEnv(VecEnv):
                                        bang[..., 0] * r[..., 1] - bang[..., 1] * r[..., 0]], -1)
         L = self.layout
         M = L.n_boxes
-        act = self.active[sel]
+        act = self.task.active[sel]
         rows = np.arange(self.num_envs) if ids is None else ids
         if M:
             bq = np.take_along_axis(qpos, L.box_qpos_adr[act][:, None] + np.arange(7), axis=1)
@@ -521,47 +521,21 @@ class LlcEnv(VecEnv):
     # ---------------------------------------------------------------- task progress
     def _waypoint(self) -> np.ndarray:
         i = np.arange(self.num_envs)
-        return self._paths[i, self.active, self.wp_index] + self.offset
+        return self._paths[i, self.task.active, self.task.wp_index] + self.offset
 
-    def _progress(self, S: dict) -> dict:
-        """Update placed flags, the active object and the guidance waypoint."""
-        cfg = self.cfg
-        i = np.arange(self.num_envs)
-        act = self.active
-        goal = self._goal_pos[i, act]
-        obj = S["obj_pos"]
-        lifted = obj[:, 2] - self.obj_start_z > cfg.lift_threshold
-        speed = np.linalg.norm(S["obj_lin"], axis=-1)
-        ok = (np.linalg.norm(obj[:, :2] - goal[:, :2], axis=-1) < cfg.place_xy) & \
-             (np.abs(obj[:, 2] - goal[:, 2]) < cfg.place_z) & (speed < cfg.place_speed) & \
-             (act < self._n_move) & ~self.placed[i, act]
-        just = ok.copy()
-        self.placed[i[ok], act[ok]] = True
-        # guidance: follow `pre` with the feet, then (once lifted) `post` with the object
-        npre, nlast = self._npre[i, act], self._nlast[i, act]
-        wp = self._paths[i, act, self.wp_index] + self.offset
-        in_post = self.wp_index >= npre
-        feet = S["bpos"][:, list(H.FOOT_IDX), :2].mean(axis=1)
-        tracker = np.where(in_post[:, None], obj[:, :2], feet)
-        near = np.linalg.norm(tracker - wp, axis=-1) < cfg.waypoint_radius
-        at_last_pre = self.wp_index == npre - 1
-        adv = self.gate & (self.wp_index < nlast) & np.where(at_last_pre, lifted, near)
-        self.wp_index = self.wp_index + adv
-        # the retreat term then moves the humanoid away from the object just placed
-        self._prev_pos[ok] = obj[ok]
-        self._has_prev |= ok
-        # next subtask: the first unplaced object in `move` order
-        nxt = ok & (act + 1 < self._n_move)
-        if nxt.any():
-            self.active = np.where(nxt, act + 1, act)
-            self.wp_index = np.where(nxt, 0, self.wp_index)
-            j = np.flatnonzero(nxt)
-            self.obj_start_z[j] = self._qpos[j, self.layout.box_qpos_adr[self.active[j]] + 2]
-            # observations, rewards and the macro state follow the new active object
-            self._refresh_active(S, j)
-            lifted = lifted & ~nxt  # the next object starts at rest
-        return {"lifted": lifted, "just_placed": just, "in_post": self.wp_index >= self._npre[i, self.active],
-                "placed_active": self.placed[i, self.active]}
+    def _progress(self, S: dict) -> TS.Events:
+        """Move each env's task on (sim/task_state.advance); envs whose active object changed
+        have it re-read into S, so observations, rewards and the macro state follow it."""
+        L = self.layout
+        box_z = self._qpos[:, L.box_qpos_adr + 2] if L.n_boxes else np.zeros((self.num_envs, 0))
+        self.task, events = TS.advance(
+            self.task, paths=self._paths, npre=self._npre, nlast=self._nlast, goal_pos=self._goal_pos,
+            n_move=self._n_move, obj_pos=S["obj_pos"], obj_speed=np.linalg.norm(S["obj_lin"], axis=-1),
+            feet_xy=S["bpos"][:, list(H.FOOT_IDX), :2].mean(axis=1), box_z=box_z,
+            offset=self.offset, gate=self.gate, th=self._task_th)
+        if events.switched.any():
+            self._refresh_active(S, np.flatnonzero(events.switched))
+        return events
 
     def _refresh_active(self, S: dict, j: np.ndarray) -> None:
         """Re-read the active object's state for envs j after their active index changed."""
@@ -570,18 +544,18 @@ class LlcEnv(VecEnv):
             S[k] = np.array(S[k], copy=True)
             S[k][j] = fresh[k]
 
-    def _reward_state(self, S: dict, prog: dict, root_prev: np.ndarray) -> R.RewardState:
+    def _reward_state(self, S: dict, prog: TS.Events, root_prev: np.ndarray) -> R.RewardState:
         i = np.arange(self.num_envs)
         return R.RewardState(
             root_pos=S["root_pos"], root_vel=S["root_vel"], root_prev=root_prev,
             heading=np.stack([S["cos"], S["sin"]], axis=-1), dt=self.cfg.timestep * self.cfg.substeps,
             hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_mat=S["obj_mat"],
-            obj_half=0.5 * self._box_size[i, self.active] if self.layout.n_boxes else np.zeros((self.num_envs, 3)),
+            obj_half=0.5 * self._box_size[i, self.task.active] if self.layout.n_boxes else np.zeros((self.num_envs, 3)),
             obj_vel=S["obj_lin"],
-            obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.obj_start_z[:, None]], axis=1),
-            goal_pos=self._goal_pos[i, self.active], waypoint=self._waypoint(),
-            in_post=prog["in_post"], lifted=prog["lifted"], placed=prog["placed_active"],
-            just_placed=prog["just_placed"], prev_pos=self._prev_pos, has_prev=self._has_prev,
+            obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.task.obj_start_z[:, None]], axis=1),
+            goal_pos=self._goal_pos[i, self.task.active], waypoint=self._waypoint(),
+            in_post=prog.in_post, lifted=prog.lifted, placed=prog.placed_active,
+            just_placed=prog.just_placed, prev_pos=self.task.prev_pos, has_prev=self.task.has_prev,
             power=S["power"])
 
     # ---------------------------------------------------------------- observations
@@ -594,7 +568,7 @@ class LlcEnv(VecEnv):
         c, s = S["cos"][:, None], S["sin"][:, None]
         root = S["root_pos"]
         i = np.arange(n)
-        act = self.active
+        act = self.task.active
         omat, gmat = S["obj_mat"], self._goal_mat[i, act]
         half = self._box_size[i, act] * 0.5
         corners = S["obj_pos"][:, None] + np.einsum("nij,nkj->nki", omat, _CORNERS[None] * half[:, None])
@@ -618,8 +592,8 @@ class LlcEnv(VecEnv):
         obs[:, 271] = c * wp[:, 0] + s * wp[:, 1]
         obs[:, 272] = -s * wp[:, 0] + c * wp[:, 1]
         obs[:, 273:276] = self._box_size[i, act]
-        obs[:, 276] = S["obj_pos"][:, 2] - self.obj_start_z
-        obs[:, 277] = self.placed.sum(axis=1) / np.maximum(self._n_move, 1)
+        obs[:, 276] = S["obj_pos"][:, 2] - self.task.obj_start_z
+        obs[:, 277] = self.task.placed.sum(axis=1) / np.maximum(self._n_move, 1)
         obs[:, 278] = self.episode_length_buf.numpy() / self.horizon
         np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
         if self._gait is not None:  # the gait's fields close the policy group
@@ -684,16 +658,11 @@ class LlcEnv(VecEnv):
         self.backend.forward(ids)
 
         self.episode_length_buf[torch.from_numpy(ids)] = 0
-        self.active[ids] = 0
-        self.placed[ids] = False
-        self.wp_index[ids] = 0
         self.offset[ids] = 0.0
         self.gate[ids] = True
-        self._prev_pos[ids] = 0.0
-        self._has_prev[ids] = False
         self._held[ids] = False
         # lift is measured from the task's resting height (an RSI box may start in the hands)
-        self.obj_start_z[ids] = self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0
+        self.task.reset(ids, self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0)
         # AMP history restarts from the initial state (or the sampler's reference history)
         fresh = self._read(ids)
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
@@ -718,7 +687,7 @@ class LlcEnv(VecEnv):
         force = self._mass * a.gain * (want - S["root_vel"][ids, :2])
         cap = self._mass * a.max_accel
         force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
-        lifted = S["obj_pos"][ids, 2] - self.obj_start_z[ids] > self.cfg.lift_threshold
+        lifted = S["obj_pos"][ids, 2] - self.task.obj_start_z[ids] > self.cfg.lift_threshold
         force[(dist < self.cfg.rewards.near_object) | lifted] = 0.0
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
         return fade
@@ -747,15 +716,15 @@ class LlcEnv(VecEnv):
         if not self.layout.n_boxes:
             return
         i = np.arange(self.num_envs)
-        half = 0.5 * self._box_size[i, self.active]
+        half = 0.5 * self._box_size[i, self.task.active]
         hands = S["bpos"][:, list(H.HAND_IDX)]
         local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
-        held, start = GR.update(self._held & (self.active == self._held_obj), local, dist, half, self._grip)
+        held, start = GR.update(self._held & (self.task.active == self._held_obj), local, dist, half, self._grip)
         if start.any():
             back = GR.heading_frame(-S["yaw"][start])
             rel = S["obj_pos"][start] - hands[start].mean(axis=1)
             self._grip_offset[start] = np.einsum("nij,nj->ni", back, rel)
-        self._held, self._held_obj = held, self.active.copy()
+        self._held, self._held_obj = held, self.task.active.copy()
 
     def _grip_apply(self, release_all: bool = False) -> None:
         """Write the grip's force pair (sim/grip.py) from the current physics state: on the held
@@ -769,7 +738,7 @@ class LlcEnv(VecEnv):
         rows = np.flatnonzero(self._held)
         if release_all or not len(rows):
             return
-        act = self.active[rows]
+        act = self.task.active[rows]
         box_body = L.box_body_ids[act]
         qpos, qvel = self._qpos[rows], self._qvel[rows]
         vadr = L.box_qvel_adr[act][:, None] + np.arange(6)
@@ -829,8 +798,6 @@ class LlcEnv(VecEnv):
         self._box_active = np.zeros((n, M), dtype=bool)
         self._box_mass = np.ones((n, M))
         self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
-        self._prev_pos = np.zeros((n, 3))
-        self._has_prev = np.zeros(n, dtype=bool)
 
     def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
         """Per-env copies of the task arrays the step reads (vectorised lookups)."""

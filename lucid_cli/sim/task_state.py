@@ -1,0 +1,112 @@
+"""Each env's progress through its task, and the one rule that moves it on.
+
+`TaskState` is everything about a task that a control step changes (which object is active,
+which are placed, where along its guidance path the env is, what it placed last); `advance`
+is the step's task logic as a pure function of that state, the task's tables and what the
+physics shows, returning the next state and the step's events. The env (sim/env.py) owns one
+`TaskState`, calls `advance` once per control step between the physics and the reward, and
+resets rows with `TaskState.reset`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+
+@dataclass
+class TaskState:
+    """Per-env task progress (n envs, M object slots)."""
+
+    active: np.ndarray       # (n,) int: index in the move order of the object being worked on
+    placed: np.ndarray       # (n, M) bool: objects placed (each counts once)
+    wp_index: np.ndarray     # (n,) int: the guidance waypoint reached on the active object's path
+    obj_start_z: np.ndarray  # (n,) m: the active object's resting height (lift is measured from it)
+    prev_pos: np.ndarray     # (n, 3): the object placed last (the retreat term moves away from it)
+    has_prev: np.ndarray     # (n,) bool: an object has been placed this episode
+
+    @classmethod
+    def zeros(cls, n: int, m: int) -> "TaskState":
+        return cls(np.zeros(n, dtype=np.int64), np.zeros((n, m), dtype=bool), np.zeros(n, dtype=np.int64),
+                   np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=bool))
+
+    def reset(self, ids: np.ndarray, rest_z: np.ndarray) -> None:
+        """Rows ids back to the first object, nothing placed, with its resting height rest_z."""
+        self.active[ids] = 0
+        self.placed[ids] = False
+        self.wp_index[ids] = 0
+        self.prev_pos[ids] = 0.0
+        self.has_prev[ids] = False
+        self.obj_start_z[ids] = rest_z
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """The env's task thresholds (EnvConfig's sim knobs of the same names; base.yaml explains them)."""
+
+    lift_threshold: float
+    place_xy: float
+    place_z: float
+    place_speed: float
+    waypoint_radius: float
+
+
+@dataclass(frozen=True)
+class Events:
+    """What a step did to the task, per env (n,) bool."""
+
+    lifted: np.ndarray        # the active object is above its resting height by lift_threshold
+    just_placed: np.ndarray   # an object became placed this step
+    switched: np.ndarray      # the active object changed (the next one in the move order)
+    in_post: np.ndarray       # the guidance is on the carry path (after `pre`)
+    placed_active: np.ndarray  # the (new) active object is placed
+
+
+def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.ndarray, goal_pos: np.ndarray,
+            n_move: np.ndarray, obj_pos: np.ndarray, obj_speed: np.ndarray, feet_xy: np.ndarray,
+            box_z: np.ndarray, offset: np.ndarray, gate: np.ndarray, th: Thresholds) -> tuple[TaskState, Events]:
+    """The next task state and this step's events; `task` is not changed.
+
+    Tables (per env): paths (n, M, P, 2) each object's `pre` then `post` waypoints, npre and
+    nlast (n, M) the count of `pre` waypoints and the last index, goal_pos (n, M, 3), n_move (n,).
+    Physics: obj_pos (n, 3) and obj_speed (n,) of the active object, feet_xy (n, 2) the feet's
+    midpoint, box_z (n, M) every object slot's height now. Guidance: offset (n, 2), gate (n,).
+
+    Rules: the active object is placed when it rests (slower than place_speed) within place_xy
+    of its goal in xy and place_z in height. The waypoint advances while the gate is open and the
+    tracker (the feet on `pre`, the object on `post`) is within waypoint_radius of it; the last
+    `pre` waypoint (beside the object) is passed only once the object is lifted. A placement
+    makes the next object of the move order active, at its first waypoint, with its current
+    height as its resting height.
+    """
+    i = np.arange(len(task.active))
+    act = task.active
+    goal = goal_pos[i, act]
+    lifted = obj_pos[:, 2] - task.obj_start_z > th.lift_threshold
+    ok = (np.linalg.norm(obj_pos[:, :2] - goal[:, :2], axis=-1) < th.place_xy) & \
+         (np.abs(obj_pos[:, 2] - goal[:, 2]) < th.place_z) & (obj_speed < th.place_speed) & \
+         (act < n_move) & ~task.placed[i, act]
+    placed = task.placed.copy()
+    placed[i[ok], act[ok]] = True
+    # guidance: follow `pre` with the feet, then (once lifted) `post` with the object
+    wp = paths[i, act, task.wp_index] + offset
+    in_post = task.wp_index >= npre[i, act]
+    tracker = np.where(in_post[:, None], obj_pos[:, :2], feet_xy)
+    near = np.linalg.norm(tracker - wp, axis=-1) < th.waypoint_radius
+    at_last_pre = task.wp_index == npre[i, act] - 1
+    wp_index = task.wp_index + (gate & (task.wp_index < nlast[i, act]) & np.where(at_last_pre, lifted, near))
+    prev_pos, has_prev = task.prev_pos.copy(), task.has_prev | ok
+    prev_pos[ok] = obj_pos[ok]
+    # next subtask: the first unplaced object in `move` order
+    switched = ok & (act + 1 < n_move)
+    active, obj_start_z = act, task.obj_start_z
+    if switched.any():
+        active = np.where(switched, act + 1, act)
+        wp_index = np.where(switched, 0, wp_index)
+        obj_start_z = np.where(switched, box_z[i, active], obj_start_z)
+        lifted = lifted & ~switched  # the next object starts at rest
+    nxt = replace(task, active=active, placed=placed, wp_index=wp_index, obj_start_z=obj_start_z,
+                  prev_pos=prev_pos, has_prev=has_prev)
+    return nxt, Events(lifted=lifted, just_placed=ok.copy(), switched=switched,
+                       in_post=wp_index >= npre[i, active], placed_active=placed[i, active])

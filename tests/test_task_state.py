@@ -1,0 +1,62 @@
+"""The task rule (sim/task_state.advance) as a pure function: placement, waypoints, the next object."""
+
+import numpy as np
+
+from lucid_cli.sim.task_state import TaskState, Thresholds, advance
+
+TH = Thresholds(lift_threshold=0.1, place_xy=0.2, place_z=0.05, place_speed=0.5, waypoint_radius=0.5)
+# one env, two objects; object 0's path: pre (0, 0) -> (1, 0) [beside it], post (2, 0) -> (3, 0)
+PATHS = np.zeros((1, 2, 4, 2))
+PATHS[0, 0] = [[0, 0], [1, 0], [2, 0], [3, 0]]
+PATHS[0, 1] = [[5, 5]] * 4
+TABLES = dict(paths=PATHS, npre=np.array([[2, 1]]), nlast=np.array([[3, 3]]),
+              goal_pos=np.array([[[3.0, 0.0, 0.2], [6.0, 6.0, 0.2]]]), n_move=np.array([2]))
+
+
+def step(task, obj=(1.2, 0.0, 0.2), speed=0.0, feet=(0.0, 0.0), gate=True, box_z=(0.2, 0.3)):
+    return advance(task, **TABLES, obj_pos=np.array([obj], float), obj_speed=np.array([speed]),
+                   feet_xy=np.array([feet], float), box_z=np.array([box_z]), offset=np.zeros((1, 2)),
+                   gate=np.array([gate]), th=TH)
+
+
+def fresh():
+    task = TaskState.zeros(1, 2)
+    task.reset(np.array([0]), np.array([0.2]))
+    return task
+
+
+def test_the_waypoint_follows_the_feet_and_waits_beside_the_object_until_it_is_lifted():
+    task = fresh()
+    nxt, ev = step(task, feet=(0.1, 0.0))
+    assert nxt.wp_index[0] == 1 and task.wp_index[0] == 0          # a new state; the input is unchanged
+    assert not ev.in_post[0] and not ev.lifted[0]
+    held, _ = step(nxt, feet=(1.0, 0.0))                            # at the last `pre` waypoint, on the ground
+    assert held.wp_index[0] == 1
+    up, ev = step(nxt, obj=(1.2, 0.0, 0.35), feet=(5.0, 5.0))       # lifted: passes it wherever the feet are
+    assert up.wp_index[0] == 2 and ev.lifted[0] and ev.in_post[0]
+    closed, _ = step(task, feet=(0.1, 0.0), gate=False)             # a closed gate holds the waypoint
+    assert closed.wp_index[0] == 0
+
+
+def test_a_resting_object_at_its_goal_is_placed_once_and_the_next_one_becomes_active():
+    task = fresh()
+    task.wp_index[:] = 3
+    moving, ev = step(task, obj=(3.05, 0.0, 0.22), speed=0.8)       # at the goal but still moving
+    assert not ev.just_placed[0] and moving.active[0] == 0
+    high, ev = step(task, obj=(3.05, 0.0, 0.3))                     # 0.1 m above the goal height
+    assert not ev.just_placed[0]
+    nxt, ev = step(task, obj=(3.05, 0.0, 0.22))
+    assert ev.just_placed[0] and ev.switched[0] and nxt.placed[0].tolist() == [True, False]
+    assert nxt.active[0] == 1 and nxt.wp_index[0] == 0 and nxt.obj_start_z[0] == 0.3  # box_z of object 1
+    assert nxt.has_prev[0] and nxt.prev_pos[0].tolist() == [3.05, 0.0, 0.22]
+    assert not ev.lifted[0] and not ev.placed_active[0] and not task.placed.any()
+
+
+def test_the_last_object_placed_stays_active_and_counts_once():
+    task = fresh()
+    task.active[:] = 1
+    task.obj_start_z[:] = 0.3
+    done, ev = step(task, obj=(6.0, 6.0, 0.2))
+    assert ev.just_placed[0] and not ev.switched[0] and done.active[0] == 1 and ev.placed_active[0]
+    again, ev = step(done, obj=(6.0, 6.0, 0.2))
+    assert not ev.just_placed[0] and again.placed[0].sum() == 1
