@@ -47,7 +47,7 @@ sim:
     max_accel: 40.0           # m/s^2; cap on the spring-damper (the box's weight is carried on top)
   self_collision: false       # humanoid limbs collide with each other (off: cheaper; the AMP prior keeps poses plausible)
   task_mode: random           # random = each reset draws a task; fixed = env i keeps task i mod n (evaluation)
-  lift_threshold: 0.1         # m; object centre above its start counts as lifted (TokenHSI/HumanVLA 0.1-0.2)
+  lift_threshold: 0.1         # m; object centre above its start counts as lifted (TokenHSI/HumanVLA 0.1-0.2): the env's flag, psi, the skill metrics and the FSM baseline
   near_radius: 0.7            # m; root within this xy distance of the object is "near" (oracle/flag; TokenHSI 0.5-0.7)
   hold_radius: 0.45           # m; hands' midpoint within this of the lifted object counts as holding
   at_target: 0.3              # m; object xy within this of its goal is "at target" (TokenHSI/HumanVLA 0.3)
@@ -107,9 +107,8 @@ llc:
     sigma_z: 0.1              # within-skill variation scale of Eq. 3
     resample_min: 1           # eps resampled every U[min, max) control steps (ASE: U[1, 150))
     resample_max: 150         # upper bound of that interval, steps (ASE)
-    oracle:                   # psi's thresholds (lucid_cli/llc/oracle.py; TokenHSI/HumanVLA ranges)
+    oracle:                   # psi's thresholds (lucid_cli/llc/oracle.py; TokenHSI/HumanVLA ranges); "lifted" is sim.lift_threshold
       near: 0.5               # m; root-object xy distance that starts fetch (0.5-0.7; = the locomotion success radius)
-      lift: 0.1               # m; object centre above its rest height counts as lifted (0.1-0.2)
       hold: 0.5               # m; mean-hand to object-centre distance counts as held
       target_xy: 0.3          # m; object-goal xy distance that starts release (HumanVLA)
       transit_clear: 1.6      # m; after placing, transit until the root is this far from the object (a 1 m retreat)

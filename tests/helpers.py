@@ -19,3 +19,21 @@ def env_config(num_envs: int = 16, **kw) -> EnvConfig:
     wiring = {"latent_dim": int(cfg["llc"]["latent"]["dim"]),
               "reward_weights": dict(cfg["llc"]["carry"]["reward_weights"])}
     return EnvConfig.from_config(sim, num_envs=num_envs, **{**wiring, **kw})
+
+
+def oracle_thresholds(**kw):
+    """psi's thresholds from configs/base.yaml (llc.latent.oracle and sim.lift_threshold), then kw."""
+    from dataclasses import replace
+
+    from lucid_cli.llc.oracle import OracleThresholds
+
+    cfg = base_config()
+    return replace(OracleThresholds.from_config(cfg["llc"]["latent"]["oracle"], cfg["sim"]["lift_threshold"]), **kw)
+
+
+def skill_tracker(num_envs: int):
+    """The skill metrics with configs/base.yaml's radii, as an LLC stage builds them."""
+    from lucid_cli.llc.metrics import SkillTracker, SuccessRadii
+
+    th = oracle_thresholds()
+    return SkillTracker(num_envs, SuccessRadii.of(env_config(), th), th)

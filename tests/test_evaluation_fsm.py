@@ -43,17 +43,15 @@ def test_handoff_after_release_with_reset_and_after_transit_without():
 
 
 def test_stage_distance_gates_on_lift_hold_and_release():
-    z = np.zeros((1, 3))
-    obj = np.array([[1.0, 0.0, 0.2]])
-    goal = np.array([[1.2, 0.0, 0.2]])
-    near_hands = obj + [0.0, 0.0, 0.1]
-    far_hands = obj + [0.0, 0.0, 1.0]
-    args = dict(root_xy=z[:, :2], obj_rest_z=np.array([0.2]), goal=goal, approach_xy=np.array([[0.5, 0.0]]))
-    assert stage_distance(np.array([LOCOMOTION]), hands=near_hands, obj=obj, **args)[0] == 0.5
-    assert np.isinf(stage_distance(np.array([FETCH]), hands=near_hands, obj=obj, **args)[0])  # not lifted yet
-    up = obj + [0.0, 0.0, 0.2]
-    assert np.isclose(stage_distance(np.array([FETCH]), hands=up + [0, 0, 0.1], obj=up, **args)[0], 0.1)
-    assert np.isclose(stage_distance(np.array([TRANSPORT]), hands=near_hands, obj=obj, **args)[0], 0.2)
-    assert np.isinf(stage_distance(np.array([RELEASE]), hands=near_hands, obj=obj, **args)[0])  # still held
-    assert np.isclose(stage_distance(np.array([RELEASE]), hands=far_hands, obj=obj, **args)[0], 0.2)
-    assert np.isclose(stage_distance(np.array([TRANSIT]), hands=far_hands, obj=obj, **args)[0], 0.0)
+    """What ends each stage, from the compact state's distances and flags."""
+    def d(skill, root_obj=1.0, obj_goal=0.2, lift=0.0, hand_obj=0.1, held=False, placed=0, handed_off=0):
+        return stage_distance(np.array([skill]), np.array([root_obj]), np.array([obj_goal]), np.array([lift]),
+                              np.array([hand_obj]), np.array([held]), np.array([placed]), np.array([handed_off]),
+                              lift_threshold=0.1)[0]
+
+    assert np.isclose(d(LOCOMOTION, root_obj=0.9), 0.5) and d(LOCOMOTION, root_obj=0.3) == 0.0  # arm's reach 0.4
+    assert np.isinf(d(FETCH, lift=0.1))                                 # not lifted yet (0.1 is not above 0.1)
+    assert np.isclose(d(FETCH, lift=0.15, hand_obj=0.12), 0.12)
+    assert np.isinf(d(TRANSPORT)) and np.isclose(d(TRANSPORT, held=True, obj_goal=0.25), 0.25)
+    assert np.isinf(d(RELEASE, placed=1, handed_off=1)) and d(RELEASE, placed=2, handed_off=1) == 0.0
+    assert d(TRANSIT) == 0.0

@@ -70,7 +70,7 @@ def test_evaluate_methods_writes_results_episodes_and_decisions(tmp_path):
     from mcap.reader import make_reader
 
     proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle", "fsm"))
-    factories = {"oracle": OraclePolicy, "fsm": lambda env, tasks: FSMPolicy(env, tasks, dwell=20, k_steps=20)}
+    factories = {"oracle": OraclePolicy, "fsm": lambda env, tasks: FSMPolicy(env, tasks, dwell=20, k_steps=20, lift_threshold=0.1)}
     res = evaluate_methods(ChainEvalEnv, factories, {"id": _tasks(4), "ood": _tasks(3)}, proto, tmp_path, meta={"hlc_algo": "wm"})
     assert json.loads((tmp_path / "results.json").read_text()) == res
     lines = (tmp_path / "episodes.jsonl").read_text().splitlines()

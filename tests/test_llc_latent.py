@@ -6,7 +6,10 @@ from lucid_cli.llc.latent import (
     FETCH, LOCOMOTION, RELEASE, SKILLS, TRANSIT, TRANSPORT, LatentSampler, codebook, skill_of_latent,
     structured_latent,
 )
-from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
+from helpers import oracle_thresholds
+from lucid_cli.llc.oracle import oracle_skill
+
+TH = oracle_thresholds()  # base.yaml's
 
 
 def test_structured_latent_is_unit_and_scaled_one_hot():
@@ -66,15 +69,15 @@ def test_oracle_labels_hand_made_phase_states():
         TRANSIT: _state([3.5, 0, 0.9], [[3.7, 0.2, 0.9], [3.7, -0.2, 0.9]], [4.0, 0, 0.2], 0.2, goal, True),
     }
     for expected, state in cases.items():
-        assert oracle_skill(**state).item() == expected, SKILLS[expected]
+        assert oracle_skill(**state, thresholds=TH).item() == expected, SKILLS[expected]
     # placed and walked off beyond transit_clear: heading on is locomotion
     far = _state([2.0, 0, 0.9], [[2, 0.2, 0.9], [2, -0.2, 0.9]], [4.0, 0, 0.2], 0.2, goal, True)
-    assert oracle_skill(**far).item() == LOCOMOTION
+    assert oracle_skill(**far, thresholds=TH).item() == LOCOMOTION
     # a box in the air without hands on it (kicked) is not transport
     kicked = _state([1.7, 0, 0.9], [[1.6, 0.2, 0.9], [1.6, -0.2, 0.9]], [2.1, 0, 0.6], 0.2, goal, False)
-    assert oracle_skill(**kicked).item() == FETCH
+    assert oracle_skill(**kicked, thresholds=TH).item() == FETCH
     # thresholds come from config
-    assert oracle_skill(**cases[FETCH], thresholds=OracleThresholds(near=0.3)).item() == LOCOMOTION
+    assert oracle_skill(**cases[FETCH], thresholds=oracle_thresholds(near=0.3)).item() == LOCOMOTION
 
 
 def test_oracle_is_batched():
@@ -83,13 +86,13 @@ def test_oracle_is_batched():
         _state([1.6, 0, 0.9], [1.8, 0, 0.5], [2.0, 0, 0.2], 0.2, [4, 0, 0.2], False),
     ]
     batch = {k: torch.cat([s[k] for s in states]) for k in states[0]}
-    assert oracle_skill(**batch).tolist() == [LOCOMOTION, FETCH]
+    assert oracle_skill(**batch, thresholds=TH).tolist() == [LOCOMOTION, FETCH]
 
 
 def test_oracle_gives_transit_after_a_chain_moved_on_to_the_next_object():
     # object A was placed at (4, 0); the env already made B (at (8, 0)) active
     state = _state([3.6, 0, 0.9], [3.6, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
     prev = torch.tensor([[4.0, 0.0, 0.2]])
-    assert oracle_skill(**state, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == TRANSIT
+    assert oracle_skill(**state, thresholds=TH, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == TRANSIT
     walked_off = _state([5.8, 0, 0.9], [5.8, 0, 0.9], [8.0, 0, 0.2], 0.2, [9, 0, 0.2], False)
-    assert oracle_skill(**walked_off, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == LOCOMOTION
+    assert oracle_skill(**walked_off, thresholds=TH, prev_object_pos=prev, has_prev=torch.tensor([True])).item() == LOCOMOTION

@@ -2,7 +2,7 @@
 
 import torch
 
-from lucid_cli.llc.metrics import SkillTracker
+from helpers import skill_tracker
 
 
 def _s(root_x, obj=(3.0, 0.0, 0.2), placed=False, goal=(6.0, 0.0, 0.2)):
@@ -14,7 +14,7 @@ def _s(root_x, obj=(3.0, 0.0, 0.2), placed=False, goal=(6.0, 0.0, 0.2)):
 
 
 def test_walk_that_reaches_the_object_counts_as_locomotion_success():
-    t = SkillTracker(1)
+    t = skill_tracker(1)
     for x in (0.0, 1.0, 2.0, 2.6):  # 2.6 is within 0.5 m: the step that ends locomotion
         t.observe(_s(x))
     t.episode_end(torch.tensor([1]), torch.tensor([True]))
@@ -25,7 +25,7 @@ def test_walk_that_reaches_the_object_counts_as_locomotion_success():
 
 
 def test_fall_before_arrival_is_a_failed_segment_and_a_fall():
-    t = SkillTracker(1)
+    t = skill_tracker(1)
     for x in (0.0, 0.5, 1.0):
         t.observe(_s(x))
     t.episode_end(torch.tensor([1]), torch.tensor([False]))
@@ -35,7 +35,7 @@ def test_fall_before_arrival_is_a_failed_segment_and_a_fall():
 
 
 def test_transit_needs_a_one_metre_retreat():
-    t = SkillTracker(1)
+    t = skill_tracker(1)
     placed = dict(obj=(6.0, 0.0, 0.2), placed=True)
     for x in (5.6, 5.2, 4.9):  # 0.4 -> 1.1 m from the placed box: a 0.7 m retreat
         t.observe(_s(x, **placed))

@@ -15,6 +15,8 @@ import torch
 from tensordict import TensorDict
 from rsl_rl.env import VecEnv
 
+from helpers import env_config
+
 
 FEAT = 4  # per-step AMP features: velocity (2) + acceleration (2)
 HISTORY = 10
@@ -25,7 +27,8 @@ class PointMassEnv(VecEnv):
     def __init__(self, num_envs: int = 8, latent_dim: int = 8, n_skills: int = 5, max_steps: int = 40, seed: int = 0,
                  nan_at_step: int | None = None):
         self.num_envs, self.num_actions, self.max_episode_length = num_envs, 2, max_steps
-        self.device, self.cfg = "cpu", {}
+        # base.yaml's thresholds (the skill metrics read them); none of its physics is used
+        self.device, self.cfg = "cpu", env_config(num_envs=num_envs)
         self.g = torch.Generator().manual_seed(seed)
         self.pos = torch.zeros(num_envs, 2)
         self.vel = torch.zeros(num_envs, 2)

@@ -14,6 +14,7 @@ from lucid_cli.macro.env import HumanoidMacroEnv, humanoid_layout
 from lucid_cli.sim import macro_state as MS
 from lucid_cli.sim.env import LlcEnv
 from helpers import env_config
+from lucid_cli.config import base_config
 from scenes import TWO_BOX_TASK  # tests/fixtures
 
 TASK = {**TWO_BOX_TASK, "id": "m0"}
@@ -27,7 +28,7 @@ class _HoldStill(nn.Module):
 
 
 def _llc(dim=8):
-    interface = {"latent": {"kind": "structured", "dim": dim, "n_skills": 5, "sigma_z": 0.1}, "oracle": None, "skills": []}
+    interface = {"latent": {"kind": "structured", "dim": dim, "n_skills": 5, "sigma_z": 0.1}, "oracle": base_config()["llc"]["latent"]["oracle"], "skills": []}
     with warnings.catch_warnings():  # TorchScript is deprecated in torch 2.13 but is the export format
         warnings.simplefilter("ignore", DeprecationWarning)
         return FrozenLLC(interface, torch.jit.script(_HoldStill()))

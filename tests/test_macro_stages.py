@@ -13,7 +13,7 @@ import pytest
 import torch
 from torch import nn
 
-from lucid_cli.config import load_config
+from lucid_cli.config import base_config, load_config
 from lucid_cli.hlc.actor_critic import Actor
 from lucid_cli.llc.export import INTERFACE_VERSION, obs_layout
 from lucid_cli.macro.stages import run_hlc_train, run_prefill, run_wm_pretrain
@@ -65,7 +65,7 @@ def upstream(tmp_path):
     (llc / "interface.json").write_text(json.dumps({
         "version": INTERFACE_VERSION, "files": {"torchscript": "llc.ts"},
         "obs": {"group": "policy", "size": lay["groups"]["policy"], "fields": lay["policy_fields"]},
-        "latent": {"kind": "structured", "dim": dim, "n_skills": 5, "sigma_z": 0.1}, "skills": ["l", "f", "t", "r", "x"], "oracle": None,
+        "latent": {"kind": "structured", "dim": dim, "n_skills": 5, "sigma_z": 0.1}, "skills": ["l", "f", "t", "r", "x"], "oracle": base_config()["llc"]["latent"]["oracle"],
     }))
     return cfg, {"tasks": _Art(tasks), "llc_export": _Art(llc)}
 

@@ -152,7 +152,7 @@ def test_evaluation_shards_as_ray_tasks_write_what_one_process_writes(tmp_path):
 
     RayExecutor()._connect()
     proto = EvalProtocol(seeds=(0, 1), threshold=0.3, seconds_per_object=15.0, fsm_dwell=20, k_steps=20, methods=("oracle", "fsm"))
-    factories = {"oracle": OraclePolicy, "fsm": lambda env, tasks: FSMPolicy(env, tasks, dwell=20, k_steps=20)}
+    factories = {"oracle": OraclePolicy, "fsm": lambda env, tasks: FSMPolicy(env, tasks, dwell=20, k_steps=20, lift_threshold=0.1)}
     splits = {"id": _tasks(4), "ood": _tasks(3)}
     pids: dict[str, set] = {"one": set(), "ray": set()}
     results = {}

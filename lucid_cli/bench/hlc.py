@@ -70,7 +70,7 @@ def _real(size: str, envs: int, macro_steps: int, seed: int) -> dict:
         warnings.simplefilter("ignore", DeprecationWarning)
         actor = torch.jit.script(_RandomLLC(POLICY_DIM, int(lat["dim"]), list(cfg["llc"]["policy"]["actor_hidden"])).eval())
     llc = FrozenLLC({"latent": {"kind": "structured", "dim": int(lat["dim"]), "n_skills": int(lat["n_skills"]), "sigma_z": float(lat["sigma_z"])},
-                     "oracle": lat.get("oracle"), "skills": []}, actor)
+                     "oracle": dict(lat["oracle"]), "skills": []}, actor)
     sim = {**cfg["sim"], "backend": "cpu"}
     k = int(cfg["macro"]["k_steps"])
     env_cfg = EnvConfig.from_config(sim, num_envs=envs, latent_dim=int(lat["dim"]), seed=seed, task_mode="fixed", episode_steps=10**6)

@@ -21,6 +21,7 @@ from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
 
 PLAN = (LOCOMOTION, FETCH, TRANSPORT, RELEASE, TRANSIT)
 RADIUS = 0.3  # m, TokenHSI adapter's switching distance (tasks.md)
+APPROACH_REACH = 0.4  # m: the locomotion stage ends this far short of the object centre (arm's reach)
 
 
 @dataclass
@@ -77,35 +78,23 @@ class SkillFSM:
         return FSMStep(skill=self.skill.copy(), advanced=advanced, handoff=handoff, done=self.done.copy())
 
 
-def stage_distance(
-    skill: np.ndarray,
-    root_xy: np.ndarray,
-    hands: np.ndarray,
-    obj: np.ndarray,
-    obj_rest_z: np.ndarray,
-    goal: np.ndarray,
-    approach_xy: np.ndarray,
-    lift: float = 0.1,
-    hold: float = 0.5,
-    transit_clear: float = 1.0,
-) -> np.ndarray:
-    """The distance (B,) m each env's current stage must bring below the radius; world frame.
+def stage_distance(skill: np.ndarray, root_obj: np.ndarray, obj_goal: np.ndarray, lift: np.ndarray,
+                   hand_obj: np.ndarray, held: np.ndarray, placed: np.ndarray, obj_index: np.ndarray,
+                   lift_threshold: float) -> np.ndarray:
+    """The distance (B,) m each env's current stage must bring below the radius, from what the
+    compact state s^H shows (all (B,); distances in m, `placed` the count of placed objects):
 
-    locomotion: root (xy) to the approach point (the end of the task's `pre` waypoints);
-    fetch:      mean hand to object centre, once the object is `lift` above rest (else inf);
-    transport:  object to goal in xy, while held (mean hand within `hold`; else inf);
-    release:    object to goal in 3-D, once the hands have let go (beyond `hold`; else inf);
-    transit:    how far the root still is from `transit_clear` away from the placed object.
-    Shapes: skill (B,), root_xy (B, 2), hands (B, 3), obj (B, 3), obj_rest_z (B,), goal (B, 3),
-    approach_xy (B, 2). Thresholds default to the oracle's (configs/base.yaml llc.latent.oracle).
+    locomotion: root to object less APPROACH_REACH (0 once within arm's reach);
+    fetch:      hands to object, once the object is lift_threshold above rest (else inf);
+    transport:  object to goal (xy), while held (else inf);
+    release:    0 once the env counts more objects placed than the FSM has handed off (else inf);
+    transit:    0 (s^H has no placed-object geometry: transit lasts the dwell).
     """
-    hand_obj = np.linalg.norm(hands - obj, axis=-1)
-    lifted = obj[:, 2] - obj_rest_z > lift
-    held = hand_obj < hold
-    d_loco = np.linalg.norm(root_xy - approach_xy, axis=-1)
-    d_fetch = np.where(lifted, hand_obj, np.inf)
-    d_transport = np.where(held, np.linalg.norm(obj[:, :2] - goal[:, :2], axis=-1), np.inf)
-    d_release = np.where(held, np.inf, np.linalg.norm(obj - goal, axis=-1))
-    d_transit = np.maximum(0.0, transit_clear - np.linalg.norm(root_xy - obj[:, :2], axis=-1))
-    table = np.stack([d_loco, d_fetch, d_transport, d_release, d_transit], axis=1)  # PLAN order == skill index
+    table = np.stack([
+        np.maximum(0.0, root_obj - APPROACH_REACH),
+        np.where(lift > lift_threshold, hand_obj, np.inf),
+        np.where(held, obj_goal, np.inf),
+        np.where(placed > obj_index, 0.0, np.inf),
+        np.zeros(len(skill)),
+    ], axis=1)  # PLAN order == skill index
     return table[np.arange(len(skill)), np.asarray(skill, dtype=int)]

@@ -35,15 +35,12 @@ import numpy as np
 import torch
 
 from lucid_cli.errors import LucidError
-from lucid_cli.evaluation.fsm import SkillFSM
+from lucid_cli.evaluation.fsm import SkillFSM, stage_distance
 from lucid_cli.evaluation.frames import FilmstripRecorder
 from lucid_cli.evaluation.metrics import EpisodeRecord, ape, completion_time, mean_std, per_seed, success_rate, summarize
 from lucid_cli.hlc.distribution import HLAction, offset_to_u
-from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
 from lucid_cli.sim.macro_state import episode_horizon
 
-APPROACH_REACH = 0.4  # m: the FSM's locomotion target is this far short of the object centre (arm's reach)
-LIFT = 0.1  # m: lifted above rest (oracle threshold, configs/base.yaml llc.latent.oracle.lift)
 
 
 @dataclass(frozen=True)
@@ -161,8 +158,9 @@ class FSMPolicy:
     """The scripted adapter at the macro level: stage distances are read from the compact state,
     and each macro step counts as k_steps control steps of dwell (tasks.md: 20 control steps)."""
 
-    def __init__(self, env, tasks, dwell: int, k_steps: int, reset_at_handoff: bool = True):
+    def __init__(self, env, tasks, dwell: int, k_steps: int, lift_threshold: float, reset_at_handoff: bool = True):
         self.env = env
+        self.lift_threshold = float(lift_threshold)  # sim.lift_threshold
         n_objects = [len(t.move) for t in tasks]
         self.layout = env.layout
         self.k_steps = int(k_steps)
@@ -178,25 +176,16 @@ class FSMPolicy:
         self.distance = np.zeros(len(self.fsm.n_objects))
 
     def stage_distance(self, s_c: torch.Tensor, s_f: torch.Tensor) -> np.ndarray:
-        """The distance each env's current stage must bring below 0.3 m (fsm.stage_distance's
-        rules, read from s^H: release ends when the env marks the active object placed)."""
+        """fsm.stage_distance of each env's current stage, read from s^H (release ends when the
+        env marks the active object placed)."""
         c, f = s_c.numpy().astype(float), s_f.numpy().astype(float)
-        lay = self.layout
-        root_obj = np.linalg.norm(c[:, list(lay.root_obj)], axis=1)
-        obj_goal = np.linalg.norm(c[:, list(lay.obj_goal)], axis=1)
-        lifted = c[:, self.lift_idx] > LIFT if self.lift_idx is not None else np.ones(len(c), bool)
-        held = f[:, self.held_idx] > 0.5 if self.held_idx is not None else lifted
-        hand = c[:, self.hand_idx] if self.hand_idx is not None else np.zeros(len(c))
-        placed = f[:, list(lay.subtask_flags)].sum(axis=1)
-        d = {
-            LOCOMOTION: np.maximum(0.0, root_obj - APPROACH_REACH),
-            FETCH: np.where(lifted, hand, np.inf),
-            TRANSPORT: np.where(held, obj_goal, np.inf),
-            RELEASE: np.where(placed > self.fsm.obj, 0.0, np.inf),
-            TRANSIT: np.zeros(len(c)),  # s^H has no placed-object geometry: transit lasts the dwell
-        }
-        skill = self.fsm.skill
-        return np.choose(skill, [d[k] for k in range(5)])
+        lay, n = self.layout, len(c)
+        lift = c[:, self.lift_idx] if self.lift_idx is not None else np.full(n, np.inf)
+        held = f[:, self.held_idx] > 0.5 if self.held_idx is not None else lift > self.lift_threshold
+        return stage_distance(self.fsm.skill, np.linalg.norm(c[:, list(lay.root_obj)], axis=1),
+                              np.linalg.norm(c[:, list(lay.obj_goal)], axis=1), lift,
+                              c[:, self.hand_idx] if self.hand_idx is not None else np.zeros(n), held,
+                              f[:, list(lay.subtask_flags)].sum(axis=1), self.fsm.obj, self.lift_threshold)
 
     def act(self, s_c, s_f, oracle):
         return _action(torch.as_tensor(self.fsm.skill), self.env.offset_max)

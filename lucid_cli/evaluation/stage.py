@@ -109,7 +109,7 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
             def fsm(env, tasks):
                 reset = bool(ev["fsm_reset"]) and HandoffTeleport.supported(env)
                 return FSMPolicy(HandoffTeleport(env, tasks) if reset else env, tasks, dwell=proto.fsm_dwell,
-                                 k_steps=proto.k_steps, reset_at_handoff=reset)
+                                 k_steps=proto.k_steps, lift_threshold=float(sim["lift_threshold"]), reset_at_handoff=reset)
 
             factories[m] = fsm
         elif m == "oracle":

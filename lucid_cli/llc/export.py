@@ -162,7 +162,7 @@ def export_llc(policy_path: Path, out_dir: Path, latent_cfg: dict, seed: int, en
         },
         "skills": list(SKILLS[: latent_cfg["n_skills"]]),
         "codebook": book,
-        "oracle": latent_cfg.get("oracle"),
+        "oracle": dict(latent_cfg["oracle"]),
         "num_actions": meta["num_actions"],
         "action_std": meta["policy"]["action_std"],
         "control_rate_hz": meta["control_rate_hz"],

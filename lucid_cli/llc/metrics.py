@@ -2,23 +2,44 @@
 
 A *segment* is a maximal run of steps in one env with the same oracle skill. When it ends
 (skill change, fall, time-out) it counts as a success if the skill's goal was met during it
-(issue 5's definitions):
+(issue 5's definitions; each radius is a config knob, `SuccessRadii.of` names it):
 
-    locomotion  the root came within 0.5 m (xy) of the object
-    fetch       the object rose more than 0.1 m above its rest height
-    transport   the object came within 0.3 m (xy) of its goal
-    release     the object rested within 0.2 m (xy) of its goal (and within 5 cm of its height)
-    transit     the root gained 1 m of xy distance from the object since the segment began
+    locomotion  the root came within `reach` (xy) of the object           (llc.latent.oracle.near, 0.5 m)
+    fetch       the object rose more than `lift` above its rest height     (sim.lift_threshold, 0.1 m)
+    transport   the object came within `transport` (xy) of its goal         (sim.at_target, 0.3 m)
+    release     the object came within `release_xy` (xy) of its goal and
+                `release_z` of its height                                   (sim.place_xy 0.2 m, place_z 5 cm)
+    transit     the root gained `transit_gain` of xy distance from the
+                object since the segment began                              (sim.rewards.retreat_distance, 1 m)
 """
 
 from __future__ import annotations
 
 import torch
 
+from dataclasses import dataclass
+
 from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, SKILLS, TRANSIT, TRANSPORT
 from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
 
-REACH_M, LIFT_M, TRANSPORT_M, RELEASE_M, RELEASE_DZ_M, TRANSIT_GAIN_M = 0.5, 0.1, 0.3, 0.2, 0.05, 1.0
+
+
+@dataclass(frozen=True)
+class SuccessRadii:
+    """When a segment of each skill counts as done (module docstring), in metres."""
+
+    reach: float
+    lift: float
+    transport: float
+    release_xy: float
+    release_z: float
+    transit_gain: float
+
+    @classmethod
+    def of(cls, env_cfg, thresholds: OracleThresholds) -> "SuccessRadii":
+        """From the env's config (sim/env.EnvConfig) and psi's thresholds: one source each."""
+        return cls(thresholds.near, thresholds.lift, env_cfg.at_target, env_cfg.place_xy, env_cfg.place_z,
+                   env_cfg.rewards.retreat_distance)
 
 
 def _transit_distance(state: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -31,23 +52,23 @@ def _transit_distance(state: dict[str, torch.Tensor]) -> torch.Tensor:
     return (state["root_pos"][:, :2] - obj[:, :2]).norm(dim=-1)
 
 
-def _goal_met(state: dict[str, torch.Tensor], start_dist: torch.Tensor) -> torch.Tensor:
+def _goal_met(state: dict[str, torch.Tensor], start_dist: torch.Tensor, r: SuccessRadii) -> torch.Tensor:
     """(B, 5) bool: would a segment of each skill count as done in this state."""
     root, obj, goal = state["root_pos"], state["object_pos"], state["goal_pos"]
     root_obj = (root[:, :2] - obj[:, :2]).norm(dim=-1)
     obj_goal = (obj[:, :2] - goal[:, :2]).norm(dim=-1)
     met = torch.zeros(root.shape[0], len(SKILLS), dtype=torch.bool, device=root.device)
-    met[:, LOCOMOTION] = root_obj < REACH_M
-    met[:, FETCH] = (obj[:, 2] - state["object_rest_z"]) > LIFT_M
-    met[:, TRANSPORT] = obj_goal < TRANSPORT_M
-    met[:, RELEASE] = (obj_goal < RELEASE_M) & ((obj[:, 2] - goal[:, 2]).abs() < RELEASE_DZ_M)
-    met[:, TRANSIT] = (_transit_distance(state) - start_dist) > TRANSIT_GAIN_M
+    met[:, LOCOMOTION] = root_obj < r.reach
+    met[:, FETCH] = (obj[:, 2] - state["object_rest_z"]) > r.lift
+    met[:, TRANSPORT] = obj_goal < r.transport
+    met[:, RELEASE] = (obj_goal < r.release_xy) & ((obj[:, 2] - goal[:, 2]).abs() < r.release_z)
+    met[:, TRANSIT] = (_transit_distance(state) - start_dist) > r.transit_gain
     return met
 
 
 class SkillTracker:
-    def __init__(self, num_envs: int, thresholds: OracleThresholds = OracleThresholds(), device="cpu") -> None:
-        self.thresholds = thresholds
+    def __init__(self, num_envs: int, radii: SuccessRadii, thresholds: OracleThresholds, device="cpu") -> None:
+        self.radii, self.thresholds = radii, thresholds
         self.skill = torch.full((num_envs,), -1, dtype=torch.long, device=device)
         self.met = torch.zeros(num_envs, dtype=torch.bool, device=device)
         self.start_dist = torch.zeros(num_envs, device=device)
@@ -68,7 +89,7 @@ class SkillTracker:
         self.skill[ids] = -1
 
     def _credit(self, state: dict[str, torch.Tensor]) -> None:
-        met = _goal_met(state, self.start_dist)
+        met = _goal_met(state, self.start_dist, self.radii)
         self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1) & (self.skill >= 0)
 
     def observe(self, state: dict[str, torch.Tensor]) -> None:
@@ -89,7 +110,7 @@ class SkillTracker:
         if ids.numel() == 0:
             return
         if terminal_state is not None:
-            met = _goal_met(terminal_state, self.start_dist)
+            met = _goal_met(terminal_state, self.start_dist, self.radii)
             self.met |= met.gather(1, self.skill.clamp(min=0).unsqueeze(1)).squeeze(1) & dones.bool()
         self.episodes += int(ids.numel())
         self.falls += int((dones.bool() & ~time_outs.bool()).sum())

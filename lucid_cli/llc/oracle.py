@@ -28,15 +28,20 @@ from lucid_cli.llc.latent import FETCH, LOCOMOTION, RELEASE, TRANSIT, TRANSPORT
 
 @dataclass(frozen=True)
 class OracleThresholds:
-    near: float = 0.5  # m, root-object xy distance for "near" (TokenHSI/HumanVLA 0.5-0.7)
-    lift: float = 0.1  # m, object centre height above its rest height for "lifted" (0.1-0.2)
-    hold: float = 0.5  # m, mean-hand to object-centre distance for "held" (box half-size + reach)
-    target_xy: float = 0.3  # m, object-goal xy distance for "at target" (HumanVLA)
-    transit_clear: float = 1.6  # m, after placing: transit until the root is this far (a 1 m retreat)
+    """psi's thresholds: llc.latent.oracle, whose comments in base.yaml give the values and their
+    sources, and the env's own "lifted" height (sim.lift_threshold: one lift for the env's flag,
+    psi, the skill metrics and the FSM baseline)."""
+
+    near: float           # m, root-object xy distance for "near"
+    lift: float           # m, object centre height above its rest height for "lifted"
+    hold: float           # m, mean-hand to object-centre distance for "held"
+    target_xy: float      # m, object-goal xy distance for "at target"
+    transit_clear: float  # m, after placing: transit until the root is this far
 
     @classmethod
-    def from_config(cls, cfg: dict | None) -> "OracleThresholds":
-        return cls(**(cfg or {}))
+    def from_config(cls, oracle: dict, lift_threshold: float) -> "OracleThresholds":
+        """From llc.latent.oracle (or an exported LLC's interface["oracle"]) and sim.lift_threshold."""
+        return cls(lift=float(lift_threshold), **oracle)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -49,7 +54,7 @@ def oracle_skill(
     object_rest_z: torch.Tensor,
     goal_pos: torch.Tensor,
     placed: torch.Tensor,
-    thresholds: OracleThresholds = OracleThresholds(),
+    thresholds: OracleThresholds,
     prev_object_pos: torch.Tensor | None = None,
     has_prev: torch.Tensor | None = None,
 ) -> torch.Tensor:

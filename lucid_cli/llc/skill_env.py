@@ -16,7 +16,7 @@ import torch
 from rsl_rl.env import VecEnv
 
 from lucid_cli.llc.latent import LatentSampler
-from lucid_cli.llc.metrics import SkillTracker
+from lucid_cli.llc.metrics import SkillTracker, SuccessRadii
 from lucid_cli.llc.oracle import OracleThresholds, oracle_skill
 
 ROOT_BODY = 0  # pelvis is the first body of LlcEnv.state()["body_pos"]
@@ -84,9 +84,9 @@ class GuidanceSampler:
 class SkillEnv(VecEnv):
     def __init__(self, env: VecEnv, latent_cfg: dict, seed: int = 0, guidance_cfg: dict | None = None) -> None:
         self.env = env
-        self.thresholds = OracleThresholds.from_config(latent_cfg.get("oracle"))
+        self.thresholds = OracleThresholds.from_config(latent_cfg["oracle"], env.cfg.lift_threshold)
         self.sampler = LatentSampler.from_config(latent_cfg, env.num_envs, seed=seed, device=env.device)
-        self.tracker = SkillTracker(env.num_envs, self.thresholds, device=env.device)
+        self.tracker = SkillTracker(env.num_envs, SuccessRadii.of(env.cfg, self.thresholds), self.thresholds, device=env.device)
         self.skill = torch.zeros(env.num_envs, dtype=torch.long)
         self.guidance = None
         g = dict(guidance_cfg or {})

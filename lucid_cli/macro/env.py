@@ -49,7 +49,7 @@ class HumanoidMacroEnv:
         self.offset_max = float(env.cfg.guidance_offset_max)
         self.macro_dt = self.k * env.cfg.timestep * env.cfg.substeps
         self.layout = humanoid_layout(env.cfg.max_boxes)
-        self.thresholds = OracleThresholds.from_config(llc.interface.get("oracle"))
+        self.thresholds = OracleThresholds.from_config(llc.interface["oracle"], env.cfg.lift_threshold)
         self.g = torch.Generator().manual_seed(int(seed))
         self.control_steps = 0  # LLC control steps simulated, for throughput figures
 
