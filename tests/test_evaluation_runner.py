@@ -198,3 +198,24 @@ def test_wm_errors_of_the_id_shards_alone_reach_wm_rmse_json(tmp_path):
     assert rec["split"] == "id" and rec["method"] == "oracle"
     assert rec["n_envs"] == 3 * 2  # 3 ID tasks x 2 seeds; the 2 OOD tasks' envs are not in it
     assert max(rec["rmse"]) > 0
+
+
+def test_the_episode_tracker_ends_each_episode_once_on_a_fall_its_horizon_or_completion():
+    import numpy as np
+
+    from lucid_cli.evaluation.runner import EpisodeTracker
+
+    # s^f: [placed_0, placed_1]; env 0 places both at step 2, env 1 falls at step 1, env 2 runs out at 3
+    tr = EpisodeTracker(["a", "b", "c"], [2, 2, 1], subtask_flags=[0, 1], task_flag=None, horizon=np.array([5, 5, 3]), dt=0.5)
+    dist = np.array([[1.0, 2.0], [1.0, 2.0], [0.4, 9.0]])
+    no = np.zeros(3, bool)
+    live = tr.record(np.array([0, 0, 1]), dist, np.array([[1, 0], [0, 0], [0, 0.]]), np.array([False, True, False]), np.array([1, 0, 1.]))
+    assert live.tolist() == [True, True, True] and tr.live.tolist() == [True, False, True]
+    tr.record(np.array([1, 3, 1]), dist * 0.1, np.array([[1, 1], [1, 1], [0, 0.]]), no, np.ones(3))
+    tr.record(np.array([1, 1, 1]), dist * 0.2, np.zeros((3, 2)), no, np.ones(3))
+    assert not tr.live.any()
+    a, b, c = tr.episodes(seed=7)
+    assert a["placement_time"] == [0.5, 1.0] and a["duration_s"] == 1.0 and not a["fell"]
+    assert a["skills"] == [[0.0, 0], [0.5, 1]] and a["final_error"] == [0.1, 0.2]
+    assert b["fell"] and b["duration_s"] == 0.5 and b["placement_time"] == [None, None] and b["final_error"] == [1.0, 2.0]
+    assert c["duration_s"] == 1.5 and not c["fell"] and c["final_error"] == [0.08] and c["seed"] == 7

@@ -196,6 +196,57 @@ class FSMPolicy:
             self.env.reset_humanoid(torch.as_tensor(np.nonzero(step.handoff)[0]))
 
 
+class EpisodeTracker:
+    """The bookkeeping of one batch of evaluation episodes (env i plays task i), one macro step
+    at a time: skill changes, placement times, final errors, and when and how each episode ended."""
+
+    def __init__(self, task_ids: list[str], n_objects: list[int], subtask_flags: list[int], task_flag: int | None,
+                 horizon: np.ndarray, dt: float):
+        b = len(task_ids)
+        self.task_ids, self.n_objects = list(task_ids), np.asarray(n_objects, dtype=int)
+        self.flags, self.task_flag, self.horizon, self.dt = list(subtask_flags), task_flag, horizon, float(dt)
+        self.live = np.ones(b, bool)
+        self.t = 0
+        self.skills: list[list[list[float]]] = [[] for _ in range(b)]
+        self.error: np.ndarray | None = None  # (B, M) object-goal distances at each env's last live step
+        self.placed_at = np.full((b, len(self.flags)), np.nan)          # s when each placed flag first rose
+        self.duration, self.fell = np.zeros(b), np.zeros(b, bool)
+
+    def record(self, skill: np.ndarray, dist: np.ndarray, s_f: np.ndarray, done: np.ndarray, cont: np.ndarray) -> np.ndarray:
+        """One macro step's outcome for every env: the commanded skill (B,), object-goal
+        distances after the step (B, M), s^f after it, the env's end and continuation flags.
+        Returns the envs that were live during the step (their decisions count)."""
+        live, self.t = self.live.copy(), self.t + 1
+        t0, t1 = round((self.t - 1) * self.dt, 4), round(self.t * self.dt, 4)
+        for i in np.flatnonzero(live):
+            if not self.skills[i] or self.skills[i][-1][1] != int(skill[i]):
+                self.skills[i].append([t0, int(skill[i])])
+        if self.error is None:  # as many columns as the env reports (it may track fewer than a task moves)
+            self.error = np.full(dist.shape, np.nan)
+        self.error[live] = dist[live]
+        placed = s_f[:, self.flags] > 0.5
+        objects = np.arange(len(self.flags))[None] < self.n_objects[:, None]
+        new = live[:, None] & placed & objects & np.isnan(self.placed_at)
+        self.placed_at[new] = t1
+        if self.task_flag is not None:  # every object placed: complete (its Time is the completion time)
+            task_done = s_f[:, self.task_flag] > 0.5
+        else:
+            task_done = (placed | ~objects).all(axis=1)
+        ended = live & (done | (self.t >= self.horizon) | task_done)
+        self.duration[ended] = self.t * self.dt
+        self.fell[ended] = cont[ended] < 0.5
+        self.live = live & ~ended
+        return live
+
+    def episodes(self, seed: int) -> list[dict]:
+        return [{"task": self.task_ids[i], "seed": int(seed), "n_objects": int(n),
+                 "final_error": [round(float(e), 5) for e in self.error[i, :n]],
+                 "placement_time": [None if np.isnan(p) else float(p) for p in self.placed_at[i, :n]]
+                 + [None] * max(0, n - len(self.flags)),
+                 "skills": self.skills[i], "duration_s": round(float(self.duration[i]), 4), "fell": bool(self.fell[i])}
+                for i, n in enumerate(self.n_objects)]
+
+
 def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: int, threshold: float,
                  seconds_per_object: float, on_decision: Callable | None = None,
                  on_step: Callable | None = None) -> list[dict]:
@@ -205,58 +256,32 @@ def run_episodes(env, policy, task_ids: list[str], n_objects: list[int], seed: i
     Returns per-episode dicts: task, seed, n_objects, final_error [m], placement_time [s | None],
     skills [[t_s, skill] at each change], duration_s, fell. on_step(t_s, action, live) runs after
     every macro step (live: the envs whose episode was still running before this step's end)."""
-    b = env.num_envs
-    if len(task_ids) != b:
-        raise LucidError(f"env has {b} slots but {len(task_ids)} tasks were given")
+    if len(task_ids) != env.num_envs:
+        raise LucidError(f"env has {env.num_envs} slots but {len(task_ids)} tasks were given")
     dt = float(env.macro_dt)
-    horizon = episode_horizon(seconds_per_object, n_objects, dt)  # macro steps; the env's own limit is the same budget
-    flags = list(env.layout.subtask_flags)
+    # macro steps; the env's own limit is the same budget
+    track = EpisodeTracker(task_ids, n_objects, list(env.layout.subtask_flags), env.layout.task_flag,
+                           episode_horizon(seconds_per_object, n_objects, dt), dt)
     s_c, s_f, _ = env.reset()
-    live = np.ones(b, bool)
-    errors: list[list[float] | None] = [None] * b
-    placed_at: list[list[float | None]] = [[None] * n for n in n_objects]
-    skills: list[list[list[float]]] = [[] for _ in range(b)]
-    duration = np.zeros(b)
-    fell = np.zeros(b, bool)
-    t = 0
-    while live.any():
+    while track.live.any():
         action = policy.act(s_c, s_f, env.oracle())
         out = env.step(action.skill, action.offset, action.gate)
         if hasattr(policy, "observe"):
             policy.observe(out)
-        t += 1
         dist = out.info.get("obj_goal_dist")
         if dist is None:
             raise LucidError("the macro env must report info['obj_goal_dist'] (B, M) per step for evaluation; "
                              "add it to the env's MacroStep.info")
-        dist = torch.as_tensor(dist).numpy()
-        sf_next = out.s_f_next.numpy()
-        done = out.done.numpy().astype(bool)
-        # every object placed: the episode is complete (its Time is the completion time)
-        task_done = (sf_next[:, env.layout.task_flag] > 0.5) if env.layout.task_flag is not None else \
-            np.array([all(sf_next[i, flags[k]] > 0.5 for k in range(min(n_objects[i], len(flags)))) for i in range(b)])
-        for i in np.nonzero(live)[0]:
-            n = n_objects[i]
-            sk = int(action.skill[i])
-            if not skills[i] or skills[i][-1][1] != sk:
-                skills[i].append([round((t - 1) * dt, 4), sk])
-            if on_decision is not None:
-                on_decision(int(i), (t - 1) * dt, action.index(int(i)))
-            errors[i] = [float(x) for x in dist[i, :n]]
-            for k in range(min(n, len(flags))):
-                if placed_at[i][k] is None and sf_next[i, flags[k]] > 0.5:
-                    placed_at[i][k] = round(t * dt, 4)
-            if done[i] or t >= horizon[i] or task_done[i]:
-                live[i] = False
-                duration[i] = t * dt
-                fell[i] = bool(out.cont[i] < 0.5)
+        t0 = track.t * dt
+        live = track.record(action.skill.numpy(), torch.as_tensor(dist).numpy(), out.s_f_next.numpy(),
+                            out.done.numpy().astype(bool), out.cont.numpy())
+        if on_decision is not None:
+            for i in np.flatnonzero(live):
+                on_decision(int(i), t0, action.index(int(i)))
         if on_step is not None:
-            on_step(t * dt, action, live)
+            on_step(track.t * dt, action, track.live)
         s_c, s_f = out.s_c, out.s_f
-    return [{"task": task_ids[i], "seed": int(seed), "n_objects": int(n_objects[i]),
-             "final_error": [round(e, 5) for e in errors[i]], "placement_time": placed_at[i],
-             "skills": skills[i], "duration_s": round(float(duration[i]), 4), "fell": bool(fell[i])}
-            for i in range(b)]
+    return track.episodes(seed)
 
 
 def records_of(episodes: list[dict], threshold: float) -> list[EpisodeRecord]:
