@@ -37,3 +37,17 @@ def skill_tracker(num_envs: int):
 
     th = oracle_thresholds()
     return SkillTracker(num_envs, SuccessRadii.of(env_config(), th), th)
+
+
+def ac_config(**kw):
+    """The HLC actor-critic's config from configs/base.yaml's `hlc:` section, then kw."""
+    from lucid_cli.hlc.dreamer import ACConfig
+
+    return ACConfig.from_config({**base_config()["hlc"], **kw})
+
+
+def ppo_config(**kw):
+    """The model-free baseline's config from configs/base.yaml's `hlc:` section, then kw."""
+    from lucid_cli.hlc.mf import PPOConfig
+
+    return PPOConfig.from_config({**base_config()["hlc"], **kw})

@@ -88,3 +88,24 @@ def test_the_env_config_reads_every_sim_knob_and_holds_no_default_of_its_own():
         EnvConfig.from_config({k: v for k, v in sim.items() if k != "fall_height"}, num_envs=2, latent_dim=8)
     with pytest.raises(LucidError, match=r"sim.gait: .*stride"):
         EnvConfig.from_config({**sim, "gait": {**sim["gait"], "stride": 1.0}}, num_envs=2, latent_dim=8)
+
+
+def test_the_config_dataclasses_hold_no_values_of_their_own():
+    """Each takes every value from its base.yaml section, so a default here could only drift."""
+    import dataclasses
+
+    from lucid_cli.hlc.dreamer import ACConfig
+    from lucid_cli.hlc.mf import PPOConfig
+    from lucid_cli.llc.metrics import SuccessRadii
+    from lucid_cli.llc.oracle import OracleThresholds
+    from lucid_cli.sim.env import AssistParams, StartJitter
+    from lucid_cli.sim.gait import GaitParams
+    from lucid_cli.sim.grip import GripParams
+    from lucid_cli.sim.rewards import RewardParams
+    from lucid_cli.sim.task_state import Thresholds
+
+    for cls in (ACConfig, PPOConfig, SuccessRadii, OracleThresholds, AssistParams, StartJitter, GaitParams, GripParams,
+                RewardParams, Thresholds):
+        with_default = [f.name for f in dataclasses.fields(cls)
+                        if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING]
+        assert not with_default, f"{cls.__name__}: {with_default}"

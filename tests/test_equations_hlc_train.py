@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 import torch
 
-from lucid_cli.config import load_config
+from helpers import ac_config, ppo_config
+from lucid_cli.config import base_config, load_config
 from lucid_cli.errors import LucidError
 from lucid_cli.hlc import mf as MF
 from lucid_cli.hlc import train as T
-from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
+from lucid_cli.hlc.dreamer import ActorCritic
 from lucid_cli.hlc.returns import lambda_returns
 from lucid_cli.macro import Collector, MacroReward, random_policy
 from lucid_cli.macro.synthetic import ChainMacroEnv
@@ -216,7 +217,7 @@ def test_the_mf_baseline_collects_mf_rollout_steps_per_iteration_without_imagina
 def agent(d_c=3, d_f=3):
     """A small agent whose critic is not zero (a fresh one is, by design, which would hide value terms)."""
     torch.manual_seed(0)
-    ag = ActorCritic(d_c, d_f, 5, 0.5, ACConfig(hidden=[8]))
+    ag = ActorCritic(d_c, d_f, 5, 0.5, ac_config(hidden=[8]))
     g = torch.Generator().manual_seed(2)
     with torch.no_grad():
         for p in ag.critic.parameters():
@@ -296,8 +297,8 @@ def test_task_done_reads_the_all_done_flag_or_every_subtask_flag():
 
 
 def test_ppo_config_takes_its_fields_from_the_hlc_section():
-    c = MF.PPOConfig.from_config({"mf_rollout": 5, "mf_clip": 0.1, "gamma": 0.5, "actor_lr": 1.0})
-    assert (c.mf_rollout, c.mf_clip, c.gamma, c.mf_epochs) == (5, 0.1, 0.5, 4)
+    c = ppo_config(mf_rollout=5, mf_clip=0.1, gamma=0.5, actor_lr=1.0)
+    assert (c.mf_rollout, c.mf_clip, c.gamma, c.mf_epochs) == (5, 0.1, 0.5, base_config()["hlc"]["mf_epochs"])
 
 
 def _tensors(tree, path=""):
@@ -334,7 +335,7 @@ def _mf_iterate(monkeypatch, beta, envs=4, **cfg):
     """One PPOTrainer.iterate on the chain env; records every optimiser step's loss and the loss terms."""
     env = ChainMacroEnv(envs, seed=0)
     ag = agent()
-    ag.cfg = ACConfig(hidden=[8], slow_critic_weight=0.25)
+    ag.cfg = ac_config(hidden=[8], slow_critic_weight=0.25)
     seen = {"steps": [], "critic_weight": [], "returns": []}
     step = ag._step
 
@@ -348,7 +349,7 @@ def _mf_iterate(monkeypatch, beta, envs=4, **cfg):
     monkeypatch.setattr(MF, "real_returns", lambda *a: (lambda out: (seen["returns"].append(out[0]), out)[1])(real_returns(*a)))
     monkeypatch.setattr(MF, "surrogate_loss", lambda *a: (torch.tensor(2.0, requires_grad=True), torch.tensor(0.5)))
     monkeypatch.setattr(MF, "bc_loss", lambda dist, oracle: torch.tensor(3.0, requires_grad=True))
-    trainer = MF.PPOTrainer(ag, MF.PPOConfig(**{"mf_rollout": 3, "mf_epochs": 2, "mf_minibatches": 2, **cfg}))
+    trainer = MF.PPOTrainer(ag, ppo_config(**{"mf_rollout": 3, "mf_epochs": 2, "mf_minibatches": 2, **cfg}))
     rows, m = trainer.iterate(Collector(env, MacroReward(env.layout, "dense")), beta)
     return rows, m, seen
 

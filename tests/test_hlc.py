@@ -5,6 +5,7 @@ import math
 import pytest
 import torch
 
+from helpers import ac_config
 from lucid_cli.hlc.actor_critic import Actor, Critic, actor_loss, bc_loss, critic_loss, make_slow
 from lucid_cli.hlc.distribution import ActionDist, HLAction
 from lucid_cli.hlc.returns import ReturnScale, TwoHot, discount_weights, lambda_returns, symexp, symlog
@@ -169,7 +170,7 @@ def test_imagined_update_feeds_the_actor_return_minus_value_over_the_return_scal
 
     import lucid_cli.hlc.dreamer as D
 
-    agent = D.ActorCritic(3, 4, 5, 0.5, D.ACConfig(hidden=(16, 16)))
+    agent = D.ActorCritic(3, 4, 5, 0.5, ac_config(hidden=(16, 16)))
     with torch.no_grad():  # a critic whose values are not all zero (its output layer starts at 0)
         agent.critic.net[-1].weight.normal_(0.0, 1.0, generator=torch.Generator().manual_seed(5))
     traj = _imagined_batch()
@@ -207,7 +208,7 @@ def test_imagined_update_reports_its_terms_weights_the_slow_critic_and_clones_th
     traj = _imagined_batch()
     traj["s_f"] = torch.bernoulli(torch.full((5, 64, 4), 0.5), generator=torch.Generator().manual_seed(3))
     oracle = torch.randint(0, 5, (64,), generator=torch.Generator().manual_seed(4))
-    agent = D.ActorCritic(3, 4, 5, 0.5, D.ACConfig(hidden=(16, 16), slow_critic_weight=0.0, gamma=1.0))  # d_t = 1
+    agent = D.ActorCritic(3, 4, 5, 0.5, ac_config(hidden=(16, 16), slow_critic_weight=0.0, gamma=1.0))  # d_t = 1
     with torch.no_grad():
         want_bc = float(bc_loss(agent.actor(traj["s_c"][0], traj["s_f"][0]), oracle))
     m = agent.update_imagined(traj, start_oracle=oracle, beta_bc=0.5)
@@ -217,17 +218,18 @@ def test_imagined_update_reports_its_terms_weights_the_slow_critic_and_clones_th
 
 
 def test_ac_config_from_the_hlc_section_takes_its_fields_and_ignores_the_rest():
+    from lucid_cli.config import base_config
     from lucid_cli.hlc.dreamer import ACConfig
 
-    cfg = ACConfig.from_config({"hidden": [16, 8], "gamma": 0.9, "iterations": 400})
+    cfg = ACConfig.from_config({**base_config()["hlc"], "hidden": [16, 8], "gamma": 0.9})
     assert cfg.hidden == (16, 8) and cfg.gamma == 0.9   # hidden as a tuple, the field's type (YAML gives a list)
     assert not hasattr(cfg, "iterations")
 
 
 def test_actor_critic_takes_its_bins_and_learning_rates_from_the_config():
-    from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
+    from lucid_cli.hlc.dreamer import ActorCritic
 
-    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,), critic_bins=41, actor_lr=5e-4, critic_lr=2e-3))
+    ag = ActorCritic(3, 4, 5, 0.5, ac_config(hidden=(8,), critic_bins=41, actor_lr=5e-4, critic_lr=2e-3))
     assert ag.critic.twohot.bins.numel() == 41
     assert [g["lr"] for g in ag.actor_opt.param_groups] == [5e-4]  # not Adam's default 1e-3
     assert [g["lr"] for g in ag.critic_opt.param_groups] == [2e-3]
@@ -236,9 +238,9 @@ def test_actor_critic_takes_its_bins_and_learning_rates_from_the_config():
 
 def test_a_non_finite_imagined_loss_stops_with_the_knobs_to_lower():
     from lucid_cli.errors import LucidError
-    from lucid_cli.hlc.dreamer import ACConfig, ActorCritic
+    from lucid_cli.hlc.dreamer import ActorCritic
 
-    ag = ActorCritic(3, 4, 5, 0.5, ACConfig(hidden=(8,)))
+    ag = ActorCritic(3, 4, 5, 0.5, ac_config(hidden=(8,)))
     traj = _imagined_batch()
     traj["reward"][0, 0] = float("nan")
     before = [p.clone() for p in ag.critic.parameters()]

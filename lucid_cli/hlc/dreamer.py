@@ -51,21 +51,25 @@ def imagine(wm: WorldModel, actor: Actor, s_c: torch.Tensor, s_f: torch.Tensor, 
 
 @dataclass
 class ACConfig:
-    hidden: tuple = (512, 512)
-    gamma: float = 0.997
-    lambda_ret: float = 0.95
-    entropy_coef: float = 3e-4
-    actor_lr: float = 3e-5
-    critic_lr: float = 3e-5
-    actor_grad_clip: float = 100.0
-    critic_grad_clip: float = 100.0
-    critic_bins: int = 255
-    slow_critic_rate: float = 0.02
-    slow_critic_weight: float = 1.0
-    imagine_horizon: int = 12
+    """The actor-critic's knobs: keys of configs/base.yaml's `hlc:` section, which holds the
+    values and their sources (DreamerV3); no defaults here."""
+
+    hidden: tuple
+    gamma: float
+    lambda_ret: float
+    entropy_coef: float
+    actor_lr: float
+    critic_lr: float
+    actor_grad_clip: float
+    critic_grad_clip: float
+    critic_bins: int
+    slow_critic_rate: float
+    slow_critic_weight: float
+    imagine_horizon: int
 
     @classmethod
     def from_config(cls, hlc: dict) -> "ACConfig":
+        """From a loaded `hlc:` section: its keys that are fields (the rest belong to the trainer)."""
         keys = cls.__dataclass_fields__
         return cls(**{k: (tuple(v) if k == "hidden" else v) for k, v in hlc.items() if k in keys})
 

@@ -23,13 +23,15 @@ from lucid_cli.hlc.returns import lambda_returns
 
 @dataclass
 class PPOConfig:
-    mf_rollout: int = 16        # macro steps per env per iteration
-    mf_epochs: int = 4
-    mf_minibatches: int = 4
-    mf_clip: float = 0.2
-    gamma: float = 0.997
-    lambda_ret: float = 0.95
-    entropy_coef: float = 3e-4
+    """The baseline's knobs: keys of configs/base.yaml's `hlc:` section (values there)."""
+
+    mf_rollout: int             # macro steps per env per iteration
+    mf_epochs: int
+    mf_minibatches: int
+    mf_clip: float
+    gamma: float
+    lambda_ret: float
+    entropy_coef: float
 
     @classmethod
     def from_config(cls, hlc: dict) -> "PPOConfig":

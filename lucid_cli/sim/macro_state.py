@@ -57,8 +57,7 @@ def _hf(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
 
 def compute(*, root_pos, root_vel, root_up, yaw, obj_pos, obj_vel, obj_start_z, goal_pos,
             waypoint, hands_mid, next_pos, has_next, placed, all_done, time_frac,
-            near_radius=0.7, lift_threshold=0.1, hold_radius=0.45, at_target=0.3
-            ) -> tuple[np.ndarray, np.ndarray]:
+            near_radius, lift_threshold, hold_radius, at_target) -> tuple[np.ndarray, np.ndarray]:
     """(s^c (n, 19), s^f (n, 5 + M)) as float32 from world-frame arrays (see the tables)."""
     c, s = np.cos(yaw), np.sin(yaw)
     obj_rel = _hf(obj_pos - root_pos, c, s)
