@@ -3,7 +3,7 @@
 NAME = "evaluate"
 VERSION = 4  # 2: episodes last macro.seconds_per_object per object (the evaluation budget); 3: the HLC curve against real transitions in results.json; 4: the decision schema complete, recordings with a blueprint and progress plots
 DEPENDS = ["tasks", "llc_export", "hlc_train"]
-CONFIG = ["sim", "macro", "evaluate"]
+CONFIG = ["sim", "macro", "evaluate", "tasks"]  # tasks: the planner that re-validates the loaded splits
 
 
 def run(ctx):

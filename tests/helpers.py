@@ -51,3 +51,10 @@ def ppo_config(**kw):
     from lucid_cli.hlc.mf import PPOConfig
 
     return PPOConfig.from_config({**base_config()["hlc"], **kw})
+
+
+def planner_config(**kw):
+    """The A* planner's config from configs/base.yaml's `tasks:` section, then kw."""
+    from lucid_cli.sim.planner import PlannerConfig
+
+    return PlannerConfig.from_config({**base_config()["tasks"], **kw})

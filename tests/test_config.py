@@ -101,11 +101,13 @@ def test_the_config_dataclasses_hold_no_values_of_their_own():
     from lucid_cli.sim.env import AssistParams, StartJitter
     from lucid_cli.sim.gait import GaitParams
     from lucid_cli.sim.grip import GripParams
+    from lucid_cli.sim.layouts import LayoutConfig
+    from lucid_cli.sim.planner import PlannerConfig
     from lucid_cli.sim.rewards import RewardParams
     from lucid_cli.sim.task_state import Thresholds
 
     for cls in (ACConfig, PPOConfig, SuccessRadii, OracleThresholds, AssistParams, StartJitter, GaitParams, GripParams,
-                RewardParams, Thresholds):
+                RewardParams, Thresholds, PlannerConfig, LayoutConfig):
         with_default = [f.name for f in dataclasses.fields(cls)
                         if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING]
         assert not with_default, f"{cls.__name__}: {with_default}"

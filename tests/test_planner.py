@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from lucid_cli.sim.planner import Footprint, MoveSpec, OccupancyGrid, PlannerConfig, PlanningError, plan_moves, plan_path
+from helpers import planner_config
+from lucid_cli.sim.planner import Footprint, MoveSpec, OccupancyGrid, PlanningError, plan_moves, plan_path
 
-CFG = PlannerConfig()
+CFG = planner_config()
 WALL = Footprint(0.0, 0.0, 0.1, 3.0)  # a 0.2 m x 6 m wall across the direct line
 
 
@@ -54,7 +55,7 @@ def test_obstacles_are_dilated_by_the_body_radius():
     left, right = Footprint(0.0, 2.3, 0.5, 2.0), Footprint(0.0, -2.3, 0.5, 2.0)
     path = plan_path((-2.0, 0.0), (2.0, 0.0), [left, right], CFG)
     assert max(abs(p[1]) for p in path) > 4.3  # around the outside, not through the gap
-    wide = PlannerConfig(body_radius=0.2)
+    wide = planner_config(body_radius=0.2)
     path = plan_path((-2.0, 0.0), (2.0, 0.0), [left, right], wide)
     assert max(abs(p[1]) for p in path) < 0.5
 

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from helpers import planner_config
 from lucid_cli.errors import LucidError
 from lucid_cli.recording import open_recording, record_rollout, task_overlays, wxyz_to_xyzw
 from lucid_cli.recording import rerun_log
@@ -95,7 +96,7 @@ def test_task_overlays_read_a_task_spec():
             "objects": {"table": {**box(2, 2), "size": [1.0, 1.0, 0.4], "fixed": True},
                         "box_a": box(-1, 0, goal_pos=[0, -2, 0.2], goal_rot=[1, 0, 0, 0])},
             "move": ["box_a"], "plan": {"box_a": {"pre": [[-1, 0]], "post": [[0, -2]]}}}
-    kw = task_overlays(load_task(spec))
+    kw = task_overlays(load_task(spec, 5, 10, planner_config()))
     assert kw["furniture_names"] == ["table"] and set(kw["goals"]) == {"box_a"} and kw["plans"]["box_a"]["post"] == [[0.0, -2.0]]
 
 

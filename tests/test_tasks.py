@@ -8,11 +8,14 @@ import pytest
 import yaml
 
 from lucid_cli.errors import LucidError
+from lucid_cli.sim.planner import PlannerConfig
 from lucid_cli.sim.tasks import TaskError, build_splits, load_split, load_task, plan_for, validate_task, yaw_quat
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = yaml.safe_load((ROOT / "configs" / "base.yaml").read_text())
 SLOTS = dict(max_boxes=BASE["sim"]["max_boxes"], max_furniture=BASE["sim"]["max_furniture"])
+SPLITS = dict(SLOTS, box_density=BASE["sim"]["box_density"])  # what build_splits takes beside the tasks section
+LOAD = dict(SLOTS, planner=PlannerConfig.from_config(BASE["tasks"]))  # what load_task and load_split take
 
 
 def small_cfg(**kw):
@@ -24,7 +27,7 @@ def small_cfg(**kw):
 @pytest.fixture(scope="module")
 def splits(tmp_path_factory):
     out = tmp_path_factory.mktemp("tasks")
-    summary = build_splits(small_cfg(), out, **SLOTS)
+    summary = build_splits(small_cfg(), out, **SPLITS)
     return out, summary
 
 
@@ -34,10 +37,10 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 def test_same_seeds_give_byte_identical_files(splits, tmp_path):
     out, _ = splits
-    build_splits(small_cfg(), tmp_path, **SLOTS)
+    build_splits(small_cfg(), tmp_path, **SPLITS)
     assert _files(out) == _files(tmp_path)
     other = tmp_path / "other"
-    build_splits(small_cfg(id_layout_seed=2000), other, **SLOTS)
+    build_splits(small_cfg(id_layout_seed=2000), other, **SPLITS)
     a, b = _files(out / "id"), _files(other / "id")
     assert a.keys() == b.keys() and all(a[k] != b[k] for k in a)  # a different seed, a different room
 
@@ -47,7 +50,7 @@ def test_splits_have_the_configured_sizes_and_rooms(splits):
     cfg = small_cfg()
     counts = {"id": cfg["n_id"], "ood": cfg["n_ood"], "ext": cfg["n_ext"]}
     for split, n in counts.items():
-        tasks = load_split(out, split, **SLOTS)
+        tasks = load_split(out, split, **LOAD)
         assert len(tasks) == n == summary["splits"][split]["count"]
         per = cfg["ext_objects"] if split == "ext" else cfg["objects_per_task"]
         assert all(len(t.move) == per and t.split == split for t in tasks)
@@ -57,7 +60,7 @@ def test_splits_have_the_configured_sizes_and_rooms(splits):
 
 def test_id_and_ood_never_share_layout_seeds_or_box_sizes(splits):
     out, _ = splits
-    tasks = {s: load_split(out, s, **SLOTS) for s in ("id", "ood", "ext")}
+    tasks = {s: load_split(out, s, **LOAD) for s in ("id", "ood", "ext")}
     seeds = {s: {t.layout_seed for t in ts} for s, ts in tasks.items()}
     assert not seeds["id"] & seeds["ood"] and not seeds["ext"] & seeds["ood"] and not seeds["id"] & seeds["ext"]
     sides = {s: [x for t in ts for b in t.boxes.values() for x in b.size] for s, ts in tasks.items()}
@@ -71,7 +74,7 @@ def test_every_generated_task_is_feasible(splits):
     on_furniture = sum(s["goals_on_furniture"] for s in summary["splits"].values())
     assert on_furniture > 0  # the approach-from-beside path is exercised
     for path in sorted(out.rglob("*_*.json")):
-        t = load_task(path, **SLOTS)  # validates, including A* on every leg
+        t = load_task(path, **LOAD)  # validates, including A* on every leg
         for m in t.move:
             assert t.plan[m]["pre"][-1] == [round(t.objects[m].init_pos[0], 4), round(t.objects[m].init_pos[1], 4)]
             assert t.plan[m]["post"][-1] == [round(t.objects[m].goal_pos[0], 4), round(t.objects[m].goal_pos[1], 4)]
@@ -81,11 +84,11 @@ def test_every_generated_task_is_feasible(splits):
 
 def test_bad_split_config_is_refused(tmp_path):
     with pytest.raises(LucidError, match="layout seeds of the id and ood splits overlap"):
-        build_splits(small_cfg(ood_layout_seed=BASE["tasks"]["id_layout_seed"] + 1), tmp_path, **SLOTS)
+        build_splits(small_cfg(ood_layout_seed=BASE["tasks"]["id_layout_seed"] + 1), tmp_path, **SPLITS)
     with pytest.raises(LucidError, match="box_size_ood .* overlaps tasks.box_size_id"):
-        build_splits(small_cfg(box_size_ood=[0.45, 0.6]), tmp_path, **SLOTS)
+        build_splits(small_cfg(box_size_ood=[0.45, 0.6]), tmp_path, **SPLITS)
     with pytest.raises(LucidError, match="ext_objects = 5 exceeds sim.max_boxes = 3"):
-        build_splits(small_cfg(), tmp_path, max_boxes=3, max_furniture=10)
+        build_splits(small_cfg(), tmp_path, max_boxes=3, max_furniture=10, box_density=100.0)
 
 
 # ------------------------------------------------------------------------ hand-written task
@@ -111,20 +114,20 @@ def task():
 
 
 def test_a_valid_hand_written_task_loads_and_plans(tmp_path):
-    t = load_task(task(), **SLOTS)
+    t = load_task(task(), **LOAD)
     assert list(t.furniture) == ["table"] and list(t.boxes) == ["box_a", "box_b"]
-    plan = plan_for(t)
+    plan = plan_for(t, LOAD["planner"])
     assert plan["box_b"]["post"][-1] == [2.0, 2.0]  # carried onto the table top
     path = tmp_path / "t.json"
     path.write_text(t.to_json())
-    assert load_task(path, **SLOTS) == t
+    assert load_task(path, **LOAD) == t
 
 
 def _bad(mutate, max_boxes=5, max_furniture=10):
     d = task()
     mutate(d)
     with pytest.raises(TaskError) as e:
-        validate_task(d, max_boxes, max_furniture)
+        validate_task(d, max_boxes, max_furniture, LOAD["planner"])
     msg = str(e.value)
     assert "\n" not in msg and msg.startswith("task hand_1: ")
     return msg
@@ -176,7 +179,7 @@ def test_more_objects_than_slots_are_refused():
 
 def test_unreadable_files_are_named(tmp_path):
     with pytest.raises(TaskError, match="does not exist"):
-        load_task(tmp_path / "nope.json")
+        load_task(tmp_path / "nope.json", **LOAD)
     (tmp_path / "broken.json").write_text("{")
     with pytest.raises(TaskError, match="broken.json is not valid JSON"):
-        load_task(tmp_path / "broken.json")
+        load_task(tmp_path / "broken.json", **LOAD)

@@ -86,9 +86,11 @@ def run_evaluate(ctx, make_env: Callable | None = None, actor=None, splits: dict
     proto = EvalProtocol.from_config(ev, macro)
     make_env = make_env or default_env_factory(ctx)
     if splits is None:
+        from lucid_cli.sim.planner import PlannerConfig
         from lucid_cli.sim.tasks import load_split
 
-        splits = {s: load_split(ctx.inputs["tasks"].path, s, max_boxes=int(sim["max_boxes"]), max_furniture=int(sim["max_furniture"]))
+        splits = {s: load_split(ctx.inputs["tasks"].path, s, max_boxes=int(sim["max_boxes"]), max_furniture=int(sim["max_furniture"]),
+                                planner=PlannerConfig.from_config(ctx.cfg["tasks"]))
                   for s in ev["splits"]}
     hlc_art = ctx.inputs["hlc_train"]
     hlc_algo = _upstream_config(hlc_art, "hlc", "algo", "wm")

@@ -134,14 +134,16 @@ class Layout:
 
 @dataclass(frozen=True)
 class LayoutConfig:
+    """One split's layout knobs (tasks.build_splits fills them from the `tasks:` and `sim:` sections)."""
+
     box_size: tuple[float, float]     # m, side range of the movable boxes
-    box_size_open: str = "high"       # which end of box_size is excluded: "high" [lo, hi) or "low" (lo, hi]
-    max_furniture: int = 10
-    goal_on_furniture: float = 0.3    # probability a goal lies on a furniture top
-    max_furniture_top: float = 0.8    # m
-    clearance: float = 0.5            # m, least gap between a box (start or goal) and anything else
-    min_goal_distance: float = 1.5    # m, a box's goal lies at least this far from its start
-    planner: PlannerConfig = PlannerConfig()
+    box_size_open: str                # which end of box_size is excluded: "high" [lo, hi) or "low" (lo, hi]
+    max_furniture: int
+    goal_on_furniture: float          # probability a goal lies on a furniture top
+    max_furniture_top: float          # m
+    clearance: float                  # m, least gap between a box (start or goal) and anything else
+    min_goal_distance: float          # m, a box's goal lies at least this far from its start
+    planner: PlannerConfig
 
 
 def _r(x: float, q: float = 1e-3) -> float:

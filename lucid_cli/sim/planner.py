@@ -1,6 +1,6 @@
 """A* guidance on a floor occupancy grid.
 
-The room is a square of `room_size` metres centred on the origin, cut into `cell`-metre cells
+The room is a square of `room_size` metres centred on the origin, cut into `grid_cell`-metre cells
 (HumanVLA: 12 m x 12 m, 0.2 m cells, 8-connected). Obstacles are floor-plane rectangles
 (`Footprint`) dilated by the body radius: a cell is blocked when its centre lies closer than
 `body_radius` to an obstacle or to the room's edge. The raw cell path is string-pulled (straight
@@ -79,19 +79,19 @@ class Footprint:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    room_size: float = 12.0        # m, square side (HumanVLA)
-    cell: float = 0.2              # m (HumanVLA)
-    body_radius: float = 0.35      # m, obstacle dilation
-    waypoint_spacing: float = 0.8  # m, largest gap between consecutive waypoints
-    reach: float = 1.0             # m, how far an approach cell may lie from a blocked target
-    snap: float = 1.0              # m, how far a blocked start may be moved to the nearest free cell
+    """The planner's knobs: keys of configs/base.yaml's `tasks:` section (values and sources there)."""
+
+    room_size: float         # m, square side
+    grid_cell: float         # m
+    body_radius: float       # m, obstacle dilation
+    waypoint_spacing: float  # m, largest gap between consecutive waypoints
+    reach: float             # m, how far an approach cell may lie from a blocked target
+    snap: float              # m, how far a blocked start may be moved to the nearest free cell
 
     @classmethod
-    def from_cfg(cls, cfg_tasks: dict) -> "PlannerConfig":
-        """From the `tasks` config section (keys that are absent keep their defaults)."""
-        names = {"room_size": "room_size", "grid_cell": "cell", "body_radius": "body_radius",
-                 "waypoint_spacing": "waypoint_spacing", "reach": "reach", "snap": "snap"}
-        return cls(**{ours: float(cfg_tasks[k]) for k, ours in names.items() if k in cfg_tasks})
+    def from_config(cls, tasks: dict) -> "PlannerConfig":
+        """From a loaded `tasks:` section."""
+        return cls(**{f: float(tasks[f]) for f in cls.__dataclass_fields__})
 
 
 def _fmt(xy) -> str:
@@ -101,13 +101,13 @@ def _fmt(xy) -> str:
 class OccupancyGrid:
     """Blocked cells of one obstacle set; plan many paths on it."""
 
-    def __init__(self, obstacles: Iterable[Footprint], cfg: PlannerConfig = PlannerConfig()):
+    def __init__(self, obstacles: Iterable[Footprint], cfg: PlannerConfig):
         self.cfg = cfg
         self.obstacles = list(obstacles)
-        self.n = int(round(cfg.room_size / cfg.cell))
+        self.n = int(round(cfg.room_size / cfg.grid_cell))
         self.half = cfg.room_size / 2.0
         ij = np.arange(self.n)
-        cx = -self.half + (ij + 0.5) * cfg.cell
+        cx = -self.half + (ij + 0.5) * cfg.grid_cell
         gx, gy = np.meshgrid(cx, cx, indexing="ij")
         self.centers = np.stack([gx, gy], axis=-1)  # (n, n, 2), index [i, j] = (x, y)
         ob = self.obstacles
@@ -131,8 +131,8 @@ class OccupancyGrid:
         return ok & np.all(dist >= r, axis=-1)
 
     def cell_of(self, xy) -> tuple[int, int] | None:
-        i = int(math.floor((float(xy[0]) + self.half) / self.cfg.cell))
-        j = int(math.floor((float(xy[1]) + self.half) / self.cfg.cell))
+        i = int(math.floor((float(xy[0]) + self.half) / self.cfg.grid_cell))
+        j = int(math.floor((float(xy[1]) + self.half) / self.cfg.grid_cell))
         if 0 <= i < self.n and 0 <= j < self.n:
             return i, j
         return None
@@ -211,7 +211,7 @@ class OccupancyGrid:
     def segment_free(self, a, b) -> bool:
         """Whether a body centre can slide straight from a to b (exact dilated geometry)."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        n = max(2, int(math.ceil(np.linalg.norm(b - a) / (self.cfg.cell * 0.25))) + 1)
+        n = max(2, int(math.ceil(np.linalg.norm(b - a) / (self.cfg.grid_cell * 0.25))) + 1)
         t = np.linspace(0.0, 1.0, n)[:, None]
         return bool(np.all(self.free_points(a + t * (b - a))))
 
@@ -278,14 +278,14 @@ def _resample(corners: Sequence[np.ndarray], spacing: float) -> list[np.ndarray]
     return out if out else [np.asarray(corners[-1])]
 
 
-def plan_path(start_xy, goal_xy, obstacles: Iterable[Footprint], cfg: PlannerConfig | dict = PlannerConfig(), *, reach: float = 0.0) -> list[list[float]]:
+def plan_path(start_xy, goal_xy, obstacles: Iterable[Footprint], cfg: PlannerConfig | dict, *, reach: float = 0.0) -> list[list[float]]:
     """A* waypoints [[x, y], ...] from start to goal around the obstacles (start excluded, goal last).
 
     `cfg` is a PlannerConfig or the `tasks` config section. Raises PlanningError when the goal
     cannot be reached (inside an obstacle with reach 0, or cut off from the start).
     """
     if isinstance(cfg, dict):
-        cfg = PlannerConfig.from_cfg(cfg)
+        cfg = PlannerConfig.from_config(cfg)
     return OccupancyGrid(obstacles, cfg).plan(start_xy, goal_xy, reach=reach)
 
 
@@ -298,7 +298,7 @@ class MoveSpec:
     goal: Footprint
 
 
-def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], cfg: PlannerConfig = PlannerConfig(),
+def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], cfg: PlannerConfig,
                still: Sequence[Footprint] = ()) -> dict[str, dict[str, list[list[float]]]]:
     """`pre` and `post` waypoints for each object, moved one after another in the given order.
 

@@ -243,7 +243,7 @@ def _supported(o: ObjectSpec, at: str, furniture: dict[str, ObjectSpec]) -> bool
     return any(abs(bottom - f.z_range()[1]) <= SUPPORT_TOL and f.footprint().distance(np.array([x, y])) == 0.0 for f in furniture.values())
 
 
-def validate_task(spec: dict | TaskSpec, max_boxes: int, max_furniture: int, planner: PlannerConfig = PlannerConfig(),
+def validate_task(spec: dict | TaskSpec, max_boxes: int, max_furniture: int, planner: PlannerConfig,
                   check_reachable: bool = True) -> TaskSpec:
     """The parsed spec if it is usable, else TaskError `task <id>: <problem>` (one line).
 
@@ -298,14 +298,14 @@ def validate_task(spec: dict | TaskSpec, max_boxes: int, max_furniture: int, pla
     return t
 
 
-def plan_for(t: TaskSpec, planner: PlannerConfig = PlannerConfig()) -> dict[str, dict[str, list[list[float]]]]:
+def plan_for(t: TaskSpec, planner: PlannerConfig) -> dict[str, dict[str, list[list[float]]]]:
     """Fresh A* `pre`/`post` waypoints for a task's move order (raises PlanningError)."""
     moves = [MoveSpec(m, t.objects[m].footprint("init"), t.objects[m].footprint("goal")) for m in t.move]
     still = [o.footprint() for k, o in t.boxes.items() if k not in t.move]
     return plan_moves(t.robot_init_pos[:2], [f.footprint() for f in t.furniture.values()], moves, planner, still=still)
 
 
-def load_task(src: str | Path | dict, max_boxes: int = 5, max_furniture: int = 10, planner: PlannerConfig = PlannerConfig(),
+def load_task(src: str | Path | dict, max_boxes: int, max_furniture: int, planner: PlannerConfig,
               check_reachable: bool = True) -> TaskSpec:
     """Read (a path to a JSON file, or a dict) and validate one task."""
     if isinstance(src, dict):
@@ -357,7 +357,7 @@ def _ranges(cfg: dict) -> dict[str, tuple[list[float], str]]:
                      "OOD boxes must use sizes never used for training")
 
 
-def build_splits(cfg_tasks: dict, out_dir: str | Path, max_boxes: int, max_furniture: int, box_density: float = 100.0,
+def build_splits(cfg_tasks: dict, out_dir: str | Path, max_boxes: int, max_furniture: int, box_density: float,
                  progress: Callable[..., None] | None = None) -> dict:
     """Write out_dir/{id,ood,ext}/<task_id>.json and out_dir/summary.json; return the summary.
 
@@ -367,7 +367,7 @@ def build_splits(cfg_tasks: dict, out_dir: str | Path, max_boxes: int, max_furni
     Room types cycle through tasks.rooms. Every task is validated before it is written.
     """
     cfg = cfg_tasks
-    planner = PlannerConfig.from_cfg(cfg)
+    planner = PlannerConfig.from_config(cfg)
     rooms = list(cfg["rooms"])
     for room in rooms:
         if room not in ROOMS:
@@ -386,7 +386,7 @@ def build_splits(cfg_tasks: dict, out_dir: str | Path, max_boxes: int, max_furni
             raise LucidError(f"layout seeds of the {a} and {b} splits overlap; move tasks.{b}_layout_seed clear of tasks.{a}_layout_seed")
 
     out = Path(out_dir)
-    summary: dict[str, Any] = {"splits": {}, "room_size": planner.room_size, "grid_cell": planner.cell, "body_radius": planner.body_radius}
+    summary: dict[str, Any] = {"splits": {}, "room_size": planner.room_size, "grid_cell": planner.grid_cell, "body_radius": planner.body_radius}
     for split, (n, seed0, k) in plan.items():
         (lo, hi), open_end = sizes[split]
         lcfg = LayoutConfig(box_size=(lo, hi), box_size_open=open_end, max_furniture=max_furniture,
