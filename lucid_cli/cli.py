@@ -409,6 +409,50 @@ def checkpoint_eval(
 
 
 @app.command()
+def tb(
+    stages: Optional[List[str]] = typer.Argument(None, help="stages whose curves to show (default: every built stage that has some)",
+                                                 autocompletion=_complete_stages),
+    profile: str = ProfileOpt,
+    set_: Optional[List[str]] = SetOpt,
+    seed: Optional[int] = SeedOpt,
+    port: int = typer.Option(6006, help="TensorBoard's port"),
+    dry_run: bool = typer.Option(False, "--print", help="print the TensorBoard command instead of starting it"),
+    as_json: bool = typer.Option(False, "--json", help="print the stages' curve folders as JSON instead of starting TensorBoard"),
+):
+    """Open TensorBoard on the selected stages' artifacts under this config, one run per stage."""
+    import subprocess
+
+    try:
+        eng = _engine(profile, set_, seed, quiet=True)
+        folders = {}
+        for name in stages or list(eng.registry.order):
+            if name not in eng.registry.stages:
+                raise LucidError(f"unknown stage {name!r}; choose one of: {', '.join(eng.registry.order)}")
+            try:
+                art = eng.artifact(name)
+            except ArtifactError:
+                if stages:  # named: say how to build it
+                    raise
+                continue
+            if (art.path / "tb").is_dir():
+                folders[name] = art.path / "tb"
+            elif stages:
+                raise LucidError(f"stage {name} wrote no TensorBoard curves (stages that do: llc_*, wm_pretrain, hlc_train)")
+        if not folders:
+            raise LucidError(f"no built stage of profile {profile} has curves; run `lucid run --profile {profile}` first")
+    except LucidError as e:
+        _fail(e)
+    cmd = [sys.executable, "-m", "tensorboard.main", "--logdir_spec", ",".join(f"{k}:{v}" for k, v in folders.items()),
+           "--port", str(port)]
+    if as_json:
+        print(json.dumps({"profile": profile, "folders": {k: str(v) for k, v in folders.items()}, "command": cmd}, indent=2))
+    elif dry_run:
+        print(" ".join(cmd))
+    else:
+        raise typer.Exit(subprocess.call(cmd))
+
+
+@app.command()
 def view(
     target: str = typer.Argument(..., help="a .rrd file, a folder holding some, or a stage name (e.g. motion, evaluate)"),
     profile: str = ProfileOpt,

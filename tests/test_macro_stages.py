@@ -6,7 +6,6 @@ import json
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ import torch
 from torch import nn
 
 from lucid_cli.config import base_config, load_config
+from lucid_cli.pipeline.context import Context
 from lucid_cli.hlc.actor_critic import Actor
 from lucid_cli.llc.export import INTERFACE_VERSION, obs_layout
 from lucid_cli.macro.stages import run_hlc_train, run_prefill, run_wm_pretrain
@@ -74,7 +74,9 @@ def _ctx(tmp_path, name, cfg, inputs):
     out, work = tmp_path / name / "out", tmp_path / name / "work"
     out.mkdir(parents=True, exist_ok=True)
     work.mkdir(parents=True, exist_ok=True)
-    return SimpleNamespace(cfg=cfg, inputs=inputs, out=out, work=work, seed=0, progress=_progress)
+    ctx = Context(stage=name, key="test", cfg=cfg, out=out, work=work, inputs=inputs, profile="test", seed=0)
+    ctx.progress = _progress
+    return ctx
 
 
 def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
@@ -109,6 +111,9 @@ def test_prefill_wm_pretrain_hlc_train_end_to_end(tmp_path, upstream):
     n = cfg["hlc"]["num_envs"]
     assert [e.step for e in ea.Scalars("hlc/actor/loss")] == [120 + n, 120 + 2 * n, 120 + 3 * n]  # real transitions
     assert list((tmp_path / "wm" / "out" / "tb").glob("events.out.tfevents.*"))
+    hp = EventAccumulator(str(next((ctx.out / "tb" / "hparams").glob("events.out.tfevents.*"))))
+    hp.Reload()  # the stage's knobs and final metrics, TensorBoard's HPARAMS tab
+    assert "final/real_transitions" in hp.Tags()["scalars"]
     cfg["hlc"]["iterations"] = 4  # a rerun on the same work folder resumes where it stopped
     again = run_hlc_train(ctx)
     assert again["resumed_from"] == 3 and again["iterations"] == 4

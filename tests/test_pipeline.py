@@ -59,6 +59,19 @@ def test_undeclared_section_changes_nothing(fixture_dag):
     assert fixture_dag.runs() == ["a", "b", "c"]
 
 
+def test_tb_opens_the_curves_of_the_built_stages_and_names_what_is_missing(fixture_dag):
+    res = lucid("tb", "--profile", "test", code=2)
+    assert "no built stage of profile test has curves; run `lucid run --profile test` first" in res.output
+    lucid("run", "--stage", "c", "--profile", "test")
+    out = cli_json("tb", "--profile", "test")
+    assert list(out["folders"]) == ["c"] and Path(out["folders"]["c"]).name == "tb"
+    cmd = out["command"]
+    assert cmd[1:3] == ["-m", "tensorboard.main"] and cmd[cmd.index("--logdir_spec") + 1] == f"c:{out['folders']['c']}"
+    assert "stage b wrote no TensorBoard curves" in lucid("tb", "b", "--profile", "test", code=2).output
+    assert "unknown stage 'z'" in lucid("tb", "z", "--profile", "test", code=2).output
+    assert "stage d has no artifact" in lucid("tb", "d", "--profile", "test", code=2).output
+
+
 def test_force_rebuilds_the_named_stage_only(fixture_dag):
     lucid("run", "--stage", "c", "--profile", "test")
     lucid("run", "--stage", "b", "--profile", "test", "--force")

@@ -54,15 +54,6 @@ def _meta(env) -> dict:
             "skills": list(env.llc.interface.get("skills", []))}
 
 
-def _tb(ctx):
-    try:
-        from torch.utils.tensorboard import SummaryWriter
-    except ImportError:  # tensorboard is a dependency; a broken install should not stop training
-        return None
-    # in the artifact, not the work folder (deleted on commit): the curves stay with what they describe
-    return SummaryWriter(str(Path(ctx.out) / "tb"))
-
-
 def run_prefill(ctx) -> dict:
     from lucid_cli.wm.buffer import MacroBuffer
     from lucid_cli.wm.mcap_log import write_mcap
@@ -127,7 +118,7 @@ def run_wm_pretrain(ctx) -> dict:
     trainer = WMTrainer(wm, float(w["learning_rate"]), float(w["grad_clip"]), float(w["lambda_flags"]), float(w["lambda_cont"]))
     rng = np.random.default_rng(ctx.seed)
     updates, bs = int(w["pretrain_updates"]), int(w["batch_size"])
-    tb = _tb(ctx)
+    tb = ctx.tensorboard()
     terms: dict = {}
     from lucid_cli.wm.buffer import WM_FIELDS
 
@@ -135,11 +126,9 @@ def run_wm_pretrain(ctx) -> dict:
         for i in range(updates):
             terms = trainer.update(train.sample(bs, rng, device=device, fields=WM_FIELDS))
             if tb is not None and i % 10 == 0:
-                for k, v in terms.items():
+                for k, v in terms.items():  # x-axis: WM updates (pretraining has no env steps)
                     tb.add_scalar(k, v, i)
             advance(1, f"loss {terms['wm/loss']:.4f}")
-    if tb is not None:
-        tb.close()
     wm.cpu()  # evaluation and the artifact are on the CPU
     wm.save(ctx.out / "wm.pt")
     horizon = int(w["eval_horizon"])
@@ -153,7 +142,7 @@ def run_wm_pretrain(ctx) -> dict:
     shutil.copyfile(pre.file("buffer.npz"), ctx.out / "buffer.npz")
     shutil.copyfile(pre.file("layout.json"), ctx.out / "layout.json")
     one, ol = ev["one_step"], ev["open_loop"]
-    return {
+    metrics = {
         "updates": updates,
         "train_transitions": len(train),
         "held_out_transitions": len(held),
@@ -167,6 +156,8 @@ def run_wm_pretrain(ctx) -> dict:
         "open_loop_rmse": dict(zip([str(h) for h in ol["horizon"]], ol["rmse"])),
         "open_loop_persistence_rmse": dict(zip([str(h) for h in ol["horizon"]], ol["persistence_rmse"])),
     }
+    ctx.close_tensorboard(tb, metrics)
+    return metrics
 
 
 def real_transitions(hlc: dict, iterations: int, num_envs: int, prefilled: int) -> int:
@@ -204,7 +195,7 @@ def run_hlc_train(ctx) -> dict:
     if layout != env.layout:
         raise LucidError("hlc_train: the env's macro state layout differs from the prefill buffer's; rerun prefill")
     reward = MacroReward.from_config(layout, macro)
-    tb = _tb(ctx)
+    tb = ctx.tensorboard()
 
     def log(k, m):
         # hlc/ and wm/ tags against the real macro transitions learned from (a model-based
@@ -218,8 +209,6 @@ def run_hlc_train(ctx) -> dict:
     t0 = time.perf_counter()
     with ctx.progress(int(hlc["iterations"]), f"Algorithm 1 ({hlc['algo']}, {macro['reward']})") as advance:
         res = train_hlc(env, wm, buf, reward, hlc, wm_cfg, seed=ctx.seed, work_dir=Path(ctx.work), log=log, advance=advance, device=_device(ctx.cfg))
-    if tb is not None:
-        tb.close()
     wall = time.perf_counter() - t0
     res.agent.actor.cpu().save(ctx.out / "actor.pt")
     res.wm.cpu().save(ctx.out / "wm.pt")
@@ -228,7 +217,7 @@ def run_hlc_train(ctx) -> dict:
     (ctx.out / "layout.json").write_text(json.dumps(meta, indent=1))
     last = res.history[-1] if res.history else {}
     pick = lambda key: last.get(key)
-    return {
+    metrics = {
         "algo": hlc["algo"],
         "reward": macro["reward"],
         "iterations": len(res.history),
@@ -246,3 +235,5 @@ def run_hlc_train(ctx) -> dict:
         "wall_s": wall,
         "control_steps": env.control_steps * env.num_envs,
     }
+    ctx.close_tensorboard(tb, metrics)
+    return metrics

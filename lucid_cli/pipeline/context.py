@@ -12,7 +12,7 @@ from typing import Callable, Iterable, Iterator
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from lucid_cli.config import get_path
+from lucid_cli.config import flatten, get_path
 from lucid_cli.pipeline.store import Artifact
 
 
@@ -67,6 +67,27 @@ class Context:
 
     def section(self, path: str):
         return get_path(self.cfg, path)
+
+    def tensorboard(self):
+        """A TensorBoard writer into the artifact's tb/ folder (not the work folder, which is
+        deleted on commit: the curves stay with what they describe; `lucid tb` opens them).
+        Tags are namespaced by the caller (llc/, wm/, hlc/, sim/). None without tensorboard."""
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:  # a dependency; a broken install should not stop training
+            return None
+        return SummaryWriter(str(Path(self.out) / "tb"))
+
+    def close_tensorboard(self, writer, metrics: dict) -> None:
+        """Write the stage's hparams (its declared config's scalar knobs beside its numeric final
+        metrics, TensorBoard's HPARAMS tab) and close the writer."""
+        if writer is None:
+            return
+        hparams = {k: v for k, v in flatten({k: v for k, v in self.cfg.items() if k != "run"}).items()
+                   if isinstance(v, (bool, int, float, str))}
+        final = {f"final/{k}": float(v) for k, v in metrics.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
+        writer.add_hparams(hparams, final, run_name="hparams")  # its own run (a subfolder) beside the curves
+        writer.close()
 
     @contextmanager
     def progress(self, total: int, description: str) -> Iterator[callable]:
