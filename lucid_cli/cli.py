@@ -345,6 +345,7 @@ def checkpoint_save(
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
     to: Path = typer.Option(Path("pretrained"), "--to", help="folder for <stage>-<profile>.pt and its provenance .json"),
+    as_json: bool = typer.Option(False, "--json", help="print the file's path and provenance as JSON"),
 ):
     """Copy a stage's newest checkpoint (finished or in progress) with its provenance."""
     from lucid_cli.llc import snapshot
@@ -353,9 +354,12 @@ def checkpoint_save(
     try:
         prov = snapshot.save(_engine(profile, set_, seed, quiet=True), stage, to, _git_commit())
         pt, _ = snapshot.paths(to, stage, profile)
-        console.print(f"saved {pt}: {prov['iterations']} iterations, {prov['samples']} samples, key {prov['key'][:12]}")
     except LucidError as e:
         _fail(e)
+    if as_json:
+        print(json.dumps({"file": str(pt), "provenance": prov}, indent=2, default=str))
+    else:
+        console.print(f"saved {pt}: {prov['iterations']} iterations, {prov['samples']} samples, key {prov['key'][:12]}")
 
 
 @checkpoint_app.command("restore")
@@ -364,6 +368,7 @@ def checkpoint_restore(
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
+    as_json: bool = typer.Option(False, "--json", help="print the stage and the resume point as JSON"),
 ):
     """Make a saved checkpoint the resume point of its stage, so `lucid run` continues it."""
     from lucid_cli.llc import snapshot
@@ -371,9 +376,12 @@ def checkpoint_restore(
     try:
         stage = snapshot.stage_of(file)
         target = snapshot.restore(_engine(profile, set_, seed, quiet=True), stage, file)
-        console.print(f"restored {file} as {target}; `lucid run --stage {stage} --profile {profile}` resumes from it")
     except LucidError as e:
         _fail(e)
+    if as_json:
+        print(json.dumps({"file": str(file), "stage": stage, "resume_point": str(target)}, indent=2))
+    else:
+        console.print(f"restored {file} as {target}; `lucid run --stage {stage} --profile {profile}` resumes from it")
 
 
 @checkpoint_app.command("eval")

@@ -81,3 +81,26 @@ def test_restore_refuses_other_inputs_and_damaged_files(tmp_path):
 def test_save_without_any_checkpoint_says_how_to_make_one(tmp_path):
     with pytest.raises(LucidError, match=r"no checkpoint .*lucid run --stage llc_carry"):
         snapshot.save(fake_engine(tmp_path / "empty"), "llc_carry", tmp_path / "pre", commit="c")
+
+
+def test_checkpoint_save_and_restore_print_what_they_did_as_json(tmp_path, monkeypatch):
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from lucid_cli import cli
+
+    eng = fake_engine(tmp_path / "store-a")
+    write_checkpoint(eng, 2)
+    monkeypatch.setattr(cli, "_engine", lambda *a, **k: eng)
+    res = CliRunner().invoke(cli.app, ["checkpoint", "save", "--profile", "cpu", "--to", str(tmp_path / "p"), "--json"])
+    assert res.exit_code == 0, res.output
+    saved = json.loads(res.stdout)
+    assert Path(saved["file"]).is_file() and saved["provenance"]["iterations"] == 3
+    fresh = fake_engine(tmp_path / "store-b")
+    monkeypatch.setattr(cli, "_engine", lambda *a, **k: fresh)
+    res = CliRunner().invoke(cli.app, ["checkpoint", "restore", saved["file"], "--profile", "cpu", "--json"])
+    assert res.exit_code == 0, res.output
+    restored = json.loads(res.stdout)
+    assert restored["stage"] == "llc_carry" and Path(restored["resume_point"]).name == "model_2.pt"
