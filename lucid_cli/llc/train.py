@@ -56,47 +56,32 @@ def latent_embed_hidden(llc: dict) -> list[int] | None:
 
 
 # --- config -> rsl-rl train_cfg -------------------------------------------------------------
+# the llc.ppo and llc.amp knobs that reach AMPPPO under their own names (loaded, so typed already)
+PPO_KNOBS = ("num_learning_epochs", "num_mini_batches", "clip_param", "gamma", "lam", "value_loss_coef", "entropy_coef",
+             "learning_rate", "max_grad_norm", "schedule", "desired_kl", "bound_loss_coef")
+AMP_KNOBS = ("style_weight", "task_weight", "reward_scale", "grad_penalty", "logit_reg", "weight_decay", "replay_size",
+             "demo_batch", "encoder_reward_weight", "encoder_loss_weight", "diversity_weight")
+
+
 def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "critic") -> dict:
     """The rsl-rl runner config for the validated `llc` config section (every key of base.yaml's:
     no default is repeated here; the names are rsl-rl's or AMPPPO's, which are ours)."""
     ppo, amp, pol, lat = llc["ppo"], llc["amp"], llc["policy"], llc["latent"]
     model = {"class_name": "lucid_cli.llc.models:LatentMLPModel", "activation": "relu", "obs_normalization": True}
     return {
-        "num_steps_per_env": int(ppo["num_steps_per_env"]),
-        "save_interval": int(ppo["save_interval"]),
+        "num_steps_per_env": ppo["num_steps_per_env"],
+        "save_interval": ppo["save_interval"],
         "check_for_nan": False,  # AMPPPO checks NaN *and* inf and names the term
         "obs_groups": {"actor": ["policy", "latent"], "critic": [critic_group, "latent"]},
         "logger": "tensorboard",
         "multi_gpu": None,
         "algorithm": {
             "class_name": "lucid_cli.llc.amp_ppo:AMPPPO",
-            "num_learning_epochs": int(ppo["num_learning_epochs"]),
-            "num_mini_batches": int(ppo["num_mini_batches"]),
-            "clip_param": float(ppo["clip_param"]),
-            "gamma": float(ppo["gamma"]),
-            "lam": float(ppo["lam"]),
-            "value_loss_coef": float(ppo["value_loss_coef"]),
-            "entropy_coef": float(ppo["entropy_coef"]),
-            "learning_rate": float(ppo["learning_rate"]),
-            "max_grad_norm": float(ppo["max_grad_norm"]),
+            **{k: ppo[k] for k in PPO_KNOBS}, **{k: amp[k] for k in AMP_KNOBS},
             "use_clipped_value_loss": False,  # ASE: no value clipping
-            "schedule": str(ppo["schedule"]),
-            "desired_kl": float(ppo["desired_kl"]),
-            "bound_loss_coef": float(ppo["bound_loss_coef"]),
             "amp_obs_dim": int(amp_obs_dim),
             "disc_hidden": list(pol["disc_hidden"]),
-            "style_weight": float(amp["style_weight"]),
-            "task_weight": float(amp["task_weight"]),
-            "reward_scale": float(amp["reward_scale"]),
-            "grad_penalty": float(amp["grad_penalty"]),
-            "logit_reg": float(amp["logit_reg"]),
-            "weight_decay": float(amp["weight_decay"]),
-            "replay_size": int(amp["replay_size"]),
-            "demo_batch": int(amp["demo_batch"]),
             "latent_kind": lat["kind"],
-            "encoder_reward_weight": float(amp["encoder_reward_weight"]),
-            "encoder_loss_weight": float(amp["encoder_loss_weight"]),
-            "diversity_weight": float(amp["diversity_weight"]),
             "seed": int(seed),
         },
         "actor": {
@@ -105,7 +90,7 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
             "latent_embed_hidden": latent_embed_hidden(llc),
             "distribution_cfg": {
                 "class_name": "rsl_rl.modules:GaussianDistribution",
-                "init_std": float(pol["action_std"]),
+                "init_std": pol["action_std"],
                 "learn_std": False,  # ASE: fixed std exp(-2.9)
             },
         },
