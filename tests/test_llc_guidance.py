@@ -4,6 +4,8 @@ from the HLC once frozen."""
 import numpy as np
 import torch
 
+from helpers import env_config
+from lucid_cli.config import base_config
 from lucid_cli.llc.skill_env import GuidanceSampler, SkillEnv
 
 
@@ -30,7 +32,7 @@ class _GuidedToyEnv:
     num_envs, num_actions, device, max_episode_length = 8, 2, "cpu", 100
 
     def __init__(self):
-        self.cfg = type("C", (), {"guidance_offset_max": 0.5})()
+        self.cfg = env_config(num_envs=self.num_envs)  # base.yaml's thresholds and guidance bound (0.5 m)
         self.episode_length_buf = torch.zeros(8, dtype=torch.long)
         self.seen = []
 
@@ -53,7 +55,7 @@ class _GuidedToyEnv:
 
 
 def test_skill_env_hands_the_guidance_to_the_env_each_step_and_only_when_configured():
-    latent = {"kind": "structured", "dim": 8, "n_skills": 5, "sigma_z": 0.1, "resample_min": 1, "resample_max": 150}
+    latent = {**base_config()["llc"]["latent"], "dim": 8}
     env = _GuidedToyEnv()
     wrapped = SkillEnv(env, latent, guidance_cfg={"offset_prob": 1.0, "gate_closed_prob": 0.0, "hold_min": 1, "hold_max": 2})
     for _ in range(3):
