@@ -5,8 +5,10 @@
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
     python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
     python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
+    python tools/llc_checks.py falls FILE [--profile cpu]   where a checkpoint's evaluation falls happen (oracle
+                                                        skill, time, distance and heading error to the waypoint)
 
-stand, resets and amp read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp and falls read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -46,7 +48,7 @@ def stand(cfg, tasks, motion_dir) -> None:
     steps = int(cfg["sim"]["episode_steps"])
     for std in (0.0, 0.01, 0.025, 0.055):
         env = _env(cfg, tasks)
-        hold = default_pose_action().repeat(ENVS, 1)
+        hold = default_pose_action(cfg["sim"]).repeat(ENVS, 1)
         fell_at, alive = np.full(ENVS, float(steps)), np.ones(ENVS, bool)
         for t in range(steps):
             _, _, done, extras = env.step(hold + std * torch.randn_like(hold))
@@ -108,6 +110,39 @@ def curve(path: str, window: int) -> None:
               f"{mean(lambda r: r['episode_return']):.1f} | {success('locomotion'):.2f} | {success('fetch'):.2f} |")
 
 
+def falls(cfg, tasks, path: str) -> None:
+    """The oracle driving a checkpoint on the ID split for one 20 s episode per task (the stage
+    evaluation's setting): where each fall happens, as counts per bin."""
+    from collections import Counter
+
+    from lucid_cli.llc.latent import SKILLS
+    from lucid_cli.llc.skill_env import SkillEnv, skill_inputs
+    from lucid_cli.llc.skill_eval import frozen_actor
+
+    llc = cfg["llc"]
+    ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                               reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=0.0)
+    env = LlcEnv(ec, tasks)
+    actor, tracked = frozen_actor(Path(path), cfg, "llc_carry", env), SkillEnv(env, llc["latent"], seed=0)
+    obs, rows = tracked.get_observations(), []
+    for _ in range(int(cfg["sim"]["episode_steps"])):
+        st, S = skill_inputs(env), env.state()
+        dist = (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy()
+        to = S["waypoint"] - st["root_pos"][:, :2].numpy()
+        fwd = S["body_quat"][:, 0]  # pelvis wxyz: its heading
+        yaw = np.arctan2(2 * (fwd[:, 0] * fwd[:, 3] + fwd[:, 1] * fwd[:, 2]), 1 - 2 * (fwd[:, 2] ** 2 + fwd[:, 3] ** 2))
+        err = np.degrees(np.abs((np.arctan2(to[:, 1], to[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi))
+        skill, t = tracked.skill.numpy().copy(), env.episode_length_buf.numpy().copy()
+        obs, _, _, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
+        rows += [(SKILLS[skill[i]], t[i] / 30.0, dist[i], err[i]) for i in np.flatnonzero(extras["terminated"].numpy())]
+    print(f"{len(rows)} falls in {len(tasks)} episodes of {cfg['sim']['episode_steps'] / 30:.0f} s")
+    for name, key, width in (("skill", 0, None), ("time s", 1, 2.0), ("distance to the box m", 2, 1.0),
+                             ("heading error to the waypoint deg", 3, 45.0)):
+        bins = Counter(r[key] if width is None else int(r[key] // width * width) for r in rows)
+        label = (lambda k: k) if width is None else (lambda k: f"{k}-{k + int(width)}")
+        print(f"  by {name}: " + ", ".join(f"{label(k)}: {v}" for k, v in sorted(bins.items())))
+
+
 def physics() -> None:
     """Raw physics of the training scene (5 box and 10 furniture slots, 64 worlds), standing."""
     import time
@@ -132,8 +167,8 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics"])
-    ap.add_argument("file", nargs="?", help="curve: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls"])
+    ap.add_argument("file", nargs="?", help="curve, falls: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
@@ -151,6 +186,12 @@ def main() -> None:
         return
     if args.check == "physics":
         physics()
+        return
+    if args.check == "falls":
+        if not args.file:
+            ap.error("falls needs a checkpoint file")
+        cfg, tasks, _ = _setup(args.profile)
+        falls(cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
 
