@@ -248,3 +248,17 @@ def test_a_non_finite_imagined_loss_stops_with_the_knobs_to_lower():
                                          r"\(the last checkpoint in the stage's work folder is kept\)$"):
         ag.update_imagined(traj)
     assert all(torch.equal(a, b) for a, b in zip(before, ag.critic.parameters()))  # no step was taken
+
+
+def test_a_saved_actor_rebuilds_from_its_spec_and_a_file_that_does_not_fit_says_how_to_rebuild(tmp_path):
+    from lucid_cli.errors import ArtifactError
+
+    actor = Actor(3, 4, 5, 0.5, [8])
+    actor.save(tmp_path / "actor.pt")
+    back = Actor.load(tmp_path / "actor.pt")
+    assert back.spec() == actor.spec() and all(torch.equal(a, b) for a, b in zip(actor.state_dict().values(), back.state_dict().values()))
+    ckpt = torch.load(tmp_path / "actor.pt", weights_only=True)
+    ckpt["spec"]["hidden"] = [16]                                   # an older layout under a newer spec
+    torch.save(ckpt, tmp_path / "old.pt")
+    with pytest.raises(ArtifactError, match=r"HLC actor .*old.pt does not fit this version's Actor .*lucid run --stage hlc_train --force"):
+        Actor.load(tmp_path / "old.pt")

@@ -400,3 +400,22 @@ def test_an_artifact_whose_manifest_was_deleted_is_shown_by_verify_and_removed_b
     assert "manifest.json is missing" in res.output
     lucid("clean")
     assert not (fixture_dag.root / "a" / key).exists()
+
+
+def test_a_stage_body_reading_a_section_its_config_does_not_declare_fails_naming_it():
+    import pickle
+
+    from lucid_cli.errors import ConfigError
+    from lucid_cli.pipeline.context import config_view
+
+    cfg = load_config("smoke")
+    view = config_view(cfg, ["llc.latent", "sim.timestep"], stage="llc_export")
+    assert view["llc"]["latent"] == cfg["llc"]["latent"] and view["sim"]["timestep"] == cfg["sim"]["timestep"]
+    assert view["run"] == cfg["run"] and view.get("wm") is None        # run knobs are always there; get() asks
+    with pytest.raises(ConfigError, match=r"stage llc_export reads config section 'llc.carry', which its CONFIG does not "
+                                          r"declare; add 'llc.carry' to CONFIG in stages/llc_export.py"):
+        view["llc"]["carry"]
+    with pytest.raises(ConfigError, match="section 'wm'"):
+        view["wm"]
+    with pytest.raises(ConfigError, match="section 'sim.substeps'"):
+        pickle.loads(pickle.dumps(view))["sim"]["substeps"]             # as a Ray worker receives it

@@ -13,11 +13,12 @@ from torch import nn
 
 from lucid_cli.hlc.distribution import ActionDist, HLAction
 from lucid_cli.hlc.returns import TwoHot
-from lucid_cli.nets import mlp
-from lucid_cli.wm.model import RunningNorm
+from lucid_cli.nets import RunningNorm, SpecModule, mlp
 
 
-class Actor(nn.Module):
+class Actor(SpecModule):
+    DESCRIPTION, REBUILD = "HLC actor", "rebuild it with `lucid run --stage hlc_train --force`"
+
     def __init__(self, d_c: int, d_f: int, n_skills: int, offset_max: float, hidden):
         super().__init__()
         self.d_c, self.d_f, self.n_skills, self.offset_max = int(d_c), int(d_f), int(n_skills), float(offset_max)
@@ -38,21 +39,11 @@ class Actor(nn.Module):
         d = self(s_c, s_f)
         return d.mode() if deterministic else d.sample()
 
-    def save(self, path) -> None:
-        torch.save({"spec": self.spec(), "state_dict": self.state_dict()}, path)
-
-    @classmethod
-    def load(cls, path, map_location="cpu") -> "Actor":
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-        actor = cls(**ckpt["spec"])
-        actor.load_state_dict(ckpt["state_dict"])
-        return actor
-
 
 class Critic(nn.Module):
     """Distributional value: logits over two-hot bins in symlog space, output layer zero-initialized."""
 
-    def __init__(self, d_c: int, d_f: int, hidden, bins: int = 255):
+    def __init__(self, d_c: int, d_f: int, hidden, bins: int):
         super().__init__()
         self.norm = RunningNorm(d_c)
         self.net = mlp(d_c + d_f, hidden, bins, dreamer=True, zero_out=True)

@@ -13,18 +13,35 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from lucid_cli.config import flatten, get_path
+from lucid_cli.errors import ConfigError
 from lucid_cli.pipeline.store import Artifact
 
 
-def config_view(cfg: dict, paths: Iterable[str]) -> dict:
+class ConfigView(dict):
+    """A stage's config: only its declared sections. Reading one it did not declare is one line
+    naming the section and the fix (an undeclared knob would change the output but not the key)."""
+
+    def __init__(self, *args, stage: str = "", prefix: str = "", **kwargs):
+        super().__init__(*args, **kwargs)
+        self.stage, self.prefix = stage, prefix
+
+    def __missing__(self, key):
+        path = f"{self.prefix}{key}"
+        raise ConfigError(f"stage {self.stage or '?'} reads config section {path!r}, which its CONFIG does not declare; "
+                          f"add {path!r} to CONFIG in stages/{self.stage or '<stage>'}.py (it then joins the stage's key)")
+
+
+def config_view(cfg: dict, paths: Iterable[str], stage: str = "") -> dict:
     """Only the declared sections (plus seed, profile and the untracked `run` knobs): a stage
     cannot read a knob its key does not cover."""
-    view: dict = {k: copy.deepcopy(cfg[k]) for k in ("seed", "profile", "run") if k in cfg}
+    view = ConfigView({k: copy.deepcopy(cfg[k]) for k in ("seed", "profile", "run") if k in cfg}, stage=stage)
     for path in paths:
         node = view
         parts = path.split(".")
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
+        for i, p in enumerate(parts[:-1]):
+            if p not in node:
+                node[p] = ConfigView(stage=stage, prefix=".".join(parts[:i + 1]) + ".")
+            node = node[p]
         node[parts[-1]] = copy.deepcopy(get_path(cfg, path))
     return view
 

@@ -187,7 +187,7 @@ class Engine:
         work = self.store.work_dir(name, key)
         work.mkdir(parents=True, exist_ok=True)
         ctx = Context(
-            stage=name, key=key, cfg=config_view(self.cfg, stage.config + stage.files), out=tmp, work=work,
+            stage=name, key=key, cfg=config_view(self.cfg, stage.config + stage.files, stage=name), out=tmp, work=work,
             inputs=inputs, profile=self.profile, seed=int(self.cfg.get("seed", 0)), console=self.console,
             parallel_map=self.parallel_map,
         )

@@ -18,41 +18,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from lucid_cli.nets import mlp
-
-
-class RunningNorm(nn.Module):
-    """Per-dimension running mean and variance over every batch it is shown (parallel Welford)."""
-
-    def __init__(self, dim: int, eps: float = 1e-4, max_count: float = 1e8):
-        super().__init__()
-        self.eps = eps
-        self.max_count = max_count  # caps the count so the statistics keep tracking a drifting buffer
-        self.register_buffer("mean", torch.zeros(dim))
-        self.register_buffer("var", torch.ones(dim))
-        self.register_buffer("count", torch.zeros(()))
-
-    @torch.no_grad()
-    def update(self, x: torch.Tensor) -> None:
-        x = x.reshape(-1, x.shape[-1]).to(self.mean)
-        n = x.shape[0]
-        if n == 0:
-            return
-        b_mean, b_var = x.mean(0), x.var(0, unbiased=False)
-        tot = self.count + n
-        delta = b_mean - self.mean
-        self.mean += delta * n / tot
-        self.var = (self.var * self.count + b_var * n + delta.pow(2) * self.count * n / tot) / tot
-        self.count = torch.clamp(tot, max=self.max_count)
-
-    def std(self) -> torch.Tensor:
-        return (self.var + self.eps).sqrt()
-
-    def normalize(self, x: torch.Tensor) -> torch.Tensor:
-        return (x - self.mean) / self.std()
-
-    def denormalize(self, x: torch.Tensor) -> torch.Tensor:
-        return x * self.std() + self.mean
+from lucid_cli.nets import RunningNorm, SpecModule, mlp
 
 
 def encode_action(skill: torch.Tensor, offset: torch.Tensor, gate: torch.Tensor, n_skills: int, offset_max: float) -> torch.Tensor:
@@ -61,7 +27,9 @@ def encode_action(skill: torch.Tensor, offset: torch.Tensor, gate: torch.Tensor,
     return torch.cat([onehot, offset / offset_max, gate.to(offset.dtype).reshape(-1, 1)], dim=-1)
 
 
-class WorldModel(nn.Module):
+class WorldModel(SpecModule):
+    DESCRIPTION, REBUILD = "world model", "rebuild it with `lucid run --stage wm_pretrain --force`"
+
     def __init__(self, d_c: int, d_f: int, n_skills: int, offset_max: float, hidden: list[int] | tuple[int, ...]):
         super().__init__()
         self.d_c, self.d_f, self.n_skills, self.offset_max = int(d_c), int(d_f), int(n_skills), float(offset_max)
@@ -103,20 +71,3 @@ class WorldModel(nn.Module):
             "flag_prob": torch.sigmoid(flag_logits),
             "cont": torch.sigmoid(cont_logit),
         }
-
-    def save(self, path) -> None:
-        torch.save({"spec": self.spec(), "state_dict": self.state_dict()}, path)
-
-    @classmethod
-    def load(cls, path, map_location="cpu") -> "WorldModel":
-        from lucid_cli.errors import ArtifactError
-
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-        wm = cls(**ckpt["spec"])
-        try:
-            wm.load_state_dict(ckpt["state_dict"])
-        except RuntimeError as e:
-            first = str(e).splitlines()[1].strip() if len(str(e).splitlines()) > 1 else str(e)
-            raise ArtifactError(f"world model {path} does not fit this version's WorldModel ({first}); "
-                                "rebuild it with `lucid run --stage wm_pretrain --force`") from None
-        return wm
