@@ -73,9 +73,7 @@ class SpecModule(nn.Module):
 
     DESCRIPTION = "network"                  # what the message calls it
     REBUILD = "rebuild the stage that wrote it"
-
-    def spec(self) -> dict:
-        raise NotImplementedError
+    # subclasses define spec() -> dict: the keyword arguments that rebuild them
 
     def save(self, path) -> None:
         torch.save({"spec": self.spec(), "state_dict": self.state_dict()}, path)
