@@ -34,7 +34,7 @@ initial state. Quaternions are (w, x, y, z).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from typing import Callable
 
 import mujoco
@@ -178,14 +178,12 @@ class EnvConfig:
         unknown = sorted(set(sim) - names)
         if unknown:
             raise LucidError(f"sim.{unknown[0]}: no EnvConfig field reads it; add it to EnvConfig or remove it from base.yaml")
-        missing = sorted(names - set(sim) - set(wiring) - _WIRED_OFF)
+        optional = {f.name for f in fields(cls) if f.default is not MISSING or f.default_factory is not MISSING}
+        missing = sorted(names - set(sim) - set(wiring) - optional)
         if missing:
             raise LucidError(f"EnvConfig: no value for {', '.join(missing)}; pass a sim section from load_config "
                              "(configs/base.yaml has every key) and num_envs, latent_dim")
         return cls(**{**sim, **wiring})
-
-
-_WIRED_OFF = {"reward_weights", "threads", "assist", "start_jitter", "seconds_per_object", "seed"}
 
 
 class LlcEnv(VecEnv):
