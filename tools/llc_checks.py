@@ -7,8 +7,10 @@
     python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
     python tools/llc_checks.py falls FILE [--profile cpu]   where a checkpoint's evaluation falls happen (oracle
                                                         skill, time, distance and heading error to the waypoint)
+    python tools/llc_checks.py reach FILE [--profile cpu]   how close it comes to its box: the root, and while
+                                                        fetching, the hands (to the surface, and their height)
 
-stand, resets, amp and falls read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, falls and reach read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -26,6 +28,7 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 from lucid_cli.config import load_config  # noqa: E402
 from lucid_cli.llc.stages import default_pose_action, load_training_tasks, motion_sources  # noqa: E402
 from lucid_cli.pipeline import Engine, Registry, Store  # noqa: E402
+from lucid_cli.sim import kinematics as K  # noqa: E402
 from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
 
 ENVS = 64
@@ -143,6 +146,45 @@ def falls(cfg, tasks, path: str) -> None:
         print(f"  by {name}: " + ", ".join(f"{label(k)}: {v}" for k, v in sorted(bins.items())))
 
 
+def reach(cfg, tasks, path: str) -> None:
+    """The oracle driving a checkpoint on the ID split (one 20 s episode per task): the closest
+    root-object approach, and in the fetch steps the hands' distance to the box surface and
+    their height beside the box centre's (percentiles over episodes)."""
+    from lucid_cli.llc.skill_env import SkillEnv, skill_inputs
+    from lucid_cli.llc.skill_eval import frozen_actor
+    from lucid_cli.sim import grip as GR
+    from lucid_cli.sim import humanoid as H
+
+    llc = cfg["llc"]
+    ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                               reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=0.0)
+    env = LlcEnv(ec, tasks)
+    actor, tracked = frozen_actor(Path(path), cfg, "llc_carry", env), SkillEnv(env, llc["latent"], seed=0)
+    n, obs = env.num_envs, tracked.get_observations()
+    closest, hand_gap, heights = np.full(n, np.inf), np.full(n, np.inf), []
+    for _ in range(int(cfg["sim"]["episode_steps"])):
+        st, S = skill_inputs(env), env.state()
+        closest = np.minimum(closest, (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy())
+        fetch = tracked.skill.numpy() == 1
+        if fetch.any():
+            i = np.arange(n)
+            hands = S["body_pos"][:, list(H.HAND_IDX)]
+            box_mat = np.stack([np.asarray(K.quat_to_mat(q)) for q in S["box_quat"][i, S["active"]]])
+            _, dist = GR.surface_distance(hands, S["box_pos"][i, S["active"]], box_mat, 0.5 * S["box_size"][i, S["active"]])
+            hand_gap[fetch] = np.minimum(hand_gap[fetch], dist[fetch].max(axis=1))  # the farther hand: both must touch
+            heights.append(np.stack([hands[fetch, :, 2].mean(axis=1), S["box_pos"][i, S["active"]][fetch, 2]], 1))
+        obs, _, _, _ = tracked.step(actor.act(obs["policy"], obs["latent"]))
+    pct = lambda x: " / ".join(f"{v:.2f}" for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
+    print(f"{len(tasks)} episodes of {cfg['sim']['episode_steps'] / 30:.0f} s; percentiles 10 / 50 / 90")
+    print(f"  closest root-object xy (m): {pct(closest)}; within 0.5 m: {np.mean(closest < 0.5):.0%}")
+    seen = np.isfinite(hand_gap)
+    if seen.any():
+        h = np.concatenate(heights)
+        print(f"  {seen.sum()} episodes fetch; closest both-hands gap to the box surface (m): {pct(hand_gap[seen])}; "
+              f"within the grip's reach {cfg['sim']['grip']['reach']} m: {np.mean(hand_gap[seen] < cfg['sim']['grip']['reach']):.0%}")
+        print(f"  while fetching: hands' mean height {h[:, 0].mean():.2f} m, box centre {h[:, 1].mean():.2f} m")
+
+
 def physics() -> None:
     """Raw physics of the training scene (5 box and 10 furniture slots, 64 worlds), standing."""
     import time
@@ -167,7 +209,7 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach"])
     ap.add_argument("file", nargs="?", help="curve, falls: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
@@ -187,11 +229,11 @@ def main() -> None:
     if args.check == "physics":
         physics()
         return
-    if args.check == "falls":
+    if args.check in ("falls", "reach"):
         if not args.file:
-            ap.error("falls needs a checkpoint file")
+            ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile)
-        falls(cfg, tasks, args.file)
+        {"falls": falls, "reach": reach}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
 
