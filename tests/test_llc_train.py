@@ -84,9 +84,12 @@ def test_tensorboard_curves_are_namespaced_and_plotted_against_samples(tmp_path)
     train_stage("llc_carry", _cfg(3), lambda n: _env(n, max_steps=5), demo_windows(500), None, tmp_path / "w", tmp_path / "o")
     ea = EventAccumulator(str(next((tmp_path / "o" / "tb").glob("events.out.tfevents.*"))))
     ea.Reload()
-    ours = [t for t in ea.Tags()["scalars"] if t.split("/")[0] in ("llc", "sim")]
-    assert "llc/reward/task" in ours and "llc/disc/acc_demo" in ours and "llc/episode_length" in ours
-    assert [e.step for e in ea.Scalars("llc/reward/task")] == [64, 128, 192]  # samples, 8 envs x 8 steps
+    tags = ea.Tags()["scalars"]
+    assert {t.split("/")[0] for t in tags} == {"llc", "sim"}             # rsl-rl's own tags too
+    assert "llc/reward/task" in tags and "llc/disc/acc_demo" in tags and "llc/episode_length" in tags
+    assert "llc/loss/surrogate" in tags and "llc/perf/total_fps" in tags
+    for tag in ("llc/reward/task", "llc/loss/surrogate", "llc/train/mean_episode_length"):
+        assert [e.step for e in ea.Scalars(tag)] == [64, 128, 192], tag  # samples, 8 envs x 8 steps
     assert tb_tag("/sim/falls") == "sim/falls" and tb_tag("/reward/walk") == "sim/reward/walk"
 
 

@@ -101,12 +101,27 @@ def runner_config(llc: dict, amp_obs_dim: int, seed: int, critic_group: str = "c
 # --- logger and runner --------------------------------------------------------------------
 def tb_tag(key: str) -> str:
     """Our TensorBoard namespace: env terms ("/sim/falls", "/reward/walk") under sim/, the
-    learner's ("Reward/task", "Disc/acc_demo") under llc/, lower case. rsl-rl's own tags
-    (Train/, Loss/, Perf/, Policy/) are its logger's and stay as they are, against iterations."""
+    learner's ("Reward/task", "Disc/acc_demo") and rsl-rl's own (Train/, Loss/, Perf/, Policy/)
+    under llc/, lower case."""
     if key.startswith("/"):
         key = key[1:]
         return key.lower() if key.startswith("sim/") else f"sim/{key.lower()}"
     return f"llc/{key.lower()}"
+
+
+class _OnSamples:
+    """The writer as rsl-rl's logger sees it: its tags renamed by tb_tag and plotted against
+    samples, like ours (its wall-time series, tags ending in /time, keep their seconds)."""
+
+    def __init__(self, writer, samples: int):
+        self.writer, self.samples = writer, samples
+
+    def add_scalar(self, tag, value, step=None, *args, **kwargs):
+        on_time = tag.endswith("/time")
+        self.writer.add_scalar(tb_tag(tag), value, step if on_time else self.samples, *args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self.writer, name)
 
 
 class StageLogger(Logger):
@@ -153,8 +168,14 @@ class StageLogger(Logger):
                 self.writer.add_scalar("llc/skill/fall_rate", skills["fall_rate"], step)
             if record["episode_length"] is not None:
                 self.writer.add_scalar("llc/episode_length", record["episode_length"], step)
-        with contextlib.redirect_stdout(io.StringIO()):
-            super().log(it, start_it, total_it, collect_time, learn_time, plain, *args, **kwargs)
+        writer = self.writer
+        if writer is not None:
+            self.writer = _OnSamples(writer, record["samples"])
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                super().log(it, start_it, total_it, collect_time, learn_time, plain, *args, **kwargs)
+        finally:
+            self.writer = writer
         self.on_iteration(record)
 
 
