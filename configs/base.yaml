@@ -37,6 +37,10 @@ sim:
     speed: 0.0                # m/s of the procedural walk whose stride is looped; 0 = off (the paper's action space)
     stop_radius: 0.45         # m; the stride blends out while the guidance waypoint is this close
     blend_seconds: 0.5        # s to blend between standing (0) and the stride (1)
+  pickup:                     # pickup prior (sim/pickup.py): at its box the reference becomes the fetch clip's crouch, grasp and lift; needs the gait prior; a deviation (docs/DEVIATIONS.md)
+    enabled: false            # off: the paper's action space at the box
+    margin: 0.15              # m; a pickup starts once the box is ahead closer than the reference's stance plus this
+    lateral: 0.15             # m; ... and at most this far to the side of the heading
   grip:                       # grip assist (sim/grip.py): a box clamped between both hands moves with them; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off = friction alone (the paper)
     reach: 0.08               # m; hand centre to box surface that counts as touching (hand radius 0.04)

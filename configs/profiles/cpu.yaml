@@ -5,6 +5,7 @@ sim:
   amp_history: 2              # 2-step AMP windows: a 10-step window is separated at once and costs 3x the update
   gait: {speed: 0.8}          # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples)
   grip: {enabled: true}       # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples
+  pickup: {enabled: true}     # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
   # and reads as fake to the discriminator within this budget (issue 11 measurements)

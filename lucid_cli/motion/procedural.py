@@ -750,6 +750,12 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
     sc = Script(fps, xy=start_xy, heading=start_psi, box=box, box_size=size3)
     sc.hold(0.4)
     sc.walk([(approach, turn)], speed)
+    _pick_up(sc, sk, size3, post, box)
+    return sc.to_clip(name, "fetch")
+
+
+def _pick_up(sc: Script, sk: Skeleton, size3: np.ndarray, post, box) -> None:
+    """Standing at the box: crouch, press both hands on its side faces, lift it to the carry."""
     sc.hold(0.2)
     sc.move_posture(1.3, post, hands=sc.contacts_world(box, inset=-CONTACT_IN), hand_w=1.0)
     sc.grasp(0.35)
@@ -760,7 +766,19 @@ def fetch_clip(fps: float, size: float, speed: float, approach: float, turn: flo
     sc.move_posture(1.4, carry, box_to=carry_box, box_mode="transfer")
     sc.start_carrying()
     sc.hold(0.4)
-    return sc.to_clip(name, "fetch")
+
+
+def pickup_clip(fps: float, size) -> Clip:
+    """The pick-up of fetch_clip alone: standing at a floor box (`size`: a side, or depth, width,
+    height in m), facing +x with the stance at the origin, crouch, grasp and lift to the carry.
+    The reference of the pickup prior (sim/pickup.py)."""
+    sk = skeleton()
+    size3 = np.broadcast_to(np.asarray(size, dtype=np.float64), (3,)).copy()
+    post, x_near = _placement(sk, size3, 0.0)
+    box = _box7(np.array([x_near + 0.5 * size3[0], 0.0, 0.5 * size3[2]]), 0.0)
+    sc = Script(fps, box=box, box_size=size3)
+    _pick_up(sc, sk, size3, post, box)
+    return sc.to_clip("pickup_" + "x".join(f"{v:.2f}" for v in size3), "fetch")
 
 
 def _carrying_script(fps, size, xy=(0.0, 0.0), psi=0.0) -> Script:

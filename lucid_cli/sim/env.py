@@ -52,6 +52,7 @@ from lucid_cli.sim import grip as GR
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 from lucid_cli.sim import macro_state as MS
+from lucid_cli.sim import pickup as PK
 from lucid_cli.sim import rewards as R
 from lucid_cli.sim import task_state as TS
 from lucid_cli.sim.backends import Backend, make_backend
@@ -141,6 +142,7 @@ class EnvConfig:
     amp_history: int
     rsi_fraction: float
     gait: G.GaitParams
+    pickup: PK.PickupParams
     grip: GR.GripParams
     self_collision: bool
     task_mode: str
@@ -165,6 +167,10 @@ class EnvConfig:
 
     def __post_init__(self):
         self.gait = _typed(G.GaitParams, self.gait, "sim.gait")
+        self.pickup = _typed(PK.PickupParams, self.pickup, "sim.pickup")
+        if self.pickup.enabled and self.gait.speed <= 0:
+            raise LucidError("sim.pickup.enabled needs the gait prior, whose action is a residual on a reference: "
+                             "set sim.gait.speed > 0 or sim.pickup.enabled false")
         self.grip = _typed(GR.GripParams, self.grip, "sim.grip")
         self.rewards = _typed(R.RewardParams, self.rewards, "sim.rewards")
         self.assist = _typed(AssistParams, self.assist, "llc.<stage>.assist")
@@ -234,6 +240,9 @@ class LlcEnv(VecEnv):
         self._gait_stop = cfg.gait.stop_radius
         self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
         self._phase, self._gait_w = np.zeros(n), np.zeros(n)
+        self._pick = PK.pickup_table(dt) if cfg.pickup.enabled and cfg.max_boxes else None
+        self._pick_f = np.full(n, PK.IDLE)             # pickup prior: frame under way, IDLE = none
+        self._pick_k = np.zeros(n, dtype=np.int64)     # its reference (grid box) index
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
@@ -291,6 +300,8 @@ class LlcEnv(VecEnv):
             self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         else:  # a residual on the gait reference, kept inside the joint ranges
             ref = self._gait.reference(self._phase, self._gait_w)
+            if self._pick is not None:
+                ref = PK.reference(ref, self._pick_f, self._pick_k, self._pick)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._grip is not None:
@@ -326,6 +337,8 @@ class LlcEnv(VecEnv):
         self.amp_hist[:, 0] = feats
         amp_obs = torch.from_numpy(self.amp_hist.reshape(self.num_envs, -1).copy())
 
+        if self._pick is not None:
+            self._advance_pickup(S)
         if self._gait is not None:
             self._advance_gait(S)
         ids = np.flatnonzero(done)
@@ -663,6 +676,8 @@ class LlcEnv(VecEnv):
         self.task.reset(ids, self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0)
         # AMP history restarts from the initial state (or the sampler's reference history)
         fresh = self._read(ids)
+        if self._pick is not None:
+            self._reset_pickup(ids, fresh)
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
         if history is not None:
             use_ids, hist = history
@@ -760,7 +775,34 @@ class LlcEnv(VecEnv):
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
+        if self._pick is not None:  # a pickup under way stands still
+            far &= (self._pick_f == PK.IDLE) | (self._pick_f >= self._pick.frames - 1)
         self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
+
+    def _pickup_inputs(self, S: dict, env_rows: np.ndarray):
+        """(reference index, box ahead in the heading frame, lifted) of the pickup prior, for the
+        envs env_rows whose state rows S holds."""
+        half = 0.5 * self._box_size[env_rows, self.task.active[env_rows]]
+        ref = self._pick.index(PK.grasp_width(S["yaw"], S["obj_mat"], half), 2.0 * half[:, 2])
+        ahead = PK.box_in_heading_frame(S["root_pos"][:, :2], S["yaw"], S["obj_pos"][:, :2])
+        lifted = S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold
+        return ref, ahead, lifted
+
+    def _advance_pickup(self, S: dict) -> None:
+        """One control step of the pickup prior (sim/pickup.py); an idle env's reference follows
+        its box, so a pickup starts with the box's grid reference."""
+        ref, ahead, lifted = self._pickup_inputs(S, np.arange(self.num_envs))
+        idle = self._pick_f == PK.IDLE
+        self._pick_k[idle] = ref[idle]
+        self._pick_f = PK.advance(self._pick_f, self._pick_k, self._pick, ahead, self._held, lifted, self.cfg.pickup)
+
+    def _reset_pickup(self, ids: np.ndarray, fresh: dict) -> None:
+        """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
+        from the nearest pickup frame, and one with its box already up, which starts carrying."""
+        ref, ahead, lifted = self._pickup_inputs(fresh, ids)
+        self._pick_k[ids] = ref
+        frame = PK.frame_of(fresh["hinge_pos"], ahead, ref, self._pick, self.cfg.pickup)
+        self._pick_f[ids] = np.where(lifted, self._pick.frames - 1, frame)
 
     @property
     def obs_layout(self) -> list[tuple[str, int]]:

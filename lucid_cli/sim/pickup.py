@@ -1,0 +1,135 @@
+"""A pickup prior for the LLC: at its box, the reference becomes the fetch clip's crouch, grasp and lift.
+
+With `sim.pickup.enabled` (on top of the gait prior, whose action is already a residual on a
+reference), an env whose humanoid stands in front of its active box, not holding it, starts a
+pickup: for the next `frames` control steps the PD reference of every hinge is the procedural
+pick-up (motion/procedural.py `pickup_clip`: crouch 1.3 s, press the hands on the side faces,
+lift to the carry posture) for the grid box nearest the real one, played at the control rate;
+the policy's action stays a residual on it. A pickup that ends with the box in the grip assist's
+hold keeps the carry posture as the reference of the upper body (the legs follow the gait prior)
+until the grip lets go; one that ends without a hold returns to the stand and may start again.
+
+Why: measured on this machine (docs/BENCHMARKS.md, "Pickup prior"): 19.8M samples of the gait-prior
+LLC never brought its hands below 0.8 m at a box whose centre was at 0.17 m, and from the clips'
+own contact states it lifted 0% (44% fell), while the clip's hinge targets played open loop from
+the same states lifted 82%. The same kinematic-reference-plus-residual design as the gait prior
+(DReCon, Bergamin et al. 2019), extended from the legs' stride to the fetch skill. A deviation
+from the paper: docs/DEVIATIONS.md.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from lucid_cli.sim import gait as G
+
+# the reference grid: box width (across the hands) x height, m; a real box takes the nearest
+GRID = np.array([0.2, 0.3, 0.4, 0.5])
+IDLE = -1  # frame of an env with no pickup under way
+MATCH_TOL = 0.3  # rad, mean |hinge error| within which a start pose continues a pickup frame
+
+
+@dataclass(frozen=True)
+class PickupParams:
+    """`sim.pickup` (configs/base.yaml holds the values and their meaning)."""
+
+    enabled: bool
+    margin: float    # m
+    lateral: float   # m
+
+
+@dataclass(frozen=True)
+class PickupTable:
+    """References for every grid box: hinge targets per frame and the stance they start from."""
+
+    hinges: np.ndarray   # (K, F, 28) radians, frame f at f control steps into the pickup
+    ahead: np.ndarray    # (K, F) m, how far the box centre lies ahead of the root at each frame
+    sizes: np.ndarray    # (K, 2) width, height of each grid box
+
+    @property
+    def frames(self) -> int:
+        return self.hinges.shape[1]
+
+    @property
+    def stance(self) -> np.ndarray:
+        """(K,) m, the box ahead of the root where a pickup starts."""
+        return self.ahead[:, 0]
+
+    def index(self, width: np.ndarray, height: np.ndarray) -> np.ndarray:
+        """(n,) the grid box nearest each (width, height)."""
+        d = (self.sizes[None, :, 0] - np.asarray(width)[:, None]) ** 2 + (self.sizes[None, :, 1] - np.asarray(height)[:, None]) ** 2
+        return np.argmin(d, axis=1)
+
+
+@functools.cache
+def pickup_table(control_dt: float) -> PickupTable:
+    """The pick-up reference of each grid box, sampled every control_dt s (built once per process)."""
+    from lucid_cli.motion.procedural import pickup_clip  # the IK builder is heavy: only when used
+
+    hinges, ahead, sizes = [], [], []
+    for w in GRID:
+        for h in GRID:
+            clip = pickup_clip(1.0 / control_dt, (float(w), float(w), float(h)))
+            hinges.append(clip.qpos[:, 7:])
+            ahead.append(clip.box_pos[:, 0] - clip.qpos[:, 0])
+            sizes.append((w, h))
+    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(sizes))
+
+
+def box_in_heading_frame(root_xy: np.ndarray, yaw: np.ndarray, obj_xy: np.ndarray) -> np.ndarray:
+    """(n, 2) the box centre ahead of (x) and to the left of (y) the root, in its heading frame."""
+    d = obj_xy - root_xy
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
+
+
+def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(n,) the box's extent across the root's left-right: the side its hands close on (as the
+    grasp reward picks the faces)."""
+    left = np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)
+    along = np.abs(np.einsum("nik,ni->nk", box_mat[:, :2, :2], left))
+    return 2.0 * half[np.arange(len(yaw)), np.argmax(along, axis=1)]
+
+
+def advance(frame: np.ndarray, ref: np.ndarray, table: PickupTable, ahead: np.ndarray, held: np.ndarray,
+            lifted: np.ndarray, p: PickupParams) -> np.ndarray:
+    """Each env's next pickup frame: one on while under way; a pickup that has ended stays on
+    its last frame (the carry) while the box is held and goes idle when it is not; an idle env
+    starts at frame 0 when its box is ahead within the reference's stance + margin and laterally
+    within `lateral`, neither held nor lifted. `ahead` (n, 2) is box_in_heading_frame's."""
+    last = table.frames - 1
+    busy = frame != IDLE
+    nxt = np.where(busy, np.minimum(frame + 1, last), IDLE)
+    nxt = np.where(busy & (frame >= last) & ~held, IDLE, nxt)
+    start = ~busy & ~held & ~lifted & (ahead[:, 0] > 0.0) & (ahead[:, 0] < table.stance[ref] + p.margin) \
+        & (np.abs(ahead[:, 1]) < p.lateral)
+    return np.where(start, 0, nxt)
+
+
+def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable) -> np.ndarray:
+    """(n, 28) PD reference: the pickup frame for every hinge while one is under way, the carry
+    posture above the legs (which keep the gait's) once it has ended, else the gait's."""
+    out = gait_ref.copy()
+    last = table.frames - 1
+    picking = (frame != IDLE) & (frame < last)
+    carrying = frame >= last
+    if picking.any():
+        out[picking] = table.hinges[ref[picking], frame[picking]]
+    if carrying.any():
+        upper = np.arange(G.LEG_SLICE.start)
+        out[np.ix_(np.flatnonzero(carrying), upper)] = table.hinges[ref[carrying], last][:, upper]
+    return out
+
+
+def frame_of(hinges: np.ndarray, ahead: np.ndarray, ref: np.ndarray, table: PickupTable, p: PickupParams) -> np.ndarray:
+    """(k,) the pickup frame nearest each pose (mean |hinge error| within MATCH_TOL rad) whose
+    box lies where that frame has it (ahead within margin, laterally within `lateral`), else
+    IDLE: a reference-state start in the middle of a clip's pick-up goes on from there."""
+    err = np.abs(table.hinges[ref] - np.asarray(hinges)[:, None]).mean(axis=-1)   # (k, F)
+    placed = (np.abs(table.ahead[ref] - ahead[:, :1]) < p.margin) & (np.abs(ahead[:, 1:]) < p.lateral)
+    err = np.where(placed, err, np.inf)
+    best = np.argmin(err, axis=1)
+    return np.where(err[np.arange(len(best)), best] < MATCH_TOL, best, IDLE)
