@@ -243,6 +243,7 @@ class LlcEnv(VecEnv):
         self._pick = PK.pickup_table(dt) if cfg.pickup.enabled and cfg.max_boxes else None
         self._pick_f = np.full(n, PK.IDLE)             # pickup prior: frame under way, IDLE = none
         self._pick_k = np.zeros(n, dtype=np.int64)     # its reference (grid box) index
+        self._pick_arrived = np.zeros(n, dtype=bool)   # in front of its box, which is neither held nor lifted
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
@@ -775,8 +776,8 @@ class LlcEnv(VecEnv):
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
-        if self._pick is not None:  # a pickup under way stands still
-            far &= (self._pick_f == PK.IDLE) | (self._pick_f >= self._pick.frames - 1)
+        if self._pick is not None:  # arrived at the box or picking it up: stand still
+            far &= ~self._pick_arrived & ((self._pick_f == PK.IDLE) | (self._pick_f >= self._pick.frames - 1))
         self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
 
     def _pickup_inputs(self, S: dict, env_rows: np.ndarray):
@@ -789,12 +790,14 @@ class LlcEnv(VecEnv):
         return ref, ahead, lifted
 
     def _advance_pickup(self, S: dict) -> None:
-        """One control step of the pickup prior (sim/pickup.py); an idle env's reference follows
-        its box, so a pickup starts with the box's grid reference."""
+        """One control step of the pickup prior (sim/pickup.py): an env that has arrived in front
+        of its box stops (the gait blends out, _advance_gait), then picks it up; an idle env's
+        reference follows its box, so a pickup starts with the box's grid reference."""
         ref, ahead, lifted = self._pickup_inputs(S, np.arange(self.num_envs))
         idle = self._pick_f == PK.IDLE
         self._pick_k[idle] = ref[idle]
-        self._pick_f = PK.advance(self._pick_f, self._pick_k, self._pick, ahead, self._held, lifted, self.cfg.pickup)
+        self._pick_arrived = PK.in_front(ahead, self._pick.stance[self._pick_k], self.cfg.pickup) & ~lifted & ~self._held
+        self._pick_f = PK.advance(self._pick_f, self._pick_k, self._pick, self._pick_arrived, self._gait_w <= 0.0, self._held)
 
     def _reset_pickup(self, ids: np.ndarray, fresh: dict) -> None:
         """Reset envs start idle, except a reference-state start inside a pick-up, which goes on

@@ -94,19 +94,23 @@ def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.nd
     return 2.0 * half[np.arange(len(yaw)), np.argmax(along, axis=1)]
 
 
-def advance(frame: np.ndarray, ref: np.ndarray, table: PickupTable, ahead: np.ndarray, held: np.ndarray,
-            lifted: np.ndarray, p: PickupParams) -> np.ndarray:
+def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarray:
+    """(n,) bool: the box is ahead (box_in_heading_frame's) closer than `stance` + margin and at
+    most `lateral` to the side: where a pickup may start once the humanoid has stopped."""
+    return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (np.abs(ahead[:, 1]) < p.lateral)
+
+
+def advance(frame: np.ndarray, ref: np.ndarray, table: PickupTable, arrived: np.ndarray, still: np.ndarray,
+            held: np.ndarray) -> np.ndarray:
     """Each env's next pickup frame: one on while under way; a pickup that has ended stays on
     its last frame (the carry) while the box is held and goes idle when it is not; an idle env
-    starts at frame 0 when its box is ahead within the reference's stance + margin and laterally
-    within `lateral`, neither held nor lifted. `ahead` (n, 2) is box_in_heading_frame's."""
+    starts at frame 0 once it has `arrived` (in_front, the box neither held nor lifted) and
+    stands `still` (the gait prior blended out)."""
     last = table.frames - 1
     busy = frame != IDLE
     nxt = np.where(busy, np.minimum(frame + 1, last), IDLE)
     nxt = np.where(busy & (frame >= last) & ~held, IDLE, nxt)
-    start = ~busy & ~held & ~lifted & (ahead[:, 0] > 0.0) & (ahead[:, 0] < table.stance[ref] + p.margin) \
-        & (np.abs(ahead[:, 1]) < p.lateral)
-    return np.where(start, 0, nxt)
+    return np.where(~busy & arrived & still & ~held, 0, nxt)
 
 
 def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable) -> np.ndarray:
