@@ -9,10 +9,10 @@ from lucid_cli.sim.env import EnvConfig
 def env_config(num_envs: int = 16, **kw) -> EnvConfig:
     """An EnvConfig from configs/base.yaml's sections (the one source of every value):
     its `sim:`, llc.latent.dim and the carry stage's reward weights, then `kw`. A partial
-    `gait`, `grip` or `assist` mapping is merged onto base's (`gait={"speed": 0.8}`)."""
+    `gait`, `pickup`, `grip` or `assist` mapping is merged onto base's (`gait={"speed": 0.8}`)."""
     cfg = base_config()
     sim = dict(cfg["sim"])
-    bases = {"gait": sim["gait"], "grip": sim["grip"], "assist": cfg["llc"]["carry"]["assist"]}
+    bases = {"gait": sim["gait"], "pickup": sim["pickup"], "grip": sim["grip"], "assist": cfg["llc"]["carry"]["assist"]}
     for name, section in bases.items():
         if isinstance(kw.get(name), dict):
             kw[name] = {**section, **kw[name]}

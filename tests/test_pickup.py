@@ -1,0 +1,108 @@
+"""The pickup prior (sim.pickup): when a pickup starts, what reference it plays, where a reset joins it."""
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+from lucid_cli.config import base_config  # noqa: E402
+from lucid_cli.errors import LucidError  # noqa: E402
+from lucid_cli.sim import gait as G  # noqa: E402
+from lucid_cli.sim import humanoid as H  # noqa: E402
+from lucid_cli.sim import pickup as PK  # noqa: E402
+from lucid_cli.sim.env import LlcEnv  # noqa: E402
+from tests.test_env import make_task, small_cfg  # noqa: E402
+
+DT = 4 / 120.0
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15)
+LEGS = G.LEG_SLICE
+
+
+def toy_table(frames=5):
+    """Two references whose hinges encode (reference, frame) so a lookup can be read back."""
+    hinges = np.zeros((2, frames, H.NUM_HINGES))
+    hinges += np.arange(2)[:, None, None] * 100.0 + np.arange(frames)[None, :, None]
+    ahead = np.array([np.linspace(0.4, 0.6, frames), np.linspace(0.5, 0.7, frames)])
+    return PK.PickupTable(hinges, ahead, np.array([[0.2, 0.2], [0.5, 0.5]]))
+
+
+def test_a_pickup_starts_in_front_of_the_box_once_still_and_runs_to_its_last_frame():
+    t = toy_table()
+    ahead = np.array([[0.5, 0.0], [0.56, 0.0], [0.5, 0.2], [-0.3, 0.0], [0.5, 0.0], [0.5, 0.0]])
+    ref = np.zeros(6, dtype=int)
+    arrived = PK.in_front(ahead, t.stance[ref], P)
+    assert arrived.tolist() == [True, False, False, False, True, True]   # beyond stance + margin, aside, behind
+    idle = np.full(6, PK.IDLE)
+    still = np.array([True, True, True, True, False, True])
+    held = np.array([False, False, False, False, False, True])
+    assert PK.advance(idle, ref, t, arrived, still, held).tolist() == [0, -1, -1, -1, -1, -1]  # moving or holding: wait
+    # under way: one frame per step whatever the geometry; the last frame holds while the box is held
+    busy = np.array([0, 3, 4, 4])
+    nxt = PK.advance(busy, np.zeros(4, int), t, np.zeros(4, bool), np.zeros(4, bool), np.array([False, False, True, False]))
+    assert nxt.tolist() == [1, 4, 4, PK.IDLE]
+
+
+def test_the_reference_is_the_pickup_frame_then_the_carry_above_the_gait_legs():
+    t = toy_table()
+    gait_ref = np.full((3, H.NUM_HINGES), -7.0)
+    out = PK.reference(gait_ref, np.array([PK.IDLE, 2, 4]), np.array([1, 1, 1]), t)
+    assert np.all(out[0] == -7.0)                                   # idle: the gait's reference
+    assert np.all(out[1] == 102.0)                                  # picking: every hinge from the frame
+    assert np.all(out[2, :LEGS.start] == 104.0) and np.all(out[2, LEGS] == -7.0)  # carrying: legs walk
+
+
+def test_a_reset_pose_joins_the_nearest_frame_only_where_that_frame_has_the_box():
+    t = toy_table()
+    pose = np.full((3, H.NUM_HINGES), 3.05)                         # frame 3 of reference 0, 0.05 rad off
+    ahead = np.array([[0.55, 0.0], [0.9, 0.0], [0.55, 0.3]])       # frame 3 has the box 0.55 ahead
+    assert PK.frame_of(pose, ahead, np.zeros(3, int), t, P).tolist() == [3, PK.IDLE, PK.IDLE]
+    assert PK.frame_of(pose + 10.0, ahead, np.zeros(3, int), t, P)[0] == PK.IDLE  # no frame near the pose
+
+
+def test_the_grasp_width_is_the_boxs_extent_across_the_humanoid():
+    half = np.array([[0.1, 0.25, 0.2]] * 2)
+    quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    mats = np.stack([np.eye(3), quarter])
+    assert PK.grasp_width(np.zeros(2), mats, half) == pytest.approx([0.5, 0.2])
+    ahead = PK.box_in_heading_frame(np.zeros((1, 2)), np.array([np.pi / 2]), np.array([[0.0, 1.0]]))
+    assert ahead[0] == pytest.approx([1.0, 0.0])                    # facing +y, the box 1 m on +y is ahead
+
+
+def test_the_pickup_needs_the_gait_prior():
+    with pytest.raises(LucidError, match="sim.pickup.enabled needs the gait prior"):
+        small_cfg(pickup={"enabled": True})
+
+
+def _at_the_box(box, seed=0):
+    table = PK.pickup_table(DT)
+    k = int(table.index(np.array([box]), np.array([box]))[0])
+    grip = {**base_config()["sim"]["grip"], "enabled": True}
+    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True}, grip=grip, rsi_fraction=0.0,
+                    episode_steps=300, seed=seed)
+    return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
+
+
+def test_zero_action_in_front_of_a_box_plays_the_pickup_standing_still():
+    env, table, k = _at_the_box(0.5)
+    assert env._pick_k[0] == k and env._pick_f[0] != PK.IDLE        # a start at the stance joins the pickup
+    for _ in range(20):
+        frame = env._pick_f.copy()
+        env.step(torch.zeros(1, H.NUM_HINGES))
+        ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
+        assert np.allclose(ctrl, np.clip(table.hinges[k, frame[0]], *env._limits.T))
+        assert env._gait_w[0] == 0.0
+
+
+def test_the_pickup_reference_alone_lifts_a_large_box_with_the_grip():
+    """The reference is a real pick-up: played open loop (zero residual) from the stance in front
+    of a 0.5 m box it closes the grip and raises the box well over the lift threshold."""
+    env, table, _ = _at_the_box(0.5)
+    lift, held = 0.0, 0
+    for _ in range(table.frames):
+        env.step(torch.zeros(1, H.NUM_HINGES))
+        held += int(env._held[0])
+        lift = max(lift, env.state()["box_pos"][0, 0, 2] - 0.25)
+    assert held > 30 and lift > 0.3
