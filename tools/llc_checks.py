@@ -9,8 +9,12 @@
                                                         skill, time, distance and heading error to the waypoint)
     python tools/llc_checks.py reach FILE [--profile cpu]   how close it comes to its box: the root, and while
                                                         fetching, the hands (to the surface, and their height)
+    python tools/llc_checks.py lift [FILE] [--profile cpu]  from the fetch clips' frames 0 / 0.8 / 1.8 s before
+                                                        contact: how often the box is gripped and held up, and
+                                                        falls, for the clip's targets open loop, zero action with
+                                                        the pickup prior, and FILE with the prior off and on
 
-stand, resets, amp, falls and reach read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, falls, reach and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -185,6 +189,68 @@ def reach(cfg, tasks, path: str) -> None:
         print(f"  while fetching: hands' mean height {h[:, 0].mean():.2f} m, box centre {h[:, 1].mean():.2f} m")
 
 
+def lift(cfg, tasks, motion_dir, path: str | None) -> None:
+    """Every ID task's box, the humanoid reset to a fetch clip's frame (the clip nearest the box's
+    side) some time before first contact; then 5 s of one controller per row: the share of
+    episodes whose box is held by the grip and over the lift threshold for 0.5 s without a break,
+    ever gripped, and fallen (first episode)."""
+    from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+    from lucid_cli.motion.library import MotionLibrary
+
+    lib = MotionLibrary.load(motion_dir)
+    fetch = np.array([i for i, c in enumerate(lib.clips) if c.skill == "fetch"])
+    contact = {i: int(np.argmax(lib.clips[i].held)) for i in fetch}
+    sides = np.array([float(np.max(lib.clips[i].box_size)) for i in fetch])
+    llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
+    controllers = ["clip targets", "zero action, pickup prior"] + ([f"{Path(path).name}, prior off", f"{Path(path).name}, prior on"] if path else [])
+    print(f"{len(tasks)} episodes of 5 s per row; held up 0.5 s / gripped / fell")
+    for before in (0.0, 0.8, 1.8):
+        chosen = {}
+
+        def rsi(n, rng, box_size=None):
+            clip = np.array([rng.choice(fetch[np.abs(sides - s) <= np.abs(sides - s).min() + 1e-9]) for s in box_size])
+            frame = np.array([max(contact[c] - int(round(before * lib.fps)), 0) for c in clip])
+            chosen["clip"], chosen["frame"] = clip, frame
+            st = lib.states_at(clip, frame, history)
+            rot = K.quat_to_mat(st.box_quat)
+            return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
+                    "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
+                    "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+
+        cells = []
+        for name in controllers:
+            sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": name.endswith("prior") or name.endswith("on")}}
+            ec = EnvConfig.from_config(sim, num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                                       reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=1.0)
+            env = LlcEnv(ec, tasks, rsi_sampler=rsi)
+            clip0, frame0 = chosen["clip"].copy(), chosen["frame"].copy()
+            policy = None
+            if path and "prior" in name and not name.startswith("zero"):
+                policy = SkillEnv(env, llc["latent"], seed=0)
+                actor, obs = frozen_actor(Path(path), cfg, "llc_carry", env), policy.get_observations()
+            n = env.num_envs
+            first, fell, gripped, run, best = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n), np.zeros(n))
+            for t in range(150):
+                if policy is not None:
+                    obs, _, dones, extras = policy.step(actor.act(obs["policy"], obs["latent"]))
+                else:
+                    a = torch.zeros(n, env.num_actions)
+                    if name == "clip targets":  # the residual that makes the PD targets the clip's
+                        target = np.stack([lib.clips[c].qpos[min(f + t + 1, lib.clips[c].num_frames - 1), 7:] for c, f in zip(clip0, frame0)])
+                        a = torch.as_tensor((target - env._gait.reference(env._phase, env._gait_w)) / env._scale_pd, dtype=torch.float32)
+                    _, _, dones, extras = env.step(a)
+                d = dones.numpy().astype(bool)
+                fell |= d & extras["terminated"].numpy().astype(bool) & ~first
+                first |= d
+                S, i = env.state(), np.arange(n)
+                up = S["box_pos"][i, S["active"], 2] - env.task.obj_start_z > env.cfg.lift_threshold
+                run = np.where(~first & up & env._held, run + 1, 0)
+                best, gripped = np.maximum(best, run), gripped | (~first & env._held)
+            cells.append(f"{name}: {np.mean(best >= 15):.0%} / {gripped.mean():.0%} / {fell.mean():.0%}")
+        print(f"  {before:.1f} s before contact: " + "; ".join(cells))
+
+
 def physics() -> None:
     """Raw physics of the training scene (5 box and 10 furniture slots, 64 worlds), standing."""
     import time
@@ -209,7 +275,7 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "lift"])
     ap.add_argument("file", nargs="?", help="curve, falls: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
@@ -228,6 +294,9 @@ def main() -> None:
         return
     if args.check == "physics":
         physics()
+        return
+    if args.check == "lift":
+        lift(*_setup(args.profile), args.file)
         return
     if args.check in ("falls", "reach"):
         if not args.file:
