@@ -26,7 +26,7 @@ def toy_table(frames=5):
     hinges = np.zeros((2, frames, H.NUM_HINGES))
     hinges += np.arange(2)[:, None, None] * 100.0 + np.arange(frames)[None, :, None]
     ahead = np.array([np.linspace(0.4, 0.6, frames), np.linspace(0.5, 0.7, frames)])
-    return PK.PickupTable(hinges, ahead, np.array([[0.2, 0.2], [0.5, 0.5]]))
+    return PK.PickupTable(hinges, ahead, np.array([0.45, 0.55]), np.array([[0.2, 0.2], [0.5, 0.5]]))
 
 
 def test_a_pickup_starts_in_front_of_the_box_once_still_and_runs_to_its_last_frame():
@@ -35,14 +35,29 @@ def test_a_pickup_starts_in_front_of_the_box_once_still_and_runs_to_its_last_fra
     ref = np.zeros(6, dtype=int)
     arrived = PK.in_front(ahead, t.stance[ref], P)
     assert arrived.tolist() == [True, False, False, False, True, True]   # beyond stance + margin, aside, behind
-    idle = np.full(6, PK.IDLE)
+    idle, up = np.full(6, PK.IDLE), np.ones(6, int)
     still = np.array([True, True, True, True, False, True])
     held = np.array([False, False, False, False, False, True])
-    assert PK.advance(idle, ref, t, arrived, still, held).tolist() == [0, -1, -1, -1, -1, -1]  # moving or holding: wait
+    frame, direction = PK.advance(idle, up, t, arrived, np.zeros(6, bool), still, held)
+    assert frame.tolist() == [0, -1, -1, -1, -1, -1] and direction.tolist() == [1] * 6  # moving or holding: wait
     # under way: one frame per step whatever the geometry; the last frame holds while the box is held
-    busy = np.array([0, 3, 4, 4])
-    nxt = PK.advance(busy, np.zeros(4, int), t, np.zeros(4, bool), np.zeros(4, bool), np.array([False, False, True, False]))
-    assert nxt.tolist() == [1, 4, 4, PK.IDLE]
+    busy, no = np.array([0, 3, 4, 4]), np.zeros(4, bool)
+    frame, _ = PK.advance(busy, np.ones(4, int), t, no, no, no, np.array([False, False, True, False]))
+    assert frame.tolist() == [1, 4, 4, PK.IDLE]
+
+
+def test_a_carried_box_is_set_down_at_its_goal_by_the_pickup_played_backward():
+    t = toy_table()
+    last = t.frames - 1
+    carrying, yes = np.array([last, last, last]), np.ones(3, bool)
+    at_goal, still = np.array([True, False, True]), np.array([True, True, False])
+    frame, direction = PK.advance(carrying, np.ones(3, int), t, ~yes, at_goal, still, yes)
+    assert frame.tolist() == [last - 1, last, last] and direction.tolist() == [-1, 1, 1]  # only at the goal, still
+    # backward to frame 0 whatever the grip does (the placement lets go), then idle
+    frame, direction = np.array([2, 0]), np.array([-1, -1])
+    for want in ([1, PK.IDLE], [0, PK.IDLE], [PK.IDLE, PK.IDLE]):
+        frame, direction = PK.advance(frame, direction, t, ~yes[:2], ~yes[:2], yes[:2], ~yes[:2])
+        assert frame.tolist() == want
 
 
 def test_the_reference_is_the_pickup_frame_then_the_carry_above_the_gait_legs():
@@ -106,3 +121,21 @@ def test_the_pickup_reference_alone_lifts_a_large_box_with_the_grip():
         held += int(env._held[0])
         lift = max(lift, env.state()["box_pos"][0, 0, 2] - 0.25)
     assert held > 30 and lift > 0.3
+
+
+def test_at_a_floor_goal_zero_action_sets_the_carried_box_down_and_the_grip_lets_go():
+    env, table, k = _at_the_box(0.5)
+    for _ in range(table.frames):                                   # the pick-up, as above
+        env.step(torch.zeros(1, H.NUM_HINGES))
+    assert env._held[0] and env._pick_f[0] == table.frames - 1
+    yaw = env._read()["yaw"][0]
+    root = env._read()["root_pos"][0, :2]
+    env._goal_pos[0, 0, :2] = root + table.land[k] * np.array([np.cos(yaw), np.sin(yaw)])  # where it lands
+    for _ in range(table.frames):
+        env.step(torch.zeros(1, H.NUM_HINGES))
+        if env.task.placed[0, 0]:
+            break
+    assert env.task.placed[0, 0] and env._pick_dir[0] == -1         # placed on the way down
+    assert env._pick_f[0] > table.frames // 2                       # ... while lowering, before the crouch's end
+    env.step(torch.zeros(1, H.NUM_HINGES))
+    assert not env._held[0]                                         # the grip let go of the placed box

@@ -243,7 +243,9 @@ class LlcEnv(VecEnv):
         self._pick = PK.pickup_table(dt) if cfg.pickup.enabled and cfg.max_boxes else None
         self._pick_f = np.full(n, PK.IDLE)             # pickup prior: frame under way, IDLE = none
         self._pick_k = np.zeros(n, dtype=np.int64)     # its reference (grid box) index
+        self._pick_dir = np.ones(n, dtype=np.int64)    # +1 picking up (or carrying), -1 setting down
         self._pick_arrived = np.zeros(n, dtype=bool)   # in front of its box, which is neither held nor lifted
+        self._pick_at_goal = np.zeros(n, dtype=bool)   # where a set-down would land the box on its floor goal
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
@@ -725,8 +727,8 @@ class LlcEnv(VecEnv):
         self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
 
     def _grip_update(self, S: dict) -> None:
-        """Grip or release the active box once per control step (sim/grip.py); a change of the
-        active object (a placement) lets go."""
+        """Grip or release the active box once per control step (sim/grip.py); a placement lets
+        go (of the last object too: a placed box is not gripped again)."""
         if not self.layout.n_boxes:
             return
         i = np.arange(self.num_envs)
@@ -734,6 +736,8 @@ class LlcEnv(VecEnv):
         hands = S["bpos"][:, list(H.HAND_IDX)]
         local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
         held, start = GR.update(self._held & (self.task.active == self._held_obj), local, dist, half, self._grip)
+        placed = self.task.placed[i, self.task.active]  # set down: let go, and do not grip it again
+        held, start = held & ~placed, start & ~placed
         if start.any():
             back = GR.heading_frame(-S["yaw"][start])
             rel = S["obj_pos"][start] - hands[start].mean(axis=1)
@@ -776,8 +780,9 @@ class LlcEnv(VecEnv):
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
-        if self._pick is not None:  # arrived at the box or picking it up: stand still
-            far &= ~self._pick_arrived & ((self._pick_f == PK.IDLE) | (self._pick_f >= self._pick.frames - 1))
+        if self._pick is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
+            carrying = self._pick_f >= self._pick.frames - 1
+            far &= ~self._pick_arrived & ~(carrying & self._pick_at_goal) & ((self._pick_f == PK.IDLE) | carrying)
         self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
 
     def _pickup_inputs(self, S: dict, env_rows: np.ndarray):
@@ -791,13 +796,22 @@ class LlcEnv(VecEnv):
 
     def _advance_pickup(self, S: dict) -> None:
         """One control step of the pickup prior (sim/pickup.py): an env that has arrived in front
-        of its box stops (the gait blends out, _advance_gait), then picks it up; an idle env's
+        of its box stops (the gait blends out, _advance_gait), then picks it up; one carrying it
+        stops where a set-down lands it on its floor goal, then sets it down. An idle env's
         reference follows its box, so a pickup starts with the box's grid reference."""
-        ref, ahead, lifted = self._pickup_inputs(S, np.arange(self.num_envs))
+        i = np.arange(self.num_envs)
+        ref, ahead, lifted = self._pickup_inputs(S, i)
         idle = self._pick_f == PK.IDLE
         self._pick_k[idle] = ref[idle]
-        self._pick_arrived = PK.in_front(ahead, self._pick.stance[self._pick_k], self.cfg.pickup) & ~lifted & ~self._held
-        self._pick_f = PK.advance(self._pick_f, self._pick_k, self._pick, self._pick_arrived, self._gait_w <= 0.0, self._held)
+        k, act = self._pick_k, self.task.active
+        goal = self._goal_pos[i, act]
+        land = S["root_pos"][:, :2] + self._pick.land[k][:, None] * np.stack([S["cos"], S["sin"]], axis=1)
+        on_floor = goal[:, 2] - 0.5 * self._box_size[i, act, 2] < PK.FLOOR_TOL
+        self._pick_arrived = PK.in_front(ahead, self._pick.stance[k], self.cfg.pickup) & ~lifted & ~self._held
+        self._pick_at_goal = on_floor & (np.linalg.norm(land - goal[:, :2], axis=-1) < self.cfg.pickup.margin) \
+            & ~self.task.placed[i, act]
+        self._pick_f, self._pick_dir = PK.advance(self._pick_f, self._pick_dir, self._pick, self._pick_arrived,
+                                                  self._pick_at_goal, self._gait_w <= 0.0, self._held)
 
     def _reset_pickup(self, ids: np.ndarray, fresh: dict) -> None:
         """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
@@ -806,6 +820,7 @@ class LlcEnv(VecEnv):
         self._pick_k[ids] = ref
         frame = PK.frame_of(fresh["hinge_pos"], ahead, ref, self._pick, self.cfg.pickup)
         self._pick_f[ids] = np.where(lifted, self._pick.frames - 1, frame)
+        self._pick_dir[ids] = 1
 
     @property
     def obs_layout(self) -> list[tuple[str, int]]:

@@ -8,6 +8,8 @@ lift to the carry posture) for the grid box nearest the real one, played at the 
 the policy's action stays a residual on it. A pickup that ends with the box in the grip assist's
 hold keeps the carry posture as the reference of the upper body (the legs follow the gait prior)
 until the grip lets go; one that ends without a hold returns to the stand and may start again.
+Carrying, once stopped where the box would land on its goal (a floor goal), the pick-up plays
+backward: the set-down, which lowers the box onto the floor, lets go and stands up.
 
 Why: measured on this machine (docs/BENCHMARKS.md, "Pickup prior"): 19.8M samples of the gait-prior
 LLC never brought its hands below 0.8 m at a box whose centre was at 0.17 m, and from the clips'
@@ -30,6 +32,7 @@ from lucid_cli.sim import gait as G
 GRID = np.array([0.2, 0.3, 0.4, 0.5])
 IDLE = -1  # frame of an env with no pickup under way
 MATCH_TOL = 0.3  # rad, mean |hinge error| within which a start pose continues a pickup frame
+FLOOR_TOL = 0.05  # m; a goal whose box bottom lies within this of the floor is a floor goal (set-down)
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,7 @@ class PickupTable:
 
     hinges: np.ndarray   # (K, F, 28) radians, frame f at f control steps into the pickup
     ahead: np.ndarray    # (K, F) m, how far the box centre lies ahead of the root at each frame
+    land: np.ndarray     # (K,) m, how far ahead of the root in the carry posture a set-down lands the box
     sizes: np.ndarray    # (K, 2) width, height of each grid box
 
     @property
@@ -69,14 +73,15 @@ def pickup_table(control_dt: float) -> PickupTable:
     """The pick-up reference of each grid box, sampled every control_dt s (built once per process)."""
     from lucid_cli.motion.procedural import pickup_clip  # the IK builder is heavy: only when used
 
-    hinges, ahead, sizes = [], [], []
+    hinges, ahead, land, sizes = [], [], [], []
     for w in GRID:
         for h in GRID:
             clip = pickup_clip(1.0 / control_dt, (float(w), float(w), float(h)))
             hinges.append(clip.qpos[:, 7:])
             ahead.append(clip.box_pos[:, 0] - clip.qpos[:, 0])
+            land.append(float(clip.box_pos[0, 0] - clip.qpos[-1, 0]))
             sizes.append((w, h))
-    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(sizes))
+    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(sizes))
 
 
 def box_in_heading_frame(root_xy: np.ndarray, yaw: np.ndarray, obj_xy: np.ndarray) -> np.ndarray:
@@ -100,17 +105,22 @@ def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarr
     return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (np.abs(ahead[:, 1]) < p.lateral)
 
 
-def advance(frame: np.ndarray, ref: np.ndarray, table: PickupTable, arrived: np.ndarray, still: np.ndarray,
-            held: np.ndarray) -> np.ndarray:
-    """Each env's next pickup frame: one on while under way; a pickup that has ended stays on
-    its last frame (the carry) while the box is held and goes idle when it is not; an idle env
-    starts at frame 0 once it has `arrived` (in_front, the box neither held nor lifted) and
-    stands `still` (the gait prior blended out)."""
+def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrived: np.ndarray, at_goal: np.ndarray,
+            still: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each env's next (frame, direction). Under way, one frame along the direction: a pick-up
+    (+1) that has ended stays on its last frame (the carry) while the box is held and goes idle
+    when it is not; a set-down (-1) plays the pick-up backward and goes idle past frame 0. An idle
+    env picks up once it has `arrived` (in_front, the box neither held nor lifted) and stands
+    `still` (the gait prior blended out); a carrying one sets down once `at_goal` and still."""
     last = table.frames - 1
     busy = frame != IDLE
-    nxt = np.where(busy, np.minimum(frame + 1, last), IDLE)
-    nxt = np.where(busy & (frame >= last) & ~held, IDLE, nxt)
-    return np.where(~busy & arrived & still & ~held, 0, nxt)
+    carrying = busy & (frame >= last) & (direction > 0)
+    nxt = np.where(busy, np.clip(frame + direction, IDLE, last), IDLE)
+    nxt = np.where(carrying & ~held, IDLE, nxt)
+    pick = ~busy & arrived & still & ~held
+    down = carrying & held & at_goal & still
+    nxt = np.where(pick, 0, np.where(down, last - 1, nxt))
+    return nxt, np.where(pick, 1, np.where(down, -1, direction))
 
 
 def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable) -> np.ndarray:
