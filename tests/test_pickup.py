@@ -60,13 +60,16 @@ def test_a_carried_box_is_set_down_at_its_goal_by_the_pickup_played_backward():
         assert frame.tolist() == want
 
 
-def test_the_reference_is_the_pickup_frame_then_the_carry_above_the_gait_legs():
+def test_the_reference_is_the_pickup_frame_then_the_carry_moved_by_the_gait_stride():
     t = toy_table()
-    gait_ref = np.full((3, H.NUM_HINGES), -7.0)
-    out = PK.reference(gait_ref, np.array([PK.IDLE, 2, 4]), np.array([1, 1, 1]), t)
+    stand = np.full(H.NUM_HINGES, -7.0)
+    gait_ref = np.tile(stand, (4, 1))
+    gait_ref[3, LEGS] += 1.0                                        # mid-stride: legs 1 rad off the stand
+    out = PK.reference(gait_ref, np.array([PK.IDLE, 2, 4, 4]), np.array([1, 1, 1, 1]), t, stand)
     assert np.all(out[0] == -7.0)                                   # idle: the gait's reference
     assert np.all(out[1] == 102.0)                                  # picking: every hinge from the frame
-    assert np.all(out[2, :LEGS.start] == 104.0) and np.all(out[2, LEGS] == -7.0)  # carrying: legs walk
+    assert np.all(out[2] == 104.0)                                  # carrying, standing: the carry posture
+    assert np.all(out[3, :LEGS.start] == 104.0) and np.all(out[3, LEGS] == 105.0)  # walking: the stride on it
 
 
 def test_a_reset_pose_joins_the_nearest_frame_only_where_that_frame_has_the_box():

@@ -304,7 +304,7 @@ class LlcEnv(VecEnv):
         else:  # a residual on the gait reference, kept inside the joint ranges
             ref = self._gait.reference(self._phase, self._gait_w)
             if self._pick is not None:
-                ref = PK.reference(ref, self._pick_f, self._pick_k, self._pick)
+                ref = PK.reference(ref, self._pick_f, self._pick_k, self._pick, self._gait.stand)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._grip is not None:

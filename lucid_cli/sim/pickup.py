@@ -123,9 +123,10 @@ def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrive
     return nxt, np.where(pick, 1, np.where(down, -1, direction))
 
 
-def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable) -> np.ndarray:
-    """(n, 28) PD reference: the pickup frame for every hinge while one is under way, the carry
-    posture above the legs (which keep the gait's) once it has ended, else the gait's."""
+def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable, stand: np.ndarray) -> np.ndarray:
+    """(n, 28) PD reference: the pickup frame for every hinge while one is under way; once it has
+    ended, the carry posture, whose legs the gait's stride moves as it moves the stand pose's
+    (`stand`, the gait's; the carry leans back over its legs to balance the box); else the gait's."""
     out = gait_ref.copy()
     last = table.frames - 1
     picking = (frame != IDLE) & (frame < last)
@@ -133,8 +134,10 @@ def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: P
     if picking.any():
         out[picking] = table.hinges[ref[picking], frame[picking]]
     if carrying.any():
-        upper = np.arange(G.LEG_SLICE.start)
-        out[np.ix_(np.flatnonzero(carrying), upper)] = table.hinges[ref[carrying], last][:, upper]
+        carry = table.hinges[ref[carrying], last]
+        legs = G.LEG_SLICE
+        carry[:, legs] += gait_ref[carrying][:, legs] - stand[legs]
+        out[carrying] = carry
     return out
 
 
