@@ -355,6 +355,9 @@ class LlcEnv(VecEnv):
                "/sim/placed": float(self.task.placed.sum(axis=1).mean())}
         if self._grip is not None:
             log["/sim/gripping"] = float(self._held.mean())
+        if self._pick is not None:  # envs under a pick-up or set-down, and carrying
+            log["/sim/picking"] = float(((self._pick_f != PK.IDLE) & (self._pick_f < self._pick.frames - 1)).mean())
+            log["/sim/carrying"] = float((self._pick_f >= self._pick.frames - 1).mean())
         for name, value in terms.items():
             log[f"/reward/{name}"] = float(value.mean())
         extras = {
