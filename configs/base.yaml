@@ -161,6 +161,7 @@ llc:
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.4, hands: 0.3, lift: 0.3}   # names of lucid_cli/sim/rewards.py terms
     rsi_skills: [locomotion, fetch]                      # motion clips reference-state init draws from
+    rsi_fetch_tail: 0.0       # s; > 0: fetch starts only from the last this many seconds of its clips (the pick-up is 3.65 s); 0 = whole clips
     objects_per_episode: 1    # boxes of each task's move list an episode uses (1 = single-object carry)
     # training wheels (ours, off in the paper: Yu et al. 2018's virtual assistant): the first `fraction`
     # of envs get a pelvis push toward the object at the walk speed and an upright torque (sim/env.py _apply_assist)
@@ -169,11 +170,13 @@ llc:
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}   # task-reward weights w_j of paper Eq. 4
     rsi_skills: [locomotion, fetch, transport, release]  # RSI clip set of this stage
+    rsi_fetch_tail: 0.0       # s; as in carry
     objects_per_episode: 1    # single-object episodes
   chain:                      # stage 3: adds transit, completion bonus, post-placement retreat; two-object episodes
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}  # w_j of paper Eq. 4
     rsi_skills: [locomotion, fetch, transport, release, transit]  # RSI clip set of this stage
+    rsi_fetch_tail: 0.0       # s; as in carry
     objects_per_episode: 2    # two-object chains (paper stage 3)
 
 macro:

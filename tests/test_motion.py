@@ -153,6 +153,15 @@ def test_rsi_states_and_demo_windows(lib, tmp_path):
     assert tuple(sampler(8).shape) == (8, 1250)
 
 
+def test_a_tail_draws_only_the_clips_last_seconds(lib):
+    rng = np.random.default_rng(3)
+    clip, frame = lib.sample_frames(400, rng, skills="fetch", tail=1.0)
+    left = lib.lengths[clip] - frame                               # frames to the clip's end, 1 = the last
+    assert left.min() >= 1 and left.max() <= round(lib.fps)
+    clip, frame = lib.sample_frames(400, rng, skills="fetch")      # without: the whole clip
+    assert (lib.lengths[clip] - frame).max() > round(lib.fps)
+
+
 def test_relocated_states_keep_their_features(lib):
     rng = np.random.default_rng(2)
     s = lib.sample_states(16, rng, skills=["fetch", "release"])

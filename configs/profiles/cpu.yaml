@@ -15,7 +15,9 @@ llc:
   # batches keep update time near collection time
   ppo: {num_envs: 64, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
   amp: {replay_size: 100000, demo_batch: 256, task_weight: 0.6, style_weight: 0.4}
-  carry: {iterations: 20000, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}}  # grasp: hands on the side faces, where the grip clamps
+  # grasp: hands on the side faces, where the grip clamps; fetch starts only in the pick-up (its last 3.7 s),
+  # so a quarter of the resets practise it (whole clips: about a tenth)
+  carry: {iterations: 20000, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}, rsi_fetch_tail: 3.7}
   rearrange: {iterations: 2000}
   chain: {iterations: 2000}
 prefill: {transitions: 20000, num_envs: 64}

@@ -34,7 +34,7 @@ def load_training_tasks(tasks_dir: Path, objects_per_episode: int) -> list[dict]
     return tasks
 
 
-def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: int = 10):
+def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: int = 10, fetch_tail: float = 0.0):
     """(demo sampler over every clip's AMP windows, RSI sampler over the stage's skills), in
     the forms AMPPPO.attach_demo and LlcEnv's `rsi_sampler` take.
 
@@ -45,7 +45,8 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
       world frame, amp_history of the *previous* steps newest first). Each reset row draws one
       of the stage's skills uniformly, then a frame of that skill's clips; box clips are drawn
       nearest the task box's size (`box_size`), and rows of box-free clips (locomotion) carry
-      NaN box keys, so the env keeps the task's own object there.
+      NaN box keys, so the env keeps the task's own object there. With `fetch_tail` > 0, fetch
+      frames come from the last `fetch_tail` seconds of their clips only (the pick-up).
     """
     import numpy as np
     import torch
@@ -78,7 +79,8 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
             if not len(rows):
                 continue
             size = None if box_size is None or not boxed[skill] else np.asarray(box_size)[rows]
-            st = lib.sample_states(len(rows), rng, [skill], history, box_size=size)
+            st = lib.sample_states(len(rows), rng, [skill], history, box_size=size,
+                                   tail=fetch_tail if skill == "fetch" else 0.0)
             out["qpos"][rows], out["qvel"][rows] = st.qpos, st.qvel
             out["amp_history"][rows] = st.amp_history[:, :-1][:, ::-1]
             if boxed[skill]:
@@ -113,7 +115,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
     stage_cfg = llc[STAGE_KEYS[stage_name]]
     tasks = load_training_tasks(ctx.inputs["tasks"].path, int(stage_cfg["objects_per_episode"]))
     demo, rsi = motion_sources(ctx.inputs["motion"].path, list(stage_cfg["rsi_skills"]), ctx.seed,
-                               history=int(cfg["sim"]["amp_history"]))
+                               history=int(cfg["sim"]["amp_history"]), fetch_tail=float(stage_cfg["rsi_fetch_tail"]))
     threads, seed = int(cfg["run"]["threads"]), ctx.seed
 
     def env_factory(num_envs: int, rank: int = 0, world: int = 1) -> LlcEnv:

@@ -73,10 +73,12 @@ class MotionLibrary:
             raise ArtifactError(f"the motion library has no clip of skill(s) {skills}; it holds {', '.join(self.skills)}")
         return ids
 
-    def sample_frames(self, n: int, rng: np.random.Generator, skills=None, min_frame: int = 0, box_size=None):
+    def sample_frames(self, n: int, rng: np.random.Generator, skills=None, min_frame: int = 0, box_size=None,
+                      tail: float = 0.0):
         """(clip, frame) pairs: a clip uniformly among those of `skills`, then a frame uniformly
-        in [min_frame, length) (clamped for short clips). With `box_size` (scalar or (n,), m),
-        each draw is among the box clips whose largest side is nearest that size."""
+        in [min_frame, length) (clamped for short clips), or with `tail` > 0 in the clip's last
+        `tail` seconds. With `box_size` (scalar or (n,), m), each draw is among the box clips
+        whose largest side is nearest that size."""
         ids = self.clip_ids(skills)
         if box_size is None:
             clip = ids[rng.integers(0, len(ids), size=n)]
@@ -92,6 +94,8 @@ class MotionLibrary:
                 near = boxed[gap <= gap.min() + 1e-9]
                 clip[k] = near[rng.integers(0, len(near))]
         lo = np.minimum(min_frame, self.lengths[clip] - 1)
+        if tail > 0:
+            lo = np.maximum(lo, self.lengths[clip] - max(1, int(round(tail * self.fps))))
         frame = lo + (rng.random(n) * (self.lengths[clip] - lo)).astype(int)
         return clip, np.minimum(frame, self.lengths[clip] - 1)
 
@@ -119,11 +123,11 @@ class MotionLibrary:
         return sampler
 
     def sample_states(self, n: int, rng: np.random.Generator, skills=None, history: int = 10,
-                      box_size=None) -> RSIStates:
+                      box_size=None, tail: float = 0.0) -> RSIStates:
         """Reference-state init: n random frames of random clips of `skills` (nearest in box size
-        when `box_size` is given), with the box's state and the AMP history that led there
-        (for refilling the env's window)."""
-        clip, frame = self.sample_frames(n, rng, skills, box_size=box_size)
+        when `box_size` is given; in their last `tail` seconds when > 0), with the box's state
+        and the AMP history that led there (for refilling the env's window)."""
+        clip, frame = self.sample_frames(n, rng, skills, box_size=box_size, tail=tail)
         return self.states_at(clip, frame, history)
 
     def states_at(self, clip: np.ndarray, frame: np.ndarray, history: int = 10) -> RSIStates:
