@@ -57,6 +57,7 @@ from lucid_cli.sim import rewards as R
 from lucid_cli.sim import task_state as TS
 from lucid_cli.sim.backends import Backend, make_backend
 from lucid_cli.sim.scene import box_inertia, build_scene, task_slots, write_geometry
+from lucid_cli.sim.tasks import SUPPORT_TOL
 from lucid_cli.state_copy import copy_state, load_state
 
 PROPRIO_DIM = 223
@@ -809,7 +810,7 @@ class LlcEnv(VecEnv):
         k, act = self._pick_k, self.task.active
         goal = self._goal_pos[i, act]
         land = S["root_pos"][:, :2] + self._pick.land[k][:, None] * np.stack([S["cos"], S["sin"]], axis=1)
-        on_floor = goal[:, 2] - 0.5 * self._box_size[i, act, 2] < PK.FLOOR_TOL
+        on_floor = goal[:, 2] - 0.5 * self._box_size[i, act, 2] <= SUPPORT_TOL  # resting on the floor, as tasks check it
         self._pick_arrived = PK.in_front(ahead, self._pick.stance[k], self.cfg.pickup) & ~lifted & ~self._held
         self._pick_at_goal = on_floor & (np.linalg.norm(land - goal[:, :2], axis=-1) < self.cfg.pickup.margin) \
             & ~self.task.placed[i, act]

@@ -32,7 +32,6 @@ from lucid_cli.sim import gait as G
 GRID = np.array([0.2, 0.3, 0.4, 0.5])
 IDLE = -1  # frame of an env with no pickup under way
 MATCH_TOL = 0.3  # rad, mean |hinge error| within which a start pose continues a pickup frame
-FLOOR_TOL = 0.05  # m; a goal whose box bottom lies within this of the floor is a floor goal (set-down)
 
 
 @dataclass(frozen=True)
