@@ -76,8 +76,12 @@ def test_oracle_labels_hand_made_phase_states():
     # a box in the air without hands on it (kicked) is not transport
     kicked = _state([1.7, 0, 0.9], [[1.6, 0.2, 0.9], [1.6, -0.2, 0.9]], [2.1, 0, 0.6], 0.2, goal, False)
     assert oracle_skill(**kicked, thresholds=TH).item() == FETCH
+    # crouched at a large box, the root 0.8 m back: the hands on it make it fetch (as the fetch clips are)
+    crouched = _state([1.2, 0, 0.4], [[1.75, 0.3, 0.3], [1.75, -0.3, 0.3]], [2.0, 0, 0.25], 0.25, goal, False)
+    assert oracle_skill(**crouched, thresholds=TH).item() == FETCH
+    assert oracle_skill(**crouched, thresholds=oracle_thresholds(hold=0.2)).item() == LOCOMOTION
     # thresholds come from config
-    assert oracle_skill(**cases[FETCH], thresholds=oracle_thresholds(near=0.3)).item() == LOCOMOTION
+    assert oracle_skill(**cases[FETCH], thresholds=oracle_thresholds(near=0.3, hold=0.3)).item() == LOCOMOTION
 
 
 def test_oracle_is_batched():

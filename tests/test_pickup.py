@@ -26,7 +26,7 @@ def toy_table(frames=5):
     hinges = np.zeros((2, frames, H.NUM_HINGES))
     hinges += np.arange(2)[:, None, None] * 100.0 + np.arange(frames)[None, :, None]
     ahead = np.array([np.linspace(0.4, 0.6, frames), np.linspace(0.5, 0.7, frames)])
-    return PK.PickupTable(hinges, ahead, np.array([0.45, 0.55]), np.array([[0.2, 0.2], [0.5, 0.5]]))
+    return PK.PickupTable(hinges, ahead, np.array([0.45, 0.55]), np.array([2, 2]), np.array([[0.2, 0.2], [0.5, 0.5]]))
 
 
 def test_a_pickup_starts_in_front_of_the_box_once_still_and_runs_to_its_last_frame():

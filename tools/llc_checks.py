@@ -140,14 +140,27 @@ def falls(cfg, tasks, path: str) -> None:
         yaw = np.arctan2(2 * (fwd[:, 0] * fwd[:, 3] + fwd[:, 1] * fwd[:, 2]), 1 - 2 * (fwd[:, 2] ** 2 + fwd[:, 3] ** 2))
         err = np.degrees(np.abs((np.arctan2(to[:, 1], to[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi))
         skill, t = tracked.skill.numpy().copy(), env.episode_length_buf.numpy().copy()
+        phase = _pickup_phase(env)
         obs, _, _, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
-        rows += [(SKILLS[skill[i]], t[i] / 30.0, dist[i], err[i]) for i in np.flatnonzero(extras["terminated"].numpy())]
+        rows += [(SKILLS[skill[i]], t[i] / 30.0, dist[i], err[i], phase[i]) for i in np.flatnonzero(extras["terminated"].numpy())]
     print(f"{len(rows)} falls in {len(tasks)} episodes of {cfg['sim']['episode_steps'] / 30:.0f} s")
     for name, key, width in (("skill", 0, None), ("time s", 1, 2.0), ("distance to the box m", 2, 1.0),
-                             ("heading error to the waypoint deg", 3, 45.0)):
+                             ("heading error to the waypoint deg", 3, 45.0), ("pickup prior", 4, None)):
         bins = Counter(r[key] if width is None else int(r[key] // width * width) for r in rows)
         label = (lambda k: k) if width is None else (lambda k: f"{k}-{k + int(width)}")
         print(f"  by {name}: " + ", ".join(f"{label(k)}: {v}" for k, v in sorted(bins.items())))
+
+
+def _pickup_phase(env) -> list[str]:
+    """Each env's place in the pickup prior (sim/pickup.py): off, idle, crouch (the reference's
+    frames before its hands reach the faces), lift, carry or set-down."""
+    from lucid_cli.sim import pickup as PK
+
+    if env._pick is None:
+        return ["off"] * env.num_envs
+    last, contact = env._pick.frames - 1, env._pick.contact[env._pick_k]
+    return ["idle" if f == PK.IDLE else "set-down" if d < 0 else "carry" if f >= last else "crouch" if f < c else "lift"
+            for f, d, c in zip(env._pick_f, env._pick_dir, contact)]
 
 
 def reach(cfg, tasks, path: str) -> None:

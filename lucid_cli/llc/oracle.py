@@ -13,7 +13,8 @@ Phases, checked from the last to the first so a later phase wins:
     active object is neither near nor lifted)
     object within `target_xy` of its goal (xy)                  -> release   (3)
     object lifted > `lift` above rest and hands within `hold`   -> transport (2)
-    root within `near` of the object (xy)                       -> fetch     (1)
+    root within `near` of the object (xy), or hands within `hold` -> fetch   (1)
+      (crouched at a large box the root is 0.6-0.8 m back: the fetch clips' own contact frames)
     otherwise                                                   -> locomotion (0)
 """
 
@@ -73,7 +74,7 @@ def oracle_skill(
     placed = placed.bool()
 
     skill = torch.full(root_pos.shape[:1], LOCOMOTION, dtype=torch.long, device=root_pos.device)
-    skill[root_obj_xy < thresholds.near] = FETCH
+    skill[(root_obj_xy < thresholds.near) | held] = FETCH  # at the box: the root near, or the hands on it
     skill[lifted & held] = TRANSPORT
     skill[at_target] = RELEASE
     skill[placed] = LOCOMOTION

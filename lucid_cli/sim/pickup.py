@@ -50,6 +50,7 @@ class PickupTable:
     hinges: np.ndarray   # (K, F, 28) radians, frame f at f control steps into the pickup
     ahead: np.ndarray    # (K, F) m, how far the box centre lies ahead of the root at each frame
     land: np.ndarray     # (K,) m, how far ahead of the root in the carry posture a set-down lands the box
+    contact: np.ndarray  # (K,) the frame whose hands reach the side faces (the clip's first held frame)
     sizes: np.ndarray    # (K, 2) width, height of each grid box
 
     @property
@@ -72,15 +73,16 @@ def pickup_table(control_dt: float) -> PickupTable:
     """The pick-up reference of each grid box, sampled every control_dt s (built once per process)."""
     from lucid_cli.motion.procedural import pickup_clip  # the IK builder is heavy: only when used
 
-    hinges, ahead, land, sizes = [], [], [], []
+    hinges, ahead, land, contact, sizes = [], [], [], [], []
     for w in GRID:
         for h in GRID:
             clip = pickup_clip(1.0 / control_dt, (float(w), float(w), float(h)))
             hinges.append(clip.qpos[:, 7:])
             ahead.append(clip.box_pos[:, 0] - clip.qpos[:, 0])
             land.append(float(clip.box_pos[0, 0] - clip.qpos[-1, 0]))
+            contact.append(int(np.argmax(clip.held)))
             sizes.append((w, h))
-    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(sizes))
+    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(contact), np.array(sizes))
 
 
 def box_in_heading_frame(root_xy: np.ndarray, yaw: np.ndarray, obj_xy: np.ndarray) -> np.ndarray:
