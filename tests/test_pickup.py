@@ -105,9 +105,9 @@ def _at_the_box(box, seed=0):
 
 def test_zero_action_in_front_of_a_box_plays_the_pickup_standing_still():
     env, table, k = _at_the_box(0.5)
-    assert env._pick_k[0] == k and env._pick_f[0] != PK.IDLE        # a start at the stance joins the pickup
+    assert env.pickup.ref[0] == k and env.pickup.frame[0] != PK.IDLE        # a start at the stance joins the pickup
     for _ in range(20):
-        frame = env._pick_f.copy()
+        frame = env.pickup.frame.copy()
         env.step(torch.zeros(1, H.NUM_HINGES))
         ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
         assert np.allclose(ctrl, np.clip(table.hinges[k, frame[0]], *env._limits.T))
@@ -130,7 +130,7 @@ def test_at_a_floor_goal_zero_action_sets_the_carried_box_down_and_the_grip_lets
     env, table, k = _at_the_box(0.5)
     for _ in range(table.frames):                                   # the pick-up, as above
         env.step(torch.zeros(1, H.NUM_HINGES))
-    assert env._held[0] and env._pick_f[0] == table.frames - 1
+    assert env._held[0] and env.pickup.frame[0] == table.frames - 1
     yaw = env._read()["yaw"][0]
     root = env._read()["root_pos"][0, :2]
     env._goal_pos[0, 0, :2] = root + table.land[k] * np.array([np.cos(yaw), np.sin(yaw)])  # where it lands
@@ -138,7 +138,21 @@ def test_at_a_floor_goal_zero_action_sets_the_carried_box_down_and_the_grip_lets
         env.step(torch.zeros(1, H.NUM_HINGES))
         if env.task.placed[0, 0]:
             break
-    assert env.task.placed[0, 0] and env._pick_dir[0] == -1         # placed on the way down
-    assert env._pick_f[0] > table.frames // 2                       # ... while lowering, before the crouch's end
+    assert env.task.placed[0, 0] and env.pickup.direction[0] == -1         # placed on the way down
+    assert env.pickup.frame[0] > table.frames // 2                       # ... while lowering, before the crouch's end
     env.step(torch.zeros(1, H.NUM_HINGES))
     assert not env._held[0]                                         # the grip let go of the placed box
+
+
+def test_an_exact_resume_carries_the_pickup_state():
+    env, table, _ = _at_the_box(0.5)
+    for _ in range(30):
+        env.step(torch.zeros(1, H.NUM_HINGES))
+    saved = env.state_dict()
+    other, _, _ = _at_the_box(0.5, seed=5)
+    other.load_state_dict(saved)
+    assert other.pickup.frame[0] == env.pickup.frame[0] > 0
+    for _ in range(20):
+        o1, _, _, _ = env.step(torch.zeros(1, H.NUM_HINGES))
+        o2, _, _, _ = other.step(torch.zeros(1, H.NUM_HINGES))
+        assert torch.equal(o1["critic"], o2["critic"]) and other.pickup.frame[0] == env.pickup.frame[0]

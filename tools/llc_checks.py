@@ -156,11 +156,12 @@ def _pickup_phase(env) -> list[str]:
     frames before its hands reach the faces), lift, carry or set-down."""
     from lucid_cli.sim import pickup as PK
 
-    if env._pick is None:
+    p = env.pickup
+    if p is None:
         return ["off"] * env.num_envs
-    last, contact = env._pick.frames - 1, env._pick.contact[env._pick_k]
+    last, contact = p.table.frames - 1, p.table.contact[p.ref]
     return ["idle" if f == PK.IDLE else "set-down" if d < 0 else "carry" if f >= last else "crouch" if f < c else "lift"
-            for f, d, c in zip(env._pick_f, env._pick_dir, contact)]
+            for f, d, c in zip(p.frame, p.direction, contact)]
 
 
 def reach(cfg, tasks, path: str) -> None:

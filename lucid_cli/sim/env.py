@@ -241,12 +241,7 @@ class LlcEnv(VecEnv):
         self._gait_stop = cfg.gait.stop_radius
         self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
         self._phase, self._gait_w = np.zeros(n), np.zeros(n)
-        self._pick = PK.pickup_table(dt) if cfg.pickup.enabled and cfg.max_boxes else None
-        self._pick_f = np.full(n, PK.IDLE)             # pickup prior: frame under way, IDLE = none
-        self._pick_k = np.zeros(n, dtype=np.int64)     # its reference (grid box) index
-        self._pick_dir = np.ones(n, dtype=np.int64)    # +1 picking up (or carrying), -1 setting down
-        self._pick_arrived = np.zeros(n, dtype=bool)   # in front of its box, which is neither held nor lifted
-        self._pick_at_goal = np.zeros(n, dtype=bool)   # where a set-down would land the box on its floor goal
+        self.pickup = PK.PickupState.idle(n, cfg.pickup, dt) if cfg.pickup.enabled and cfg.max_boxes else None
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
@@ -304,8 +299,8 @@ class LlcEnv(VecEnv):
             self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         else:  # a residual on the gait reference, kept inside the joint ranges
             ref = self._gait.reference(self._phase, self._gait_w)
-            if self._pick is not None:
-                ref = PK.reference(ref, self._pick_f, self._pick_k, self._pick, self._gait.stand)
+            if self.pickup is not None:
+                ref = self.pickup.reference(ref, self._gait.stand)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._grip is not None:
@@ -341,8 +336,8 @@ class LlcEnv(VecEnv):
         self.amp_hist[:, 0] = feats
         amp_obs = torch.from_numpy(self.amp_hist.reshape(self.num_envs, -1).copy())
 
-        if self._pick is not None:
-            self._advance_pickup(S)
+        if self.pickup is not None:
+            self.pickup.step(self._box_view(S, np.arange(self.num_envs)), self._held, self._gait_w <= 0.0)
         if self._gait is not None:
             self._advance_gait(S)
         ids = np.flatnonzero(done)
@@ -356,9 +351,9 @@ class LlcEnv(VecEnv):
                "/sim/placed": float(self.task.placed.sum(axis=1).mean())}
         if self._grip is not None:
             log["/sim/gripping"] = float(self._held.mean())
-        if self._pick is not None:  # envs under a pick-up or set-down, and carrying
-            log["/sim/picking"] = float(((self._pick_f != PK.IDLE) & (self._pick_f < self._pick.frames - 1)).mean())
-            log["/sim/carrying"] = float((self._pick_f >= self._pick.frames - 1).mean())
+        if self.pickup is not None:  # envs under a pick-up or set-down, and carrying
+            log["/sim/picking"] = float(self.pickup.under_way.mean())
+            log["/sim/carrying"] = float(self.pickup.carrying.mean())
         for name, value in terms.items():
             log[f"/reward/{name}"] = float(value.mean())
         extras = {
@@ -409,12 +404,15 @@ class LlcEnv(VecEnv):
         physics = self.backend.get_state()
         if physics is None:
             return None
-        return {"physics": physics, "attrs": copy_state(self, skip=self._views), "task": copy_state(self.task)}
+        return {"physics": physics, "attrs": copy_state(self, skip=self._views), "task": copy_state(self.task),
+                "pickup": None if self.pickup is None else copy_state(self.pickup)}
 
     def load_state_dict(self, state: dict) -> None:
         """Back to state_dict's point: per-env arrays, each env's task geometry, the physics."""
         load_state(self, state["attrs"])
         load_state(self.task, state["task"])
+        if self.pickup is not None:
+            load_state(self.pickup, state["pickup"])
         ids = np.arange(self.num_envs)
         write_geometry(self.backend.model_field, self.layout, ids, [self.slots[t] for t in self._geom_task])
         self.backend.set_const(ids)
@@ -683,8 +681,8 @@ class LlcEnv(VecEnv):
         self.task.reset(ids, self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0)
         # AMP history restarts from the initial state (or the sampler's reference history)
         fresh = self._read(ids)
-        if self._pick is not None:
-            self._reset_pickup(ids, fresh)
+        if self.pickup is not None:
+            self.pickup.reset(ids, self._box_view(fresh, ids), fresh["hinge_pos"])
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
         if history is not None:
             use_ids, hist = history
@@ -784,47 +782,22 @@ class LlcEnv(VecEnv):
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
-        if self._pick is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
-            carrying = self._pick_f >= self._pick.frames - 1
-            far &= ~self._pick_arrived & ~(carrying & self._pick_at_goal) & ((self._pick_f == PK.IDLE) | carrying)
+        if self.pickup is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
+            far &= ~self.pickup.standing
         self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
 
-    def _pickup_inputs(self, S: dict, env_rows: np.ndarray):
-        """(reference index, box ahead in the heading frame, lifted) of the pickup prior, for the
-        envs env_rows whose state rows S holds."""
-        half = 0.5 * self._box_size[env_rows, self.task.active[env_rows]]
-        ref = self._pick.index(PK.grasp_width(S["yaw"], S["obj_mat"], half), 2.0 * half[:, 2])
-        ahead = PK.box_in_heading_frame(S["root_pos"][:, :2], S["yaw"], S["obj_pos"][:, :2])
-        lifted = S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold
-        return ref, ahead, lifted
-
-    def _advance_pickup(self, S: dict) -> None:
-        """One control step of the pickup prior (sim/pickup.py): an env that has arrived in front
-        of its box stops (the gait blends out, _advance_gait), then picks it up; one carrying it
-        stops where a set-down lands it on its floor goal, then sets it down. An idle env's
-        reference follows its box, so a pickup starts with the box's grid reference."""
-        i = np.arange(self.num_envs)
-        ref, ahead, lifted = self._pickup_inputs(S, i)
-        idle = self._pick_f == PK.IDLE
-        self._pick_k[idle] = ref[idle]
-        k, act = self._pick_k, self.task.active
-        goal = self._goal_pos[i, act]
-        land = S["root_pos"][:, :2] + self._pick.land[k][:, None] * np.stack([S["cos"], S["sin"]], axis=1)
-        on_floor = goal[:, 2] - 0.5 * self._box_size[i, act, 2] <= SUPPORT_TOL  # resting on the floor, as tasks check it
-        self._pick_arrived = PK.in_front(ahead, self._pick.stance[k], self.cfg.pickup) & ~lifted & ~self._held
-        self._pick_at_goal = on_floor & (np.linalg.norm(land - goal[:, :2], axis=-1) < self.cfg.pickup.margin) \
-            & ~self.task.placed[i, act]
-        self._pick_f, self._pick_dir = PK.advance(self._pick_f, self._pick_dir, self._pick, self._pick_arrived,
-                                                  self._pick_at_goal, self._gait_w <= 0.0, self._held)
-
-    def _reset_pickup(self, ids: np.ndarray, fresh: dict) -> None:
-        """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
-        from the nearest pickup frame, and one with its box already up, which starts carrying."""
-        ref, ahead, lifted = self._pickup_inputs(fresh, ids)
-        self._pick_k[ids] = ref
-        frame = PK.frame_of(fresh["hinge_pos"], ahead, ref, self._pick, self.cfg.pickup)
-        self._pick_f[ids] = np.where(lifted, self._pick.frames - 1, frame)
-        self._pick_dir[ids] = 1
+    def _box_view(self, S: dict, env_rows: np.ndarray) -> PK.BoxView:
+        """The active box as the pickup prior reads it, for the envs env_rows whose state rows S holds."""
+        act = self.task.active[env_rows]
+        half = 0.5 * self._box_size[env_rows, act]
+        goal = self._goal_pos[env_rows, act]
+        return PK.BoxView(
+            width=PK.grasp_width(S["yaw"], S["obj_mat"], half), height=2.0 * half[:, 2],
+            ahead=PK.box_in_heading_frame(S["root_pos"][:, :2], S["yaw"], S["obj_pos"][:, :2]),
+            lifted=S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold,
+            root_xy=S["root_pos"][:, :2], heading=np.stack([S["cos"], S["sin"]], axis=1), goal_xy=goal[:, :2],
+            floor_goal=goal[:, 2] - half[:, 2] <= SUPPORT_TOL,  # resting on the floor, as tasks check it
+            placed=self.task.placed[env_rows, act])
 
     @property
     def obs_layout(self) -> list[tuple[str, int]]:

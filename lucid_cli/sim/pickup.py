@@ -151,3 +151,74 @@ def frame_of(hinges: np.ndarray, ahead: np.ndarray, ref: np.ndarray, table: Pick
     err = np.where(placed, err, np.inf)
     best = np.argmin(err, axis=1)
     return np.where(err[np.arange(len(best)), best] < MATCH_TOL, best, IDLE)
+
+
+@dataclass
+class PickupState:
+    """Each env's place in the pickup prior, moved on by `step` once per control step. The env
+    gives it the box as the humanoid sees it (`BoxView`); the rules are the functions above."""
+
+    table: PickupTable
+    params: PickupParams
+    frame: np.ndarray      # (n,) frame under way, IDLE = none
+    direction: np.ndarray  # (n,) +1 picking up (or carrying), -1 setting down
+    ref: np.ndarray        # (n,) reference (grid box) index
+    arrived: np.ndarray    # (n,) in front of its box, which is neither held nor lifted
+    at_goal: np.ndarray    # (n,) carrying, standing where a set-down lands the box on its floor goal
+
+    @classmethod
+    def idle(cls, n: int, params: PickupParams, control_dt: float) -> "PickupState":
+        return cls(pickup_table(control_dt), params, np.full(n, IDLE), np.ones(n, dtype=np.int64),
+                   np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+
+    @property
+    def under_way(self) -> np.ndarray:
+        """(n,) bool: a pick-up or set-down is playing."""
+        return (self.frame != IDLE) & (self.frame < self.table.frames - 1)
+
+    @property
+    def carrying(self) -> np.ndarray:
+        """(n,) bool: a pick-up has ended with the box held (its last frame, the carry)."""
+        return self.frame >= self.table.frames - 1
+
+    @property
+    def standing(self) -> np.ndarray:
+        """(n,) bool: where the gait prior should blend out: arrived at the box or, carrying, at its
+        goal, or a pick-up or set-down under way."""
+        return self.arrived | (self.carrying & self.at_goal) | self.under_way
+
+    def reference(self, gait_ref: np.ndarray, stand: np.ndarray) -> np.ndarray:
+        return reference(gait_ref, self.frame, self.ref, self.table, stand)
+
+    def step(self, box: "BoxView", held: np.ndarray, still: np.ndarray) -> None:
+        """One control step: an idle env's reference follows its box; then `advance`."""
+        idle = self.frame == IDLE
+        self.ref[idle] = self.table.index(box.width, box.height)[idle]
+        land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
+        self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
+        self.at_goal = box.floor_goal & ~box.placed & (np.linalg.norm(land - box.goal_xy, axis=-1) < self.params.margin)
+        self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held)
+
+    def reset(self, ids: np.ndarray, box: "BoxView", hinges: np.ndarray) -> None:
+        """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
+        from the nearest frame, and one with its box already up, which starts carrying."""
+        ref = self.table.index(box.width, box.height)
+        self.ref[ids] = ref
+        frame = frame_of(hinges, box.ahead, ref, self.table, self.params)
+        self.frame[ids] = np.where(box.lifted, self.table.frames - 1, frame)
+        self.direction[ids] = 1
+
+
+@dataclass(frozen=True)
+class BoxView:
+    """The active box as the pickup prior reads it, one row per env (world frame, metres)."""
+
+    width: np.ndarray       # (n,) its extent across the humanoid (grasp_width)
+    height: np.ndarray      # (n,)
+    ahead: np.ndarray       # (n, 2) its centre in the root's heading frame (box_in_heading_frame)
+    lifted: np.ndarray      # (n,) bool: above its resting height by the lift threshold
+    root_xy: np.ndarray     # (n, 2)
+    heading: np.ndarray     # (n, 2) unit vector the root faces
+    goal_xy: np.ndarray     # (n, 2)
+    floor_goal: np.ndarray  # (n,) bool: its goal rests on the floor
+    placed: np.ndarray      # (n,) bool
