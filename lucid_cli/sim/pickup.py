@@ -6,8 +6,9 @@ pickup: for the next `frames` control steps the PD reference of every hinge is t
 pick-up (motion/procedural.py `pickup_clip`: crouch 1.3 s, press the hands on the side faces,
 lift to the carry posture) for the grid box nearest the real one, played at the control rate;
 the policy's action stays a residual on it. A pickup that ends with the box in the grip assist's
-hold keeps the carry posture as the reference of the upper body (the legs follow the gait prior)
-until the grip lets go; one that ends without a hold returns to the stand and may start again.
+hold keeps the carry posture as the reference, its legs moved by the gait prior's stride, until
+the grip lets go; one that ends without a hold returns to the stand and may start again. The
+policy does not see the pick-up's frame (its pose shows it; no observation field is added).
 Carrying, once stopped where the box would land on its goal (a floor goal), the pick-up plays
 backward: the set-down, which lowers the box onto the floor, lets go and stands up.
 
