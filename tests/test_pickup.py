@@ -85,7 +85,9 @@ def test_the_grasp_width_is_the_boxs_extent_across_the_humanoid():
     quarter = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     mats = np.stack([np.eye(3), quarter])
     assert PK.grasp_width(np.zeros(2), mats, half) == pytest.approx([0.5, 0.2])
-    ahead = PK.box_in_heading_frame(np.zeros((1, 2)), np.array([np.pi / 2]), np.array([[0.0, 1.0]]))
+    from lucid_cli.sim import kinematics as K
+
+    ahead = K.to_heading_frame(np.array([[0.0, 1.0, 0.0]]), np.array([np.pi / 2]))[:, :2]  # BoxView.ahead
     assert ahead[0] == pytest.approx([1.0, 0.0])                    # facing +y, the box 1 m on +y is ahead
 
 

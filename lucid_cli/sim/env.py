@@ -793,7 +793,7 @@ class LlcEnv(VecEnv):
         goal = self._goal_pos[env_rows, act]
         return PK.BoxView(
             width=PK.grasp_width(S["yaw"], S["obj_mat"], half), height=2.0 * half[:, 2],
-            ahead=PK.box_in_heading_frame(S["root_pos"][:, :2], S["yaw"], S["obj_pos"][:, :2]),
+            ahead=K.to_heading_frame(S["obj_pos"] - S["root_pos"], S["yaw"])[:, :2],
             lifted=S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold,
             root_xy=S["root_pos"][:, :2], heading=np.stack([S["cos"], S["sin"]], axis=1), goal_xy=goal[:, :2],
             floor_goal=goal[:, 2] - half[:, 2] <= SUPPORT_TOL,  # resting on the floor, as tasks check it

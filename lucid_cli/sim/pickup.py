@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lucid_cli.sim import gait as G
+from lucid_cli.sim import rewards as R
 
 # the reference grid: box width (across the hands) x height, m; a real box takes the nearest
 GRID = np.array([0.2, 0.3, 0.4, 0.5])
@@ -86,23 +87,15 @@ def pickup_table(control_dt: float) -> PickupTable:
     return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(contact), np.array(sizes))
 
 
-def box_in_heading_frame(root_xy: np.ndarray, yaw: np.ndarray, obj_xy: np.ndarray) -> np.ndarray:
-    """(n, 2) the box centre ahead of (x) and to the left of (y) the root, in its heading frame."""
-    d = obj_xy - root_xy
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]], axis=1)
-
-
 def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(n,) the box's extent across the root's left-right: the side its hands close on (as the
-    grasp reward picks the faces)."""
-    left = np.stack([-np.sin(yaw), np.cos(yaw)], axis=-1)
-    along = np.abs(np.einsum("nik,ni->nk", box_mat[:, :2, :2], left))
-    return 2.0 * half[np.arange(len(yaw)), np.argmax(along, axis=1)]
+    """(n,) the box's extent across the root's left-right: the side its hands close on (the
+    faces the grasp reward picks, rewards.across_axis)."""
+    k, _ = R.across_axis(np.stack([np.cos(yaw), np.sin(yaw)], axis=-1), box_mat)
+    return 2.0 * half[np.arange(len(yaw)), k]
 
 
 def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarray:
-    """(n,) bool: the box is ahead (box_in_heading_frame's) closer than `stance` + margin and at
+    """(n,) bool: the box is ahead (BoxView.ahead) closer than `stance` + margin and at
     most `lateral` to the side: where a pickup may start once the humanoid has stopped."""
     return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (np.abs(ahead[:, 1]) < p.lateral)
 
@@ -216,7 +209,7 @@ class BoxView:
 
     width: np.ndarray       # (n,) its extent across the humanoid (grasp_width)
     height: np.ndarray      # (n,)
-    ahead: np.ndarray       # (n, 2) its centre in the root's heading frame (box_in_heading_frame)
+    ahead: np.ndarray       # (n, 2) its centre ahead of (x) and left of (y) the root, heading frame
     lifted: np.ndarray      # (n,) bool: above its resting height by the lift threshold
     root_xy: np.ndarray     # (n, 2)
     heading: np.ndarray     # (n, 2) unit vector the root faces

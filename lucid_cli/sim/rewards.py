@@ -102,15 +102,20 @@ def hands(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.where(s.placed, 1.0, np.where(near, np.exp(-5.0 * err), 0.0))
 
 
+def across_axis(heading: np.ndarray, box_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k (n,), along (n, 2)): the box's horizontal axis (0 = x, 1 = y) closest to the root's
+    left-right direction, and both axes' projections on the root's left: where hands close."""
+    left = np.stack([-heading[:, 1], heading[:, 0]], axis=-1)          # the root's left, xy
+    along = np.einsum("nik,ni->nk", box_mat[:, :2, :2], left)           # box x and y axes on it
+    return np.argmax(np.abs(along), axis=1), along
+
+
 def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
     """Hands on two opposite side faces: exp(-10 (||right - R||^2 + ||left - L||^2)), where L and R
     are the centres of the faces along the box's horizontal axis closest to the root's left-right
     direction (L on the root's left); within hands_radius of the root, 1 once lifted or placed.
     Where the grip assist clamps (sim/grip.py); `hands` rewards only the hands' midpoint."""
-    left = np.stack([-s.heading[:, 1], s.heading[:, 0]], axis=-1)       # the root's left, xy
-    axes = s.obj_mat[:, :2, :2]                                          # box x and y axes, xy parts
-    along = np.einsum("nik,ni->nk", axes, left)                          # their projections on left
-    k = np.argmax(np.abs(along), axis=1)
+    k, along = across_axis(s.heading, s.obj_mat)
     rows = np.arange(len(k))
     sign = np.sign(along[rows, k]) + (along[rows, k] == 0)              # toward the left, never 0
     out = (sign * s.obj_half[rows, k])[:, None] * s.obj_mat[rows, :, k]  # centre -> left face, world
