@@ -147,6 +147,10 @@ def test_rsi_states_and_demo_windows(lib, tmp_path):
     first = w[0].reshape(10, 125)
     row = np.nonzero(np.all(np.abs(feats - first[0]) < 1e-7, axis=1))[0]
     assert any(np.allclose(feats[r:r + 10], first) for r in row)
+    # near a clip's start the window repeats its first frame, never the previous clip's last ones
+    early = loaded.windows(np.array([1, 1]), np.array([0, 2]), history=4)
+    np.testing.assert_array_equal(early[0], loaded.features[1][[0, 0, 0, 0]])
+    np.testing.assert_array_equal(early[1], loaded.features[1][[0, 0, 1, 2]])
     near = loaded.sample_states(8, rng, skills=["fetch", "release"], box_size=0.45)
     assert np.allclose(near.box_size, 0.4)  # the smoke library's only box size
     sampler = loaded.demo_sampler(history=10, skills=["fetch"], seed=0)

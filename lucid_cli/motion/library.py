@@ -58,6 +58,7 @@ class MotionLibrary:
         self.skill_ids = np.array([SKILLS.index(c.skill) for c in clips])
         self.lengths = np.array([c.num_frames for c in clips])
         self.fps = float(clips[0].fps)
+        self._flat = self._starts = None  # built on the first `windows` call
 
     # -- queries ---------------------------------------------------------------------------
     @property
@@ -102,13 +103,21 @@ class MotionLibrary:
     def window(self, clip: int, end: int, history: int) -> np.ndarray:
         """(history, 125) features of frames end-history+1 .. end, oldest first; frames before
         the clip's start repeat its first frame."""
-        idx = np.clip(np.arange(end - history + 1, end + 1), 0, None)
-        return self.features[clip][idx]
+        return self.windows(np.array([clip]), np.array([end]), history)[0]
+
+    def windows(self, clip: np.ndarray, end: np.ndarray, history: int) -> np.ndarray:
+        """(n, history, 125): `window` for each (clip, end) pair, in one gather (the discriminator
+        draws thousands per update)."""
+        if self._flat is None:  # every clip's features end to end, and where each clip starts
+            self._flat = np.concatenate(self.features)
+            self._starts = np.concatenate([[0], np.cumsum(self.lengths)[:-1]])
+        frames = np.clip(np.asarray(end)[:, None] + np.arange(1 - history, 1), 0, None)
+        return self._flat[self._starts[np.asarray(clip)][:, None] + frames]
 
     def demo_windows(self, n: int, rng: np.random.Generator, history: int = 10, skills=None) -> np.ndarray:
         """(n, history * 125) float32 reference windows for the discriminator, oldest step first."""
         clip, end = self.sample_frames(n, rng, skills, min_frame=history - 1)
-        return np.stack([self.window(c, e, history) for c, e in zip(clip, end)]).reshape(n, -1)
+        return self.windows(clip, end, history).reshape(n, -1)
 
     def demo_sampler(self, history: int = 10, skills=None, seed: int = 0):
         """`sampler(n) -> torch.Tensor (n, history * 125)`, what llc.amp_ppo.attach_demo takes."""
