@@ -33,3 +33,5 @@ def test_bench_by_rank_count_collects_n_times_the_samples_per_iteration():
     assert (one["processes"], two["processes"]) == (1, 2)
     assert two["samples"] == 2 * one["samples"] == 2 * load_config("smoke")["llc"]["ppo"]["num_envs"] * load_config("smoke")["llc"]["ppo"]["num_steps_per_env"]
     assert one["ratio_to_first"] == 1.0 and two["ratio_to_first"] == two["samples_per_s"] / one["samples_per_s"] > 0
+    for row in (one, two):  # each count against the raw physics measured in the same run
+        assert row["ratio_to_raw_physics"] == pytest.approx(row["samples_per_s"] / res["raw_physics_steps_per_s"])

@@ -11,7 +11,7 @@
                                                         fetching, the hands (to the surface, and their height)
     python tools/llc_checks.py lift [FILE] [--profile cpu]  from the fetch clips' frames 0 / 0.8 / 1.8 s before
                                                         contact: how often the box is gripped and held up, and
-                                                        falls, for the clip's targets open loop, zero action with
+                                                        falls (and which way), for the clip's targets open loop, zero action with
                                                         the pickup prior, and FILE with the prior off and on
 
 stand, resets, amp, falls, reach and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
@@ -207,8 +207,10 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     """Every ID task's box, the humanoid reset to a fetch clip's frame (the clip nearest the box's
     side) some time before first contact; then 5 s of one controller per row: the share of
     episodes whose box is held by the grip and over the lift threshold for 0.5 s without a break,
-    ever gripped, and fallen (first episode)."""
+    ever gripped, and fallen (first episode), and of the falls those forward (head ahead of the feet
+    along the starting heading)."""
     from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.sim import humanoid as H
     from lucid_cli.llc.skill_eval import frozen_actor
     from lucid_cli.motion.library import MotionLibrary
 
@@ -218,7 +220,7 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     sides = np.array([float(np.max(lib.clips[i].box_size)) for i in fetch])
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
     controllers = ["clip targets", "zero action, pickup prior"] + ([f"{Path(path).name}, prior off", f"{Path(path).name}, prior on"] if path else [])
-    print(f"{len(tasks)} episodes of 5 s per row; held up 0.5 s / gripped / fell")
+    print(f"{len(tasks)} episodes of 5 s per row; held up 0.5 s / gripped / fell (of the falls, how many forward: head ahead of the feet)")
     for before in (0.0, 0.8, 1.8):
         chosen = {}
 
@@ -245,7 +247,11 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
                 actor, obs = frozen_actor(Path(path), cfg, "llc_carry", env), policy.get_observations()
             n = env.num_envs
             first, fell, gripped, run, best = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n), np.zeros(n))
+            yaw = K.heading(env.state()["qpos"][:, 3:7])
+            facing, forward = np.stack([np.cos(yaw), np.sin(yaw)], axis=1), np.zeros(n, bool)  # the head ahead of the feet when it fell
             for t in range(150):
+                body = env.state()["body_pos"]
+                ahead = np.einsum("ni,ni->n", body[:, H.HEAD_IDX, :2] - body[:, list(H.FOOT_IDX), :2].mean(axis=1), facing)
                 if policy is not None:
                     obs, _, dones, extras = policy.step(actor.act(obs["policy"], obs["latent"]))
                 else:
@@ -255,13 +261,15 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
                         a = torch.as_tensor((target - env._gait.reference(env._phase, env._gait_w)) / env._scale_pd, dtype=torch.float32)
                     _, _, dones, extras = env.step(a)
                 d = dones.numpy().astype(bool)
-                fell |= d & extras["terminated"].numpy().astype(bool) & ~first
+                new = d & extras["terminated"].numpy().astype(bool) & ~first
+                fell |= new
+                forward |= new & (ahead > 0)
                 first |= d
                 S, i = env.state(), np.arange(n)
                 up = S["box_pos"][i, S["active"], 2] - env.task.obj_start_z > env.cfg.lift_threshold
                 run = np.where(~first & up & env._held, run + 1, 0)
                 best, gripped = np.maximum(best, run), gripped | (~first & env._held)
-            cells.append(f"{name}: {np.mean(best >= 15):.0%} / {gripped.mean():.0%} / {fell.mean():.0%}")
+            cells.append(f"{name}: {np.mean(best >= 15):.0%} / {gripped.mean():.0%} / {fell.mean():.0%} ({forward.sum()} of {fell.sum()} forward)")
         print(f"  {before:.1f} s before contact: " + "; ".join(cells))
 
 

@@ -179,9 +179,14 @@ def bench_processes(cfg: dict, iterations: int = 3, counts: tuple[int, ...] = (1
             metrics = train_stage(stage, run_cfg, env_factory, demo, None, tmp / f"work{n}", tmp / f"out{n}",
                                   default_action=default_pose_action(cfg["sim"]))
         history = json.loads((tmp / f"out{n}" / "history.json").read_text())
-        seconds = sum(r["collect_s"] + r["learn_s"] for r in history)
+        collect, learn = (sum(r[k] for r in history) for k in ("collect_s", "learn_s"))
         rows.append({"processes": int(n), "envs_per_process": int(llc["ppo"]["num_envs"]), "samples": int(metrics["samples"]),
-                     "samples_per_s": metrics["samples"] / seconds})
+                     "samples_per_s": metrics["samples"] / (collect + learn),
+                     "collect_s_per_iteration": collect / len(history), "update_s_per_iteration": learn / len(history)})
+    from lucid_cli.bench.sim import bench_sim  # the physical limit in the same run, as bench_train's
+
+    raw = bench_sim(envs_list=(int(llc["ppo"]["num_envs"]),), steps=100, rounds=3, threads=threads, cfg=cfg)["results"][0]["raw_steps_per_s"]
     for r in rows:
         r["ratio_to_first"] = r["samples_per_s"] / rows[0]["samples_per_s"]
-    return {"results": rows, "cpus": os.cpu_count(), "torch_threads": int(cfg["run"]["torch_threads"])}
+        r["ratio_to_raw_physics"] = r["samples_per_s"] / raw
+    return {"results": rows, "raw_physics_steps_per_s": raw, "cpus": os.cpu_count(), "torch_threads": int(cfg["run"]["torch_threads"])}
