@@ -68,6 +68,7 @@ sim:
     place_z: 0.01             # m; put-down reward height tolerance ("a few mm")
     retreat_distance: 1.0     # m; retreat reward saturates beyond this from the placed object
     object_speed_max: 2.5     # m/s; the object_speed penalty starts above this
+    front_width: 0.1          # m; the front reward falls to e^-1 with the object this far to the root's side (ours)
 
 tasks:
   n_id: 62                    # ID split size (paper)

@@ -55,6 +55,23 @@ def test_walk_is_full_near_the_object_and_once_lifted():
     assert walk(lifted=True) == 1.0
 
 
+def test_front_wants_the_object_straight_ahead_once_near_it():
+    def front(dist=0.35, side=0.0, heading=(1.0, 0.0), lifted=False):
+        st = state(dist=dist, heading=heading, lifted=lifted)
+        st.obj_pos[0, 1] = side
+        return float(R.front(st, P)[0])
+
+    assert front() == 1.0
+    assert front(side=P.front_width) == pytest.approx(np.exp(-1.0))
+    assert front(side=-P.front_width) == pytest.approx(np.exp(-1.0))     # either side alike
+    assert front(side=0.25) < front(side=0.1) < front(side=0.05) < 1.0
+    assert front(heading=(-1.0, 0.0)) == 0.0                              # behind: not in front
+    h = np.sqrt(0.5)                                                      # turned 45 degrees left of it
+    assert front(heading=(h, h)) == pytest.approx(np.exp(-(0.35 * h / P.front_width) ** 2))
+    assert front(dist=2.0) == 0.0                                         # only once near
+    assert front(dist=2.0, lifted=True) == 1.0
+
+
 def test_approach_is_linear_in_the_speed_toward_the_object_from_standing_still():
     a = lambda **kw: float(R.approach(state(**kw), P)[0])  # noqa: E731
     assert a(speed=0.0) == 0.0 and a(speed=-0.5) == 0.0

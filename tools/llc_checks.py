@@ -5,6 +5,9 @@
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
     python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
     python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
+    python tools/llc_checks.py overlap [--profile cpu]  env steps/s and update passes/s alone and side by side in two
+                                                        threads, at 2 and 1 physics threads (what overlapping
+                                                        collection with the update would buy)
     python tools/llc_checks.py falls FILE [--profile cpu]   where a checkpoint's evaluation falls happen (oracle
                                                         skill, time, distance and heading error to the waypoint)
     python tools/llc_checks.py reach FILE [--profile cpu]   how close it comes to its box: the root, and while
@@ -14,7 +17,7 @@
                                                         falls (and which way), for the clip's targets open loop, zero action with
                                                         the pickup prior, and FILE with the prior off and on
 
-stand, resets, amp, falls, reach and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -273,6 +276,44 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
         print(f"  {before:.1f} s before contact: " + "; ".join(cells))
 
 
+def overlap(cfg, tasks, motion_dir) -> None:
+    """The training scene stepped with zero actions in this thread while another thread runs
+    forward and backward passes of an actor-sized MLP on a minibatch, each also alone."""
+    import threading
+    import time
+
+    llc = cfg["llc"]
+    hidden = int(llc["policy"]["actor_hidden"][0])
+    net = torch.nn.Sequential(torch.nn.Linear(300, hidden), torch.nn.ELU(), torch.nn.Linear(hidden, hidden), torch.nn.ELU(),
+                              torch.nn.Linear(hidden, 28))
+    x = torch.randn(llc["ppo"]["num_envs"] * llc["ppo"]["num_steps_per_env"] // llc["ppo"]["num_mini_batches"], 300)
+
+    def rate(fn, seconds=6.0, stop=None):
+        t0, n = time.perf_counter(), 0
+        while (stop is None and time.perf_counter() - t0 < seconds) or (stop is not None and not stop.is_set()):
+            fn()
+            n += 1
+        return n / (time.perf_counter() - t0)
+
+    def update():
+        net(x).sum().backward()
+
+    for threads in (2, 1):
+        ec = EnvConfig.from_config(cfg["sim"], num_envs=ENVS, threads=threads, latent_dim=int(llc["latent"]["dim"]),
+                                   reward_weights={"walk": 1.0})
+        env = LlcEnv(ec, tasks)
+        a = torch.zeros(ENVS, env.num_actions)
+        alone_env, alone_upd = rate(lambda: env.step(a)), rate(update)
+        stop, out = threading.Event(), {}
+        worker = threading.Thread(target=lambda: out.setdefault("upd", rate(update, stop=stop)))
+        worker.start()
+        both_env = rate(lambda: env.step(a))
+        stop.set()
+        worker.join()
+        print(f"physics threads {threads}: env steps/s alone {alone_env:.1f}, update passes/s alone {alone_upd:.1f}; "
+              f"side by side {both_env:.1f} and {out['upd']:.1f}")
+
+
 def physics() -> None:
     """Raw physics of the training scene (5 box and 10 furniture slots, 64 worlds), standing."""
     import time
@@ -297,7 +338,7 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "lift"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "lift", "overlap"])
     ap.add_argument("file", nargs="?", help="curve, falls: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
@@ -326,7 +367,7 @@ def main() -> None:
         cfg, tasks, _ = _setup(args.profile)
         {"falls": falls, "reach": reach}[args.check](cfg, tasks, args.file)
         return
-    {"stand": stand, "resets": resets, "amp": amp}[args.check](*_setup(args.profile))
+    {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ class RewardParams:
     place_z: float           # m
     retreat_distance: float  # m
     object_speed_max: float  # m/s
+    front_width: float       # m
 
 
 @dataclass
@@ -93,6 +94,20 @@ def approach(s: RewardState, p: RewardParams) -> np.ndarray:
     v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
     r = np.clip(v / p.walk_speed, 0.0, 1.0)
     return np.where(s.lifted | s.placed | (dist < p.near_object), 1.0, r)
+
+
+def front(s: RewardState, p: RewardParams) -> np.ndarray:
+    """The object straight ahead once near it: exp(-(y / front_width)^2) for its centre's offset y
+    to the root's left or right, while it lies ahead and within near_object; 0 farther or behind,
+    1 once lifted or placed. `walk` counts facing as met within near_object (ASE), but the pickup
+    prior starts only with the box in front (sim.pickup.lateral): measured in evaluation, the
+    controller stopped with its box a median 0.26 m to the side (docs/BENCHMARKS.md)."""
+    d = s.obj_pos[:, :2] - s.root_pos[:, :2]
+    ahead = (s.heading * d).sum(axis=-1)
+    side = s.heading[:, 0] * d[:, 1] - s.heading[:, 1] * d[:, 0]
+    near = _xy_norm(d) < p.near_object
+    r = np.where(near & (ahead > 0), np.exp(-(side / p.front_width) ** 2), 0.0)
+    return np.where(s.lifted | s.placed, 1.0, r)
 
 
 def hands(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -172,7 +187,7 @@ def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
-TERMS = {"walk": walk, "approach": approach, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "place": place,
+TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "place": place,
          "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
 
 
