@@ -12,12 +12,14 @@
                                                         skill, time, distance and heading error to the waypoint)
     python tools/llc_checks.py reach FILE [--profile cpu]   how close it comes to its box: the root, and while
                                                         fetching, the hands (to the surface, and their height)
+    python tools/llc_checks.py start FILE [--profile cpu]  evaluation episodes: why the pickup prior does not start
+                                                        (the box ahead of the stance, to the side, the stride still on)
     python tools/llc_checks.py lift [FILE] [--profile cpu]  from the fetch clips' frames 0 / 0.8 / 1.8 s before
                                                         contact: how often the box is gripped and held up, and
                                                         falls (and which way), for the clip's targets open loop, zero action with
                                                         the pickup prior, and FILE with the prior off and on
 
-stand, resets, amp, overlap, falls, reach and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -206,6 +208,50 @@ def reach(cfg, tasks, path: str) -> None:
         print(f"  while fetching: hands' mean height {h[:, 0].mean():.2f} m, box centre {h[:, 1].mean():.2f} m")
 
 
+def start(cfg, tasks, path: str) -> None:
+    """The oracle driving a checkpoint on the ID split (first 20 s episode per task), with the
+    pickup prior on: in the fetch steps with no pick-up under way, how often each condition for
+    starting one holds (sim/pickup.py in_front: the box ahead by less than the stance + margin,
+    less than `lateral` to the side; the stride blended out), and where the box lies the first
+    time the humanoid stands still at it."""
+    from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+
+    llc = cfg["llc"]
+    sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": True}}
+    ec = EnvConfig.from_config(sim, num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                               reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=0.0)
+    env = LlcEnv(ec, tasks)
+    actor, tracked = frozen_actor(Path(path), cfg, "llc_carry", env), SkillEnv(env, llc["latent"], seed=0)
+    n, obs, pk = env.num_envs, tracked.get_observations(), env.pickup
+    over, counts, started = np.zeros(n, bool), dict.fromkeys(("fetch", "ahead", "side", "still", "all"), 0), np.zeros(n, bool)
+    first_still = np.full((n, 2), np.nan)
+    for _ in range(int(cfg["sim"]["episode_steps"])):
+        view = env._box_view(env._S, np.arange(n))
+        fetch = (tracked.skill.numpy() == 1) & ~over & ~pk.under_way & ~pk.carrying
+        ahead = (view.ahead[:, 0] > 0) & (view.ahead[:, 0] < pk.table.stance[pk.ref] + pk.params.margin)
+        side, still = np.abs(view.ahead[:, 1]) < pk.params.lateral, env._gait_w <= 0
+        for key, ok in (("fetch", fetch), ("ahead", fetch & ahead), ("side", fetch & side), ("still", fetch & still),
+                        ("all", fetch & ahead & side & still)):
+            counts[key] += int(ok.sum())
+        new = fetch & still & np.isnan(first_still[:, 0])
+        first_still[new] = view.ahead[new]
+        started |= pk.under_way & ~over
+        obs, _, dones, _ = tracked.step(actor.act(obs["policy"], obs["latent"]))
+        over |= dones.numpy().astype(bool)
+    f = max(counts["fetch"], 1)
+    print(f"{len(tasks)} episodes; {counts['fetch']} fetch steps with no pick-up under way: the box ahead within the stance "
+          f"+ margin {counts['ahead'] / f:.0%}, within {pk.params.lateral} m to the side {counts['side'] / f:.0%}, "
+          f"the stride blended out {counts['still'] / f:.0%}, all three {counts['all'] / f:.0%}")
+    seen = ~np.isnan(first_still[:, 0])
+    pct = lambda x: " / ".join(f"{v:.2f}" for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
+    if seen.any():
+        bearing = np.degrees(np.abs(np.arctan2(first_still[seen, 1], first_still[seen, 0])))
+        print(f"  first standing still at the box ({seen.sum()} episodes; percentiles 10 / 50 / 90): ahead {pct(first_still[seen, 0])} m, "
+              f"to the left {pct(first_still[seen, 1])} m, bearing {pct(bearing)} deg")
+    print(f"  episodes with a pick-up started: {started.sum()} of {n}")
+
+
 def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     """Every ID task's box, the humanoid reset to a fetch clip's frame (the clip nearest the box's
     side) some time before first contact; then 5 s of one controller per row: the share of
@@ -338,8 +384,8 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "lift", "overlap"])
-    ap.add_argument("file", nargs="?", help="curve, falls: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "overlap"])
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
@@ -361,11 +407,11 @@ def main() -> None:
     if args.check == "lift":
         lift(*_setup(args.profile), args.file)
         return
-    if args.check in ("falls", "reach"):
+    if args.check in ("falls", "reach", "start"):
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile)
-        {"falls": falls, "reach": reach}[args.check](cfg, tasks, args.file)
+        {"falls": falls, "reach": reach, "start": start}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile))
 
