@@ -19,6 +19,18 @@ def test_every_knob_in_base_yaml_has_a_comment():
     assert not undocumented, "knobs without a comment (units, source):\n" + "\n".join(undocumented)
 
 
+def test_setting_one_reward_term_keeps_the_others():
+    whole = load_config("cpu")["llc"]["carry"]["reward_weights"]
+    cfg = load_config("cpu", overrides=["llc.carry.reward_weights.front=0.15"])
+    assert cfg["llc"]["carry"]["reward_weights"] == {**whole, "front": 0.15}
+    cfg = load_config("cpu", overrides=["llc.carry.reward_weights.walk=0.3"])
+    assert cfg["llc"]["carry"]["reward_weights"] == {**whole, "walk": 0.3}
+    with pytest.raises(ConfigError, match=r"unknown reward term 'frnt'"):
+        load_config("cpu", overrides=["llc.carry.reward_weights.frnt=0.1"])
+    with pytest.raises(ConfigError, match=r"unknown config key llc.cary"):
+        load_config("cpu", overrides=["llc.cary.reward_weights.walk=0.1"])
+
+
 def test_a_reward_weights_map_is_replaced_whole_and_its_term_names_checked():
     cfg = load_config("smoke", overrides=["llc.carry.reward_weights={walk: 0.5, approach: 1}"])
     assert cfg["llc"]["carry"]["reward_weights"] == {"walk": 0.5, "approach": 1.0}

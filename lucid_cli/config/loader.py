@@ -97,7 +97,8 @@ def _check_type(path: str, base: Any, new: Any, origin: str) -> Any:
 
 
 # Maps whose keys are names from elsewhere (task-reward terms of lucid_cli/sim/rewards.py, which
-# the env checks by name): an overlay replaces the whole map instead of merging into base's keys.
+# the env checks by name): an overlay replaces the whole map instead of merging into base's keys;
+# `--set ...reward_weights.TERM=W` sets one term and keeps the rest.
 OPEN_MAPS = ("reward_weights",)
 
 
@@ -243,6 +244,10 @@ def load_config(
         cfg = merge(cfg, read_yaml(apath), str(apath))
     for text in overrides or []:
         key, value = parse_override(text)
+        parts = key.split(".")
+        head = ".".join(parts[:-1])
+        if len(parts) > 1 and parts[-2] in OPEN_MAPS and _has_path(cfg, head):  # one term: the others kept
+            key, value = head, {**get_path(cfg, head), parts[-1]: value}
         cfg = merge(cfg, _nest(key, value), f"--set {text}")
     if seed is not None:
         cfg = merge(cfg, {"seed": seed}, "--seed")
@@ -260,6 +265,13 @@ def base_config(config_dir: Path | None = None) -> dict:
     check_values(cfg)
     check_choices(cfg)
     return cfg
+
+
+def _has_path(cfg: dict, path: str) -> bool:
+    try:
+        return isinstance(get_path(cfg, path), dict)
+    except ConfigError:
+        return False
 
 
 def get_path(cfg: dict, path: str) -> Any:
