@@ -242,7 +242,7 @@ def start(cfg, tasks, path: str) -> None:
     f = max(counts["fetch"], 1)
     print(f"{len(tasks)} episodes; {counts['fetch']} fetch steps with no pick-up under way: the box ahead within the stance "
           f"+ margin {counts['ahead'] / f:.0%}, within {pk.params.lateral} m to the side {counts['side'] / f:.0%}, "
-          f"the stride blended out {counts['still'] / f:.0%}, all three {counts['all'] / f:.0%}")
+          f"the stride blended out {counts['still'] / f:.0%}, all three {counts['all']} steps (a pick-up starts on the first)")
     seen = ~np.isnan(first_still[:, 0])
     pct = lambda x: " / ".join(f"{v:.2f}" for v in np.percentile(x, [10, 50, 90]))  # noqa: E731
     if seen.any():
