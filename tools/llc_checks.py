@@ -259,9 +259,9 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     ever gripped, and fallen (first episode), and of the falls those forward (head ahead of the feet
     along the starting heading)."""
     from lucid_cli.llc.skill_env import SkillEnv
-    from lucid_cli.sim import humanoid as H
     from lucid_cli.llc.skill_eval import frozen_actor
     from lucid_cli.motion.library import MotionLibrary
+    from lucid_cli.sim import humanoid as H
 
     lib = MotionLibrary.load(motion_dir)
     fetch = np.array([i for i, c in enumerate(lib.clips) if c.skill == "fetch"])
@@ -296,10 +296,11 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
                 actor, obs = frozen_actor(Path(path), cfg, "llc_carry", env), policy.get_observations()
             n = env.num_envs
             first, fell, gripped, run, best = (np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n), np.zeros(n))
-            yaw = K.heading(env.state()["qpos"][:, 3:7])
+            S = env.state()
+            yaw = K.heading(S["qpos"][:, 3:7])
             facing, forward = np.stack([np.cos(yaw), np.sin(yaw)], axis=1), np.zeros(n, bool)  # the head ahead of the feet when it fell
             for t in range(150):
-                body = env.state()["body_pos"]
+                body = S["body_pos"]  # the state this step starts from
                 ahead = np.einsum("ni,ni->n", body[:, H.HEAD_IDX, :2] - body[:, list(H.FOOT_IDX), :2].mean(axis=1), facing)
                 if policy is not None:
                     obs, _, dones, extras = policy.step(actor.act(obs["policy"], obs["latent"]))
