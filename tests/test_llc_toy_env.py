@@ -25,7 +25,7 @@ DT = 0.1
 
 class PointMassEnv(VecEnv):
     def __init__(self, num_envs: int = 8, latent_dim: int = 8, n_skills: int = 5, max_steps: int = 40, seed: int = 0,
-                 nan_at_step: int | None = None):
+                 nan_at_step: int | None = None, distance_field: bool = False):
         self.num_envs, self.num_actions, self.max_episode_length = num_envs, 2, max_steps
         # base.yaml's thresholds (the skill metrics read them); none of its physics is used
         self.device, self.cfg = "cpu", env_config(num_envs=num_envs)
@@ -36,7 +36,9 @@ class PointMassEnv(VecEnv):
         self.feat_hist = torch.zeros(num_envs, HISTORY, FEAT)
         self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long)
         self.latent = torch.zeros(num_envs, latent_dim)
-        self.obs_layout = [("goal_rel", 2), ("vel", 2)]
+        # distance_field: one more observed field, as an env knob that adds one (sim.pickup.observe) does
+        self.distance_field = distance_field
+        self.obs_layout = [("goal_rel", 2), ("vel", 2)] + ([("distance", 1)] if distance_field else [])
         self.amp_obs_dim = FEAT * HISTORY
         self.nan_at_step, self.total_steps = nan_at_step, 0
         self._reset(torch.arange(num_envs))
@@ -68,6 +70,8 @@ class PointMassEnv(VecEnv):
 
     def get_observations(self) -> TensorDict:
         policy = torch.cat([self.goal - self.pos, self.vel], -1)
+        if self.distance_field:
+            policy = torch.cat([policy, (self.goal - self.pos).norm(dim=-1, keepdim=True)], -1)
         if self.nan_at_step is not None and self.total_steps >= self.nan_at_step:
             policy = policy.clone()
             policy[0, 0] = float("nan")

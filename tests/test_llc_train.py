@@ -188,6 +188,32 @@ def test_default_pose_init_starts_the_actor_at_the_given_action(tmp_path):
         train_stage("llc_carry", cfg, _env, demo_windows(300), None, tmp_path / "w2", tmp_path / "o2")
 
 
+def test_a_checkpoint_from_before_a_new_observation_field_is_widened_and_acts_as_before(tmp_path):
+    from lucid_cli.llc.export import rebuild_actor
+    from lucid_cli.llc.models import widen_state_inputs
+
+    train_stage("llc_carry", _cfg(1), _env, demo_windows(500), None, tmp_path / "w1", tmp_path / "o1")
+    first = torch.load(tmp_path / "o1" / "policy.pt", weights_only=False)
+    metrics = train_stage("llc_rearrange", _cfg(1, learning_rate=0.0), lambda n: _env(n, distance_field=True),
+                          demo_windows(500), tmp_path / "o1" / "policy.pt", tmp_path / "w2", tmp_path / "o2")
+    assert metrics["warm_start"].endswith("(widened by the fields distance)")
+    second = torch.load(tmp_path / "o2" / "policy.pt", weights_only=False)
+    for key in ("actor_state_dict", "critic_state_dict"):
+        old, new = first[key]["mlp.0.weight"], second[key]["mlp.0.weight"]
+        assert new.shape[1] == old.shape[1] + 1 and not new[:, 4].any()            # the new input starts unused
+        assert torch.equal(new[:, :4], old[:, :4]) and torch.equal(new[:, 5:], old[:, 4:])
+    # the widened actor's actions on any value of the new field are the old actor's
+    widened = {**first, "actor_state_dict": widen_state_inputs(first["actor_state_dict"], 4, 1),
+               "meta": {**first["meta"], "obs_layout": {"groups": {"policy": 5, "latent": LATENT}}}}
+    norm = {k: widened["actor_state_dict"][f"obs_normalizer.{k}"][0] for k in ("_mean", "_var", "_std")}
+    assert (norm["_mean"][4], norm["_var"][4], norm["_std"][4]) == (0.0, 1.0, 1.0)  # the new input as it comes
+    assert torch.equal(norm["_mean"][5:], first["actor_state_dict"]["obs_normalizer._mean"][0, 4:])
+    obs, z = torch.randn(16, 5) * 3, torch.nn.functional.normalize(torch.randn(16, LATENT), dim=-1)
+    with torch.no_grad():
+        assert torch.allclose(rebuild_actor(widened).forward_split(obs, z),
+                              rebuild_actor(first).forward_split(obs[:, :4], z), atol=1e-6)
+
+
 def test_a_warm_start_of_other_network_sizes_is_refused_in_one_line(tmp_path):
     train_stage("llc_carry", _cfg(1), _env, demo_windows(500), None, tmp_path / "w1", tmp_path / "o1")
     wider = _cfg(1)

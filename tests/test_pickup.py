@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False)
 LEGS = G.LEG_SLICE
 
 
@@ -96,12 +96,12 @@ def test_the_pickup_needs_the_gait_prior():
         small_cfg(pickup={"enabled": True})
 
 
-def _at_the_box(box, seed=0):
+def _at_the_box(box, seed=0, observe=False):
     table = PK.pickup_table(DT)
     k = int(table.index(np.array([box]), np.array([box]))[0])
     grip = {**base_config()["sim"]["grip"], "enabled": True}
-    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True}, grip=grip, rsi_fraction=0.0,
-                    episode_steps=300, seed=seed)
+    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True, "observe": observe}, grip=grip,
+                    rsi_fraction=0.0, episode_steps=300, seed=seed)
     return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
 
 
@@ -144,6 +144,22 @@ def test_at_a_floor_goal_zero_action_sets_the_carried_box_down_and_the_grip_lets
     assert env.pickup.frame[0] > table.frames // 2                       # ... while lowering, before the crouch's end
     env.step(torch.zeros(1, H.NUM_HINGES))
     assert not env._held[0]                                         # the grip let go of the placed box
+
+
+def test_with_observe_the_policy_sees_the_pickups_progress_direction_and_carry():
+    plain, _, _ = _at_the_box(0.5)
+    env, table, _ = _at_the_box(0.5, observe=True)
+    width = plain.get_observations()["policy"].shape[1]
+    assert env.obs_layout[-1] == ("pickup", PK.OBS_DIM) and env.obs_layout[:-1] == plain.obs_layout
+    last = table.frames - 1
+    for _ in range(table.frames):
+        obs, _, _, _ = env.step(torch.zeros(1, H.NUM_HINGES))
+        frame = env.pickup.frame[0]
+        seen = obs["policy"][0, width:]
+        assert obs["policy"].shape[1] == width + PK.OBS_DIM and torch.equal(obs["critic"][0, width:width + PK.OBS_DIM], seen)
+        if frame < last:                                            # picking up: progress and direction +1
+            assert torch.allclose(seen, torch.tensor([float(frame) / last, 1.0, 0.0]))
+    assert env._held[0] and torch.allclose(seen, torch.tensor([1.0, 0.0, 1.0]))   # carrying
 
 
 def test_an_exact_resume_carries_the_pickup_state():

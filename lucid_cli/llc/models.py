@@ -69,3 +69,17 @@ class LatentMLPModel(MLPModel):
         """Deterministic output for pre-concatenated state (raw) and latent tensors (export path)."""
         out = self.mlp(torch.cat([self.obs_normalizer(state), self.latent_embed(latent)], dim=-1))
         return self.distribution.deterministic_output(out) if self.distribution is not None else out
+
+
+def widen_state_inputs(state_dict: dict, at: int, width: int) -> dict:
+    """A LatentMLPModel state dict with `width` state inputs inserted at index `at`: zero weights
+    in the first layer and an identity normaliser (mean 0, var 1) for them, so the model gives
+    the same outputs as before whatever the new inputs hold; training then finds their use."""
+    out = dict(state_dict)
+    for name, fill in (("obs_normalizer._mean", 0.0), ("obs_normalizer._var", 1.0), ("obs_normalizer._std", 1.0)):
+        if name in out:
+            t = out[name]
+            out[name] = torch.cat([t[..., :at], t.new_full((*t.shape[:-1], width), fill), t[..., at:]], dim=-1)
+    w = out["mlp.0.weight"]
+    out["mlp.0.weight"] = torch.cat([w[:, :at], w.new_zeros(w.shape[0], width), w[:, at:]], dim=1)
+    return out

@@ -320,14 +320,14 @@ def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) 
     resumed_from = _resume(runner, work_dir)
     warm_started = None
     if resumed_from is None and warm_start is not None:
-        loaded = torch.load(warm_start, weights_only=False, map_location=device)
+        loaded, added = _widened(torch.load(warm_start, weights_only=False, map_location=device), runner.alg, stage.layout)
         try:
             runner.alg.load(loaded, {"actor": True, "critic": True, "discriminator": True}, strict=True)
         except (RuntimeError, KeyError) as err:  # another net size, obs layout or AMP window
             first = str(err).strip().splitlines()[0][:160]
             raise LucidError(f"{stage.name}: checkpoint {warm_start} does not fit this config's networks "
                              f"({first}); match llc.policy and sim.amp_history to it, or set llc.init_from=none") from None
-        warm_started = str(warm_start)
+        warm_started = str(warm_start) + (f" (widened by the fields {', '.join(added)})" if added else "")
         # the std is fixed, not learned: the config's value holds, not the checkpoint's
         with torch.no_grad():
             runner.alg.actor.distribution.std_param.fill_(float(llc["policy"]["action_std"]))
@@ -338,6 +338,27 @@ def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) 
     runner.alg.iteration = runner.current_learning_iteration
     stage.fade_training_wheels(runner.current_learning_iteration * stage.samples_per_iteration)
     return resumed_from, warm_started
+
+
+def _widened(loaded: dict, alg, layout: dict) -> tuple[dict, list[str]]:
+    """A checkpoint whose policy inputs are a leading run of this env's policy fields (one made
+    before an observation field was switched on, e.g. sim.pickup.observe), widened to them with
+    models.widen_state_inputs in actor and critic; any other checkpoint as it is. Returns it and
+    the added fields' names."""
+    from lucid_cli.llc.models import widen_state_inputs
+
+    actor, critic = alg.actor, alg.critic
+    width = actor.mlp[0].in_features - loaded["actor_state_dict"]["mlp.0.weight"].shape[1]
+    at = actor.state_dim - width  # the checkpoint's policy width
+    ends = {f["offset"] + f["size"]: i for i, f in enumerate(layout["policy_fields"])}
+    fits = (width > 0 and at in ends and
+            critic.mlp[0].in_features - loaded["critic_state_dict"]["mlp.0.weight"].shape[1] == width)
+    if not fits:
+        return loaded, []
+    # the critic group begins with the policy group, so both take the new fields at `at`
+    widened = {**loaded, "actor_state_dict": widen_state_inputs(loaded["actor_state_dict"], at, width),
+               "critic_state_dict": widen_state_inputs(loaded["critic_state_dict"], at, width)}
+    return widened, [f["name"] for f in layout["policy_fields"][ends[at] + 1:]]
 
 
 def _learn(stage: _Stage, total_iterations: int, work_dir: Path, progress, resumed: bool) -> None:

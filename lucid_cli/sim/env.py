@@ -20,8 +20,10 @@ Observation groups (TensorDict, float32), all vectors in the root's heading fram
     [271, 273) guidance waypoint (offset applied) - root, xy
     [273, 276) with the gait prior on (sim.gait.speed > 0) only: sin and cos of the stride's
                phase, its blend weight (the action is then a residual on the stride: sim/gait.py)
+    next 3     with sim.pickup.observe only: the pick-up's progress, direction, carrying
+               (sim/pickup.py PickupState.observation)
   latent (latent_dim): the skill latent z, set with set_latent (zeros by default)
-  critic (CRITIC_DIM = 279, + 3 with the gait prior): policy | object size 3 | object lift 1 | placed fraction 1 |
+  critic (CRITIC_DIM = 279, + the priors' fields): policy | object size 3 | object lift 1 | placed fraction 1 |
                episode time fraction 1
 
 extras of step(): "time_outs" (n,) bool; "amp_obs" (n, amp_history * 125) float32, newest
@@ -242,6 +244,7 @@ class LlcEnv(VecEnv):
         self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
         self._phase, self._gait_w = np.zeros(n), np.zeros(n)
         self.pickup = PK.PickupState.idle(n, cfg.pickup, dt) if cfg.pickup.enabled and cfg.max_boxes else None
+        self._observe_pickup = self.pickup is not None and cfg.pickup.observe
         self._limits = H.hinge_ranges()
         self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
         self._assist_on = bool(self._assisted.any())  # decided once, not per step
@@ -612,12 +615,16 @@ class LlcEnv(VecEnv):
         obs[:, 277] = self.task.placed.sum(axis=1) / np.maximum(self._n_move, 1)
         obs[:, 278] = self.episode_length_buf.numpy() / self.horizon
         np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-        if self._gait is not None:  # the gait's fields close the policy group
+        priors = []  # the priors' fields close the policy group: the gait's, then the pick-up's
+        if self._gait is not None:
             angle = 2 * np.pi * self._phase[:, None]
-            gait = np.concatenate([np.sin(angle), np.cos(angle), self._gait_w[:, None]], axis=1)
-            obs = np.concatenate([obs[:, :POLICY_DIM], gait.astype(np.float32), obs[:, POLICY_DIM:]], axis=1)
+            priors.append(np.concatenate([np.sin(angle), np.cos(angle), self._gait_w[:, None]], axis=1).astype(np.float32))
+        if self._observe_pickup:
+            priors.append(self.pickup.observation())
+        if priors:
+            obs = np.concatenate([obs[:, :POLICY_DIM], *priors, obs[:, POLICY_DIM:]], axis=1)
         critic = torch.from_numpy(obs)
-        policy_dim = POLICY_DIM + (G.OBS_DIM if self._gait is not None else 0)
+        policy_dim = POLICY_DIM + sum(p.shape[1] for p in priors)
         return TensorDict({"policy": critic[:, :policy_dim], "latent": self.latent.clone(),
                            "critic": critic}, batch_size=[n])
 
@@ -803,7 +810,8 @@ class LlcEnv(VecEnv):
     def obs_layout(self) -> list[tuple[str, int]]:
         """The policy group's fields in order, as [(name, size), ...] (llc.export reads it)."""
         fields_ = [(name, size) for name, (_, size) in OBS_LAYOUT.items()]
-        return fields_ + ([("gait", G.OBS_DIM)] if self._gait is not None else [])
+        fields_ += [("gait", G.OBS_DIM)] if self._gait is not None else []
+        return fields_ + ([("pickup", PK.OBS_DIM)] if self._observe_pickup else [])
 
     def _jitter(self, robot, yaw, box_q):
         """The task's start pose and object poses, each moved by a seeded uniform perturbation

@@ -7,8 +7,9 @@ pick-up (motion/procedural.py `pickup_clip`: crouch 1.3 s, press the hands on th
 lift to the carry posture) for the grid box nearest the real one, played at the control rate;
 the policy's action stays a residual on it. A pickup that ends with the box in the grip assist's
 hold keeps the carry posture as the reference, its legs moved by the gait prior's stride, until
-the grip lets go; one that ends without a hold returns to the stand and may start again. The
-policy does not see the pick-up's frame (its pose shows it; no observation field is added).
+the grip lets go; one that ends without a hold returns to the stand and may start again. With
+`sim.pickup.observe` the policy also sees where the reference is (`PickupState.observation`:
+OBS_DIM fields after the gait's); off, only its pose shows it.
 Carrying, once stopped where the box would land on its goal (a floor goal), the pick-up plays
 backward: the set-down, which lowers the box onto the floor, lets go and stands up.
 
@@ -34,6 +35,7 @@ from lucid_cli.sim import rewards as R
 GRID = np.array([0.2, 0.3, 0.4, 0.5])
 IDLE = -1  # frame of an env with no pickup under way
 MATCH_TOL = 0.3  # rad, mean |hinge error| within which a start pose continues a pickup frame
+OBS_DIM = 3  # progress through the clip, its direction (+1 picking up, -1 setting down), carrying
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,7 @@ class PickupParams:
     enabled: bool
     margin: float    # m
     lateral: float   # m
+    observe: bool
 
 
 @dataclass(frozen=True)
@@ -183,6 +186,14 @@ class PickupState:
 
     def reference(self, gait_ref: np.ndarray, stand: np.ndarray) -> np.ndarray:
         return reference(gait_ref, self.frame, self.ref, self.table, stand)
+
+    def observation(self) -> np.ndarray:
+        """(n, OBS_DIM) float32: the frame as a share of the clip (0 idle, 1 carrying), the
+        direction while a pick-up or set-down plays (+1 / -1, else 0), and 1 while carrying. The
+        residual sees when the reference will crouch, rise or lower, not only its own pose."""
+        busy = self.under_way
+        progress = np.where(self.frame == IDLE, 0.0, self.frame / (self.table.frames - 1))
+        return np.stack([progress, np.where(busy, self.direction, 0), self.carrying], axis=1).astype(np.float32)
 
     def step(self, box: "BoxView", held: np.ndarray, still: np.ndarray) -> None:
         """One control step: an idle env's reference follows its box; then `advance`."""
