@@ -18,8 +18,11 @@
                                                         contact: how often the box is gripped and held up, and
                                                         falls (and which way), for the clip's targets open loop, zero action with
                                                         the pickup prior, and FILE with the prior off and on
+    python tools/llc_checks.py carry [FILE] [--profile cpu]  from a transport clip's first frame, the box in the hands:
+                                                        gripped, dropped, fell, set-down started, placed, for zero
+                                                        action and FILE (the pickup prior on; what follows a fetch)
 
-stand, resets, amp, overlap, falls, reach, start and lift read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start, lift and carry read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -323,6 +326,64 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
         print(f"  {before:.1f} s before contact: " + "; ".join(cells))
 
 
+def carry(cfg, tasks, motion_dir, path: str | None) -> None:
+    """Every ID task's box, the humanoid reset to the first frame of a transport clip (the clip
+    nearest the box's side) with the box in its hands where the task's box stands; then one 20 s
+    episode per controller with the pickup prior on and the oracle choosing skills: what happens
+    after a fetch succeeds (gripped, dropped, fell, stood where a set-down lands the box on its
+    goal, set-down started, placed) and the closest box-goal distance."""
+    from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+    from lucid_cli.motion.library import MotionLibrary
+
+    lib = MotionLibrary.load(motion_dir)
+    clips = np.array([i for i, c in enumerate(lib.clips) if c.skill == "transport"])
+    sides = np.array([float(np.max(lib.clips[i].box_size)) for i in clips])
+    llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
+
+    def rsi(n, rng, box_size=None):
+        clip = np.array([rng.choice(clips[np.abs(sides - s) <= np.abs(sides - s).min() + 1e-9]) for s in box_size])
+        st = lib.states_at(clip, np.zeros(n, int), history)
+        rot = K.quat_to_mat(st.box_quat)
+        return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
+                "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
+                "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+
+    sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": True}}
+    steps = int(cfg["sim"]["episode_steps"])
+    print(f"{len(tasks)} episodes of {steps / 30:.0f} s from a transport clip's first frame, the pickup prior on (first episode)")
+    for name in ["zero action"] + ([Path(path).name] if path else []):
+        ec = EnvConfig.from_config(sim, num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                                   reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=1.0)
+        env = LlcEnv(ec, tasks, rsi_sampler=rsi)
+        tracked = SkillEnv(env, llc["latent"], seed=0)
+        actor = frozen_actor(Path(path), cfg, "llc_carry", env) if name != "zero action" else None
+        n, obs, pk = env.num_envs, tracked.get_observations(), env.pickup
+        over, fell = np.zeros(n, bool), np.zeros(n, bool)
+        gripped, dropped, at_goal, down, placed = (np.zeros(n, bool) for _ in range(5))
+        closest = np.full(n, np.inf)
+        for _ in range(steps):
+            a = actor.act(obs["policy"], obs["latent"]) if actor is not None else torch.zeros(n, env.num_actions)
+            was_held = env._held.copy()
+            obs, _, dones, extras = tracked.step(a)
+            d = dones.numpy().astype(bool)
+            fell |= d & extras["terminated"].numpy().astype(bool) & ~over
+            live = ~over & ~d
+            S, i = env.state(), np.arange(n)
+            gripped |= live & env._held
+            dropped |= live & was_held & ~env._held & ~env.task.placed[:, 0]
+            at_goal |= live & pk.at_goal
+            down |= live & (pk.direction < 0) & pk.under_way
+            placed |= live & env.task.placed[:, 0]
+            gap = np.linalg.norm(S["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1)
+            closest = np.where(live, np.minimum(closest, gap), closest)
+            over |= d
+        med = np.median(closest[np.isfinite(closest)]) if np.isfinite(closest).any() else float("nan")
+        print(f"  {name}: gripped {gripped.mean():.0%}, dropped {dropped.mean():.0%}, fell {fell.mean():.0%}, "
+              f"at the set-down spot {at_goal.mean():.0%}, set-down started {down.mean():.0%}, placed {placed.mean():.0%}; "
+              f"closest box-goal xy median {med:.2f} m")
+
+
 def overlap(cfg, tasks, motion_dir) -> None:
     """The training scene stepped with zero actions in this thread while another thread runs
     forward and backward passes of an actor-sized MLP on a minibatch, each also alone."""
@@ -385,7 +446,7 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "overlap"])
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "overlap"])
     ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
@@ -405,8 +466,8 @@ def main() -> None:
     if args.check == "physics":
         physics()
         return
-    if args.check == "lift":
-        lift(*_setup(args.profile), args.file)
+    if args.check in ("lift", "carry"):
+        {"lift": lift, "carry": carry}[args.check](*_setup(args.profile), args.file)
         return
     if args.check in ("falls", "reach", "start"):
         if not args.file:
