@@ -361,6 +361,8 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
         n, obs, pk = env.num_envs, tracked.get_observations(), env.pickup
         over, fell = np.zeros(n, bool), np.zeros(n, bool)
         gripped, dropped, at_goal, down, placed = (np.zeros(n, bool) for _ in range(5))
+        S0, i = env.state(), np.arange(n)
+        start_gap = np.median(np.linalg.norm(S0["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1))
         closest = np.full(n, np.inf)
         for _ in range(steps):
             a = actor.act(obs["policy"], obs["latent"]) if actor is not None else torch.zeros(n, env.num_actions)
@@ -381,7 +383,7 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
         med = np.median(closest[np.isfinite(closest)]) if np.isfinite(closest).any() else float("nan")
         print(f"  {name}: gripped {gripped.mean():.0%}, dropped {dropped.mean():.0%}, fell {fell.mean():.0%}, "
               f"at the set-down spot {at_goal.mean():.0%}, set-down started {down.mean():.0%}, placed {placed.mean():.0%}; "
-              f"closest box-goal xy median {med:.2f} m")
+              f"box-goal xy median {start_gap:.2f} m at the start, closest {med:.2f} m")
 
 
 def overlap(cfg, tasks, motion_dir) -> None:
