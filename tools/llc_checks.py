@@ -105,8 +105,10 @@ def amp(cfg, tasks, motion_dir) -> None:
 def curve(path: str, window: int) -> None:
     """Means over windows of `window` samples of a checkpoint's per-iteration history (Markdown)."""
     history = torch.load(path, weights_only=False, map_location="cpu")["infos"]["history"]
-    print("| samples | task r/step | style r/step | disc acc demo/policy | fall rate | episode return | locomotion | fetch |")
-    print("|---|---|---|---|---|---|---|---|")
+    # the skills this run has segments of (the carry stage: locomotion and fetch)
+    skills = [k for k in history[-1]["skill_segments"] if any(r["skill_segments"][k] for r in history)]
+    print("| samples | task r/step | style r/step | disc acc demo/policy | fall rate | episode return | " + " | ".join(skills) + " |")
+    print("|---|---|---|---|---|---|" + "---|" * len(skills))
     for lo in range(0, history[-1]["samples"], window):
         rows = [r for r in history if lo < r["samples"] <= lo + window]
 
@@ -122,7 +124,7 @@ def curve(path: str, window: int) -> None:
         print(f"| {rows[-1]['samples'] / 1e6:.1f}M | {mean(lambda r: r['task_reward']):.3f} | "
               f"{mean(lambda r: r['style_reward']):.2f} | {mean(lambda r: r['disc_acc_demo']):.2f} / "
               f"{mean(lambda r: r['disc_acc_policy']):.2f} | {mean(lambda r: r['fall_rate']):.2f} | "
-              f"{mean(lambda r: r['episode_return']):.1f} | {success('locomotion'):.2f} | {success('fetch'):.2f} |")
+              f"{mean(lambda r: r['episode_return']):.1f} | " + " | ".join(f"{success(k):.2f}" for k in skills) + " |")
 
 
 def falls(cfg, tasks, path: str) -> None:
