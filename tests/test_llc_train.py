@@ -134,7 +134,7 @@ def test_warm_start_carries_the_previous_stage_weights(tmp_path):
     # with a zero learning rate the warm-started actor and discriminator must come out unchanged
     metrics = train_stage("llc_rearrange", _cfg(1, learning_rate=0.0), _env, demo_windows(500),
                           tmp_path / "o1" / "policy.pt", tmp_path / "w2", tmp_path / "o2")
-    assert metrics["warm_start"].endswith("policy.pt")
+    assert metrics["warm_start"].endswith("policy.pt") and metrics["widened_inputs"] == []
     second = torch.load(tmp_path / "o2" / "policy.pt", weights_only=False)
     for key in ("actor_state_dict", "discriminator_state_dict"):
         for name, value in first[key].items():
@@ -196,7 +196,7 @@ def test_a_checkpoint_from_before_a_new_observation_field_is_widened_and_acts_as
     first = torch.load(tmp_path / "o1" / "policy.pt", weights_only=False)
     metrics = train_stage("llc_rearrange", _cfg(1, learning_rate=0.0), lambda n: _env(n, distance_field=True),
                           demo_windows(500), tmp_path / "o1" / "policy.pt", tmp_path / "w2", tmp_path / "o2")
-    assert metrics["warm_start"].endswith("(widened by the fields distance)")
+    assert metrics["widened_inputs"] == ["distance"]
     second = torch.load(tmp_path / "o2" / "policy.pt", weights_only=False)
     for key in ("actor_state_dict", "critic_state_dict"):
         old, new = first[key]["mlp.0.weight"], second[key]["mlp.0.weight"]

@@ -46,8 +46,8 @@ from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
 ENVS = 64
 
 
-def _setup(profile: str):
-    cfg = load_config(profile)
+def _setup(profile: str, overrides: list[str] | None = None):
+    cfg = load_config(profile, overrides=overrides)
     eng = Engine(Registry.discover("stages"), Store(os.environ.get("LUCID_STORE", "artifacts")), cfg)
     return cfg, load_training_tasks(eng.artifact("tasks").path, 1), eng.artifact("motion").path
 
@@ -453,6 +453,8 @@ def main() -> None:
     ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "overlap"])
     ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
+    ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
+                    help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
     args = ap.parse_args()
@@ -471,15 +473,15 @@ def main() -> None:
         physics()
         return
     if args.check in ("lift", "carry"):
-        {"lift": lift, "carry": carry}[args.check](*_setup(args.profile), args.file)
+        {"lift": lift, "carry": carry}[args.check](*_setup(args.profile, args.overrides), args.file)
         return
     if args.check in ("falls", "reach", "start"):
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
-        cfg, tasks, _ = _setup(args.profile)
+        cfg, tasks, _ = _setup(args.profile, args.overrides)
         {"falls": falls, "reach": reach, "start": start}[args.check](cfg, tasks, args.file)
         return
-    {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile))
+    {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile, args.overrides))
 
 
 if __name__ == "__main__":

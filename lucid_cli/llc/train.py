@@ -313,12 +313,13 @@ def _build(stage_name, cfg, env_factory, demo_source, work_dir, device) -> _Stag
     return stage
 
 
-def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) -> tuple[int | None, str | None]:
+def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) -> tuple[int | None, str | None, list[str]]:
     """Resume from the newest checkpoint in work_dir, else warm-start from a stage checkpoint,
-    else start a fresh actor at the default action. Returns (resumed_from, warm_started)."""
+    else start a fresh actor at the default action. Returns (resumed_from, warm_started, the
+    observation fields a warm start widened the checkpoint by)."""
     runner, llc = stage.runner, stage.cfg["llc"]
     resumed_from = _resume(runner, work_dir)
-    warm_started = None
+    warm_started, added = None, []
     if resumed_from is None and warm_start is not None:
         loaded, added = _widened(torch.load(warm_start, weights_only=False, map_location=device), runner.alg, stage.layout)
         try:
@@ -327,7 +328,7 @@ def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) 
             first = str(err).strip().splitlines()[0][:160]
             raise LucidError(f"{stage.name}: checkpoint {warm_start} does not fit this config's networks "
                              f"({first}); match llc.policy and sim.amp_history to it, or set llc.init_from=none") from None
-        warm_started = str(warm_start) + (f" (widened by the fields {', '.join(added)})" if added else "")
+        warm_started = str(warm_start)
         # the std is fixed, not learned: the config's value holds, not the checkpoint's
         with torch.no_grad():
             runner.alg.actor.distribution.std_param.fill_(float(llc["policy"]["action_std"]))
@@ -337,7 +338,7 @@ def _restore(stage: _Stage, work_dir: Path, warm_start, default_action, device) 
         init_action_mean(runner.alg.actor, default_action)
     runner.alg.iteration = runner.current_learning_iteration
     stage.fade_training_wheels(runner.current_learning_iteration * stage.samples_per_iteration)
-    return resumed_from, warm_started
+    return resumed_from, warm_started, added
 
 
 def _widened(loaded: dict, alg, layout: dict) -> tuple[dict, list[str]]:
@@ -419,7 +420,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     started = time.time()
 
     stage = _build(stage_name, cfg, env_factory, demo_source, work_dir, device)
-    resumed_from, warm_started = _restore(stage, work_dir, warm_start, default_action, device)
+    resumed_from, warm_started, widened = _restore(stage, work_dir, warm_start, default_action, device)
     _learn(stage, int(cfg["llc"][STAGE_KEYS[stage_name]]["iterations"]), work_dir, progress or _no_progress,
            resumed_from is not None)
     if rank > 0:  # rank 0 holds the same parameters and writes the artifact
@@ -427,7 +428,7 @@ def _train_stage(stage_name, cfg, env_factory, demo_source, warm_start, work_dir
     history = _write(stage, work_dir, out_dir)
 
     metrics = summarize(history, stage.samples_per_iteration)
-    metrics.update({"resumed_from_iteration": resumed_from, "warm_start": warm_started,
+    metrics.update({"resumed_from_iteration": resumed_from, "warm_start": warm_started, "widened_inputs": widened,
                     "wall_s": round(time.time() - started, 2)})
     return metrics
 
