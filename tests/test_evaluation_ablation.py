@@ -20,7 +20,7 @@ run: {progress: false}
 llc: {latent: {kind: structured}, init_from: none}
 macro: {reward: sparse}
 hlc: {algo: wm, mf_budget: own}
-evaluate: {seeds: [0, 1]}
+evaluate: {seeds: [0, 1], methods: [lucid, fsm, oracle]}
 """
 
 STAGES = {
@@ -48,6 +48,7 @@ STAGES = {
         SCORE = {"wm": 70.0, "mf": 50.0}
         def run(ctx):
             open(os.environ["ABL_LOG"], "a").write("evaluate\\n")
+            open(os.environ["ABL_LOG"] + ".methods", "a").write(",".join(ctx.cfg["evaluate"]["methods"]) + "\\n")
             algo, reward, kind = ctx.inputs["hlc_train"].file("what.txt").read_text().split()
             sr = SCORE[algo] + (5.0 if reward == "sparse" else 0.0) - (60.0 if kind == "unstructured" else 0.0)
             block = {m: {"mean": sr, "std": 1.0, "per_seed": [sr - 1, sr + 1]} for m in ("SR1", "SR2", "APE")}
@@ -88,6 +89,8 @@ def test_wm_ablation_trains_its_hlcs_on_one_llc_and_latent_reuses_the_default(tm
                                                            "mf_sparse_budget": 55.0}
     builds = log.read_text().split()
     assert builds.count("llc_export") == 1 and builds.count("hlc_train") == 5 and builds.count("evaluate") == 5
+    # the main config's variant plays every method; the others their own HLC only
+    assert sorted(Path(f"{log}.methods").read_text().split()) == ["lucid"] * 4 + ["lucid,fsm,oracle"]
 
     rows = run_ablation("latent", "smoke", factory, console=Console(quiet=True))
     assert [r["variant"] for r in rows] == ["structured", "unstructured"]
@@ -143,3 +146,16 @@ def test_ablate_json_prints_one_row_per_variant_and_nothing_else(tmp_path, monke
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
     assert out["which"] == "latent" and [r["variant"] for r in out["variants"]] == ["structured", "unstructured"]
+
+
+def test_only_the_main_configs_variants_evaluate_the_baselines():
+    """The repository's overlays: wm_sparse and structured are the main DAG's config (its evaluate
+    is reused); every other variant plays its own HLC alone."""
+    main = load_config("smoke")
+    for which, variants in VARIANTS.items():
+        for name, overlays in variants.items():
+            ev = load_config("smoke", ablations=overlays)["evaluate"]
+            if name in ("wm_sparse", "structured"):
+                assert load_config("smoke", ablations=overlays) == main, name
+            else:
+                assert ev["methods"] == ["lucid"], name

@@ -2,7 +2,7 @@
 
 Each variant is the profile plus overlays from configs/ablations/. The engine keys every stage
 by its own config sections, so variants share every upstream artifact whose key does not change:
-the four `wm` variants share one frozen LLC and prefill buffer (only hlc_train and evaluate
+the five `wm` variants share one frozen LLC and prefill buffer (only hlc_train and evaluate
 differ); `latent` retrains the LLC chain for the unstructured interface.
 """
 
@@ -14,18 +14,23 @@ from typing import Callable
 from rich.console import Console
 from rich.table import Table as RichTable
 
+# every variant that is not the main config: its evaluate plays its own HLC only (the row reads
+# nothing else; the main evaluate holds the baselines), a third of the episodes
+OWN_HLC_ONLY = "variant_methods"
+
 # variant name -> ablation overlays (configs/ablations/<name>.yaml), in the paper's row order.
+# wm_sparse and structured are the main DAG's config: they reuse its evaluate artifact.
 VARIANTS: dict[str, dict[str, list[str]]] = {
     "wm": {  # paper Table 2
-        "mf_sparse": ["mf_sparse"],
-        "mf_dense": ["mf_dense"],
+        "mf_sparse": ["mf_sparse", OWN_HLC_ONLY],
+        "mf_dense": ["mf_dense", OWN_HLC_ONLY],
         "wm_sparse": ["wm_sparse"],
-        "wm_dense": ["wm_dense"],
-        "mf_sparse_budget": ["mf_sparse_budget"],  # ours: MF at LUCID's real-sample budget
+        "wm_dense": ["wm_dense", OWN_HLC_ONLY],
+        "mf_sparse_budget": ["mf_sparse_budget", OWN_HLC_ONLY],  # ours: MF at LUCID's real-sample budget
     },
     "latent": {  # paper Table 3 (structured is the default interface)
         "structured": [],
-        "unstructured": ["unstructured"],
+        "unstructured": ["unstructured", OWN_HLC_ONLY],
     },
 }
 SUMMARY = (("id", "SR1"), ("id", "SR2"), ("ood", "SR1"), ("ood", "SR2"), ("id", "APE"), ("ood", "APE"))
