@@ -55,6 +55,25 @@ def test_walk_is_full_near_the_object_and_once_lifted():
     assert walk(lifted=True) == 1.0
 
 
+def test_transport_pulls_the_lifted_object_to_its_goal_from_any_distance_at_a_walking_pace():
+    def transport(gap=3.0, speed=0.0, lifted=True, placed=False):
+        st = state(dist=0.5, lifted=lifted)
+        st.goal_pos = st.obj_pos + [[gap, 0.0, 0.0]]
+        st.obj_vel = np.array([[speed, 0.0, 0.0]])
+        st.placed = np.array([placed])
+        return float(R.transport(st, P)[0])
+
+    standing, gait, target, fast = (transport(speed=v) for v in (0.0, 0.8, 1.0, 1.6))
+    assert standing < gait < target and fast == pytest.approx(target)   # one-sided at walk_speed
+    assert target - standing == pytest.approx(0.4 * (1 - np.exp(-4.0)), rel=1e-6)
+    assert gait - standing > 0.3                       # carrying at the gait's pace pays; `carry` gives 0.04
+    assert transport(gap=2.0) > transport(gap=4.0) > 0.0   # position pulls from any distance
+    assert transport(gap=3.0, lifted=False) == 0.0     # a box on the floor earns nothing (no kicking) ...
+    assert transport(gap=0.3, lifted=False) > 0.5      # ... except lowered near its goal
+    assert transport(gap=0.0) == pytest.approx(1.0)    # on the goal: every part met
+    assert transport(placed=True, lifted=False) == 1.0
+
+
 def test_front_wants_the_object_straight_ahead_once_near_it():
     def front(dist=0.35, side=0.0, heading=(1.0, 0.0), lifted=False):
         st = state(dist=dist, heading=heading, lifted=lifted)

@@ -157,6 +157,24 @@ def carry(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.where(s.placed, 1.0, 0.5 * r_vel + 0.5 * r_pos)
 
 
+def transport(s: RewardState, p: RewardParams) -> np.ndarray:
+    """The lifted object to its goal, in the location form `walk` uses for the root (ASE):
+    0.5 exp(-0.5 d^2) + 0.4 exp(-4 max(v* - v, 0)^2) + 0.1 exp(-10 e^2), d the object's xy
+    distance to its goal, v its speed toward the waypoint (the goal off the carry path), v* =
+    walk_speed (the box moves at the carrier's pace), e the 3-D distance to the goal. It counts
+    while lifted or within near_object of the goal (lowering it there is allowed), where speed
+    is met; 1 once placed. `carry` (TokenHSI) peaks at 1.5 m/s and is ~0 beyond 0.7 m: holding
+    the box still earns nearly as much as carrying it at the gait's 0.8 m/s (docs/BENCHMARKS.md)."""
+    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
+    d = _xy_norm(s.goal_pos - s.obj_pos)
+    near = d < p.near_object
+    speed = np.where(near, 1.0, np.exp(-4.0 * np.maximum(p.walk_speed - v, 0.0) ** 2))
+    exact = np.exp(-10.0 * np.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
+    r = np.where(s.lifted | near, 0.5 * np.exp(-0.5 * d ** 2) + 0.4 * speed + 0.1 * exact, 0.0)
+    return np.where(s.placed, 1.0, r)
+
+
 def place(s: RewardState, p: RewardParams) -> np.ndarray:
     """1 when the object rests at its goal: height within place_z and xy within place_xy."""
     ok = (np.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
@@ -187,7 +205,7 @@ def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
-TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "place": place,
+TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "transport": transport, "place": place,
          "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
 
 
