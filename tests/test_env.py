@@ -412,6 +412,20 @@ def test_reference_state_init_mixes_clips_with_and_without_an_object_per_row():
     np.testing.assert_allclose(env._qpos[1, :2], [2.0, -1.0])                 # root on the task start
 
 
+def test_a_reference_state_start_picks_up_the_guidance_where_it_stands():
+    """Carrying its box: the first `post` waypoint; beside it on the floor: the last `pre` one
+    (beside the box); walking from the task's start: the first."""
+    def sampler(n, rng, box_size=None):
+        q = np.tile(H.default_qpos(), (n, 1))
+        q[:, :2] = [5.0, 5.0]
+        box = np.array([[5.4, 5.0, 0.9], [5.4, 5.0, 0.15], [np.nan] * 3])  # held, on the floor ahead, none
+        return {"qpos": q, "qvel": np.zeros((n, 34)), "box_pos": box, "box_quat": np.tile([1.0, 0, 0, 0], (n, 1))}
+
+    env = LlcEnv(small_cfg(num_envs=3, rsi_fraction=1.0), [make_task(box=0.3, robot=(-2.0, -1.0))], rsi_sampler=sampler)
+    assert env.task.wp_index.tolist() == [2, 1, 0]
+    np.testing.assert_allclose(env._waypoint(), [[2.0, 1.0], [1.2, 0.4], [0.7, 0.2]])
+
+
 def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_alone():
     """llc.<stage>.assist: a capped pelvis push toward the object and an upright torque, only in
     the assisted share of envs, and no push once the object is reached."""

@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from lucid_cli.sim import task_state as TS
 from lucid_cli.sim.task_state import TaskState, Thresholds, advance
 
 TH = Thresholds(lift_threshold=0.1, place_xy=0.2, place_z=0.05, place_speed=0.5, waypoint_radius=0.5)
@@ -60,3 +61,10 @@ def test_the_last_object_placed_stays_active_and_counts_once():
     assert ev.just_placed[0] and not ev.switched[0] and done.active[0] == 1 and ev.placed_active[0]
     again, ev = step(done, obj=(6.0, 6.0, 0.2))
     assert not ev.just_placed[0] and again.placed[0].sum() == 1
+
+
+def test_a_reset_starts_on_the_waypoint_its_state_is_at():
+    npre, nlast = np.array([2, 2, 2, 0]), np.array([3, 3, 3, 0])
+    lifted, near = np.array([True, False, False, True]), np.array([True, True, False, False])
+    # carrying: the first post waypoint; beside its box: the last pre one; else the first; never past the last
+    assert TS.start_waypoint(npre, nlast, lifted, near).tolist() == [2, 1, 0, 0]

@@ -688,6 +688,11 @@ class LlcEnv(VecEnv):
         self.task.reset(ids, self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0)
         # AMP history restarts from the initial state (or the sampler's reference history)
         fresh = self._read(ids)
+        if L.n_boxes:  # a reference-state start beside or carrying its box picks up the guidance there
+            obj = fresh["obj_pos"]
+            self.task.wp_index[ids] = TS.start_waypoint(
+                self._npre[ids, 0], self._nlast[ids, 0], obj[:, 2] - self.task.obj_start_z[ids] > cfg.lift_threshold,
+                np.linalg.norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius)
         if self.pickup is not None:
             self.pickup.reset(ids, self._box_view(fresh, ids), fresh["hinge_pos"])
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]

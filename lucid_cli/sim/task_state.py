@@ -41,6 +41,16 @@ class TaskState:
         self.obj_start_z[ids] = rest_z
 
 
+def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """The waypoint a reset row starts on: the first of `post` when its object starts lifted (a
+    reference-state start in a carry), the last of `pre` (beside the object) when the humanoid
+    starts near it (a start in a pick-up), else the first. Starting every row on the first `pre`
+    waypoint sent a carry start back along the approach path: measured, a median 2.6 m away and
+    often behind the humanoid (docs/BENCHMARKS.md)."""
+    index = np.where(lifted, npre, np.where(near, npre - 1, 0))
+    return np.clip(index, 0, nlast)
+
+
 @dataclass(frozen=True)
 class Thresholds:
     """The env's task thresholds (EnvConfig's sim knobs of the same names; base.yaml explains them)."""
