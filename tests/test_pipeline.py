@@ -152,7 +152,10 @@ def test_stage_failing_half_way_leaves_no_artifact_and_retries(fixture_dag):
 
 
 def _spawn(*args):
-    return subprocess.Popen([sys.executable, "-m", "lucid_cli.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # Ctrl-C's default action in the child even when pytest was started in the background, where
+    # the shell leaves SIGINT ignored and a child would inherit that
+    return subprocess.Popen([sys.executable, "-m", "lucid_cli.cli", *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for(pred, timeout=60.0):
