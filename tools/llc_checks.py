@@ -257,6 +257,26 @@ def start(cfg, tasks, path: str) -> None:
     print(f"  episodes with a pick-up started: {started.sum()} of {n}")
 
 
+def _clip_sampler(lib, clips: np.ndarray, frame_of, history: int, chosen: dict | None = None):
+    """An env rsi_sampler: for each reset row one of `clips` (the nearest the task box's side
+    between the hands) at frame `frame_of(clip)`, in the env's sampler format; `chosen` gets the
+    clips and frames of the last call."""
+    sides = np.array([float(np.max(lib.clips[i].box_size)) for i in clips])
+
+    def rsi(n, rng, box_size=None):
+        clip = np.array([rng.choice(clips[np.abs(sides - s) <= np.abs(sides - s).min() + 1e-9]) for s in box_size])
+        frame = np.array([frame_of(c) for c in clip])
+        if chosen is not None:
+            chosen["clip"], chosen["frame"] = clip, frame
+        st = lib.states_at(clip, frame, history)
+        rot = K.quat_to_mat(st.box_quat)
+        return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
+                "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
+                "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+
+    return rsi
+
+
 def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     """Every ID task's box, the humanoid reset to a fetch clip's frame (the clip nearest the box's
     side) some time before first contact; then 5 s of one controller per row: the share of
@@ -271,22 +291,12 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     lib = MotionLibrary.load(motion_dir)
     fetch = np.array([i for i, c in enumerate(lib.clips) if c.skill == "fetch"])
     contact = {i: int(np.argmax(lib.clips[i].held)) for i in fetch}
-    sides = np.array([float(np.max(lib.clips[i].box_size)) for i in fetch])
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
     controllers = ["clip targets", "zero action, pickup prior"] + ([f"{Path(path).name}, prior off", f"{Path(path).name}, prior on"] if path else [])
     print(f"{len(tasks)} episodes of 5 s per row; held up 0.5 s / gripped / fell (of the falls, how many forward: head ahead of the feet)")
     for before in (0.0, 0.8, 1.8):
         chosen = {}
-
-        def rsi(n, rng, box_size=None):
-            clip = np.array([rng.choice(fetch[np.abs(sides - s) <= np.abs(sides - s).min() + 1e-9]) for s in box_size])
-            frame = np.array([max(contact[c] - int(round(before * lib.fps)), 0) for c in clip])
-            chosen["clip"], chosen["frame"] = clip, frame
-            st = lib.states_at(clip, frame, history)
-            rot = K.quat_to_mat(st.box_quat)
-            return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
-                    "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
-                    "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+        rsi = _clip_sampler(lib, fetch, lambda c: max(contact[c] - int(round(before * lib.fps)), 0), history, chosen)
 
         cells = []
         for name in controllers:
@@ -339,17 +349,8 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
     from lucid_cli.motion.library import MotionLibrary
 
     lib = MotionLibrary.load(motion_dir)
-    clips = np.array([i for i, c in enumerate(lib.clips) if c.skill == "transport"])
-    sides = np.array([float(np.max(lib.clips[i].box_size)) for i in clips])
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
-
-    def rsi(n, rng, box_size=None):
-        clip = np.array([rng.choice(clips[np.abs(sides - s) <= np.abs(sides - s).min() + 1e-9]) for s in box_size])
-        st = lib.states_at(clip, np.zeros(n, int), history)
-        rot = K.quat_to_mat(st.box_quat)
-        return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
-                "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
-                "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+    rsi = _clip_sampler(lib, np.array([i for i, c in enumerate(lib.clips) if c.skill == "transport"]), lambda c: 0, history)
 
     sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": True}}
     steps = int(cfg["sim"]["episode_steps"])
@@ -373,7 +374,7 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
             d = dones.numpy().astype(bool)
             fell |= d & extras["terminated"].numpy().astype(bool) & ~over
             live = ~over & ~d
-            S, i = env.state(), np.arange(n)
+            S = env.state()
             gripped |= live & env._held
             dropped |= live & was_held & ~env._held & ~env.task.placed[:, 0]
             at_goal |= live & pk.at_goal
@@ -451,7 +452,7 @@ def physics() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "overlap"])
-    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
