@@ -45,6 +45,48 @@ def test_reference_blends_only_the_legs_from_the_stand_pose_to_the_stride():
     assert np.allclose(ref[3], 0.5 * (ref[2] + cyc.stand))               # linear in the weight
 
 
+def test_turning_strides_are_phase_aligned_and_blend_in_by_the_steer():
+    cyc = G.gait_cycle(0.8, DT, 1.0)
+    straight = G.gait_cycle(0.8, DT)
+    assert cyc.left.shape == cyc.right.shape == straight.stride.shape and straight.left is None
+    legs = G.LEG_SLICE
+    step = np.abs(np.diff(straight.stride[:, legs], axis=0)).max()
+    for turn in (cyc.left, cyc.right):  # frame 0 is the straight stride's frame 0, and it does turn
+        assert np.abs(turn[0, legs] - straight.stride[0, legs]).max() <= 2.0 * step
+        assert np.abs(turn[:, legs] - straight.stride[:, legs]).max() > 0.1
+    hip_z = [H.HINGE_NAMES.index("right_hip_z"), H.HINGE_NAMES.index("left_hip_z")]
+    yaw_l, yaw_r = (np.mean(t[:, hip_z] - straight.stride[:, hip_z]) for t in (cyc.left, cyc.right))
+    assert yaw_l * yaw_r < 0  # the two turns rotate the hips opposite ways
+    phase, w = np.full(4, 5 / cyc.frames), np.ones(4)  # on frame 5: no interpolation
+    ref = cyc.reference(phase, w, np.array([0.0, 1.0, -1.0, 0.5]))
+    assert np.allclose(ref[0], straight.reference(phase[:1], w[:1])[0])   # no error: straight
+    assert np.allclose(ref[1, legs], cyc.left[5, legs]) and np.allclose(ref[2, legs], cyc.right[5, legs])
+    assert np.allclose(ref[3], 0.5 * (ref[0] + ref[1]))                    # linear in the steer
+    assert np.allclose(ref[:, :legs.start], cyc.stand[:legs.start])        # upper body untouched
+    assert np.allclose(cyc.reference(phase, w), straight.reference(phase, w))  # no steer given: straight
+
+
+def test_steering_is_the_heading_error_to_the_waypoint_saturating_at_45_degrees():
+    root, yaw = np.zeros((5, 2)), np.zeros(5)
+    wp = np.array([[2.0, 0.0], [1.0, 1.0], [1.0, -1.0], [-1.0, 0.1], [2.0, np.tan(np.pi / 8) * 2.0]])
+    assert np.allclose(G.steering(root, yaw, wp), [0.0, 1.0, -1.0, 1.0, 0.5])
+    assert np.allclose(G.steering(root, np.full(5, np.pi / 2), np.array([[0.0, 3.0]] * 5)), 0.0)  # heading counts
+
+
+def test_a_steering_gait_env_turns_its_reference_toward_a_waypoint_to_the_side():
+    env = LlcEnv(small_cfg(num_envs=1, gait={"speed": 0.8, "steer": 1.0}), [make_task()])
+    env._gait_w[:] = 1.0
+    S = env._S
+    env.offset[:] = [[0.0, 3.0]]  # guidance pulled to the humanoid's left
+    steer = G.steering(S["root_pos"][:, :2], S["yaw"], env._waypoint())
+    assert steer[0] > 0.5
+    phase = env._phase.copy()
+    env.step(torch.zeros(1, 28))
+    ctrl = env.backend.bind("ctrl")[:, :H.NUM_HINGES]
+    assert np.allclose(ctrl, env._gait.reference(phase, np.ones(1), steer))
+    assert not np.allclose(ctrl, env._gait.reference(phase, np.ones(1)))
+
+
 def test_gait_env_acts_as_a_residual_on_the_reference_and_shows_phase_and_weight():
     env = LlcEnv(small_cfg(num_envs=2, gait={"speed": 0.8}), [make_task()])
     obs = env.get_observations()

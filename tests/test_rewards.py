@@ -74,6 +74,22 @@ def test_transport_pulls_the_lifted_object_to_its_goal_from_any_distance_at_a_wa
     assert transport(placed=True, lifted=False) == 1.0
 
 
+def test_carry_facing_turns_a_lifted_box_toward_its_path_even_when_the_path_is_behind():
+    def facing(angle, lifted=True, gap=3.0, post=True, placed=False):
+        st = state(dist=0.5, heading=(np.cos(angle), np.sin(angle)), lifted=lifted)
+        st.obj_pos = np.array([[0.4, 0.0, 0.8]])
+        st.goal_pos = np.array([[gap, 0.0, 0.2]])
+        st.waypoint = np.array([[2.0, 0.0]]) if post else np.array([[0.0, -5.0]])  # off the path: the goal
+        st.in_post, st.placed = np.array([post]), np.array([placed])
+        return float(R.carry_facing(st, P)[0])
+
+    toward, side, away = facing(0.0), facing(np.pi / 2), facing(np.pi)
+    assert toward == pytest.approx(1.0) and side == pytest.approx(0.5) and away == pytest.approx(0.0)
+    assert facing(0.75 * np.pi) > facing(0.9 * np.pi)  # a gradient beyond 90 deg (ASE's max(cos, 0) is flat there)
+    assert facing(0.0, post=False) == pytest.approx(1.0)  # off the carry path the goal is the target
+    assert facing(0.0, lifted=False) == 0.0 and facing(np.pi, gap=0.6) == 1.0 and facing(np.pi, placed=True) == 1.0
+
+
 def test_front_wants_the_object_straight_ahead_once_near_it():
     def front(dist=0.35, side=0.0, heading=(1.0, 0.0), lifted=False):
         st = state(dist=dist, heading=heading, lifted=lifted)

@@ -238,7 +238,7 @@ class LlcEnv(VecEnv):
         self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
         dt = cfg.timestep * cfg.substeps
         speed = cfg.gait.speed
-        self._gait = G.gait_cycle(speed, dt) if speed > 0 else None
+        self._gait = G.gait_cycle(speed, dt, cfg.gait.steer) if speed > 0 else None
         self._gait_speed = speed
         self._gait_stop = cfg.gait.stop_radius
         self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
@@ -301,7 +301,7 @@ class LlcEnv(VecEnv):
         if self._gait is None:
             self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         else:  # a residual on the gait reference, kept inside the joint ranges
-            ref = self._gait.reference(self._phase, self._gait_w)
+            ref = self._gait.reference(self._phase, self._gait_w, self._steer(self._S))
             if self.pickup is not None:
                 ref = self.pickup.reference(ref, self._gait.stand)
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
@@ -788,6 +788,12 @@ class LlcEnv(VecEnv):
             mass, box_inertia(mass, size).mean(axis=-1), self._grip)
         self._xfrc[rows, box_body] = wrench
         self._xfrc[rows[:, None], hand_ids[None], :3] = hand_force[:, None]
+
+    def _steer(self, S: dict) -> np.ndarray | None:
+        """The gait's turn toward the guidance waypoint (sim/gait.py steering); None without turning strides."""
+        if self._gait.left is None:
+            return None
+        return G.steering(S["root_pos"][:, :2], S["yaw"], self._waypoint())
 
     def _advance_gait(self, S: dict) -> None:
         """One control step of the gait: the phase moves on a frame; the blend weight ramps toward

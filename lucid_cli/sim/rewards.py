@@ -175,6 +175,21 @@ def transport(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.where(s.placed, 1.0, r)
 
 
+def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
+    """Face the carry path while the object is lifted: (1 + cos e) / 2, e the angle between the
+    root's heading and its direction to the waypoint (the goal off the carry path); 1 within
+    near_object of the goal or once placed, 0 on the floor. Why: from the hands, the trained
+    controllers walked the box away from its goal with the heading error growing (74 -> 120 deg
+    in 20 s, docs/BENCHMARKS.md), and `carry`/`transport` pay nothing for turning until the box
+    already moves toward the goal; ASE's facing term max(cos e, 0) is flat beyond 90 deg."""
+    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    d = target - s.root_pos[:, :2]
+    cos = (s.heading * d).sum(axis=-1) / np.maximum(_xy_norm(d), 1e-6)
+    near = _xy_norm(s.goal_pos - s.obj_pos) < p.near_object
+    r = np.where(near, 1.0, np.where(s.lifted, 0.5 * (1.0 + cos), 0.0))
+    return np.where(s.placed, 1.0, r)
+
+
 def place(s: RewardState, p: RewardParams) -> np.ndarray:
     """1 when the object rests at its goal: height within place_z and xy within place_xy."""
     ok = (np.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
@@ -205,7 +220,8 @@ def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
-TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "transport": transport, "place": place,
+TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "transport": transport,
+         "carry_facing": carry_facing, "place": place,
          "retreat": retreat, "bonus": bonus, "power": power, "object_speed": object_speed}
 
 
