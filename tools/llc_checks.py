@@ -40,6 +40,7 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 from lucid_cli.config import load_config  # noqa: E402
 from lucid_cli.llc.stages import default_pose_action, load_training_tasks, motion_sources  # noqa: E402
 from lucid_cli.pipeline import Engine, Registry, Store  # noqa: E402
+from lucid_cli.sim import gait as G  # noqa: E402
 from lucid_cli.sim import kinematics as K  # noqa: E402
 from lucid_cli.sim.env import EnvConfig, LlcEnv  # noqa: E402
 
@@ -367,7 +368,8 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
         S0, i = env.state(), np.arange(n)
         start_gap = np.median(np.linalg.norm(S0["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1))
         closest = np.full(n, np.inf)
-        for _ in range(steps):
+        err_sum, err_n = np.zeros(2), np.zeros(2)  # heading error to the waypoint: first second, 10-20 s
+        for t in range(steps):
             a = actor.act(obs["policy"], obs["latent"]) if actor is not None else torch.zeros(n, env.num_actions)
             was_held = env._held.copy()
             obs, _, dones, extras = tracked.step(a)
@@ -382,11 +384,17 @@ def carry(cfg, tasks, motion_dir, path: str | None) -> None:
             placed |= live & env.task.placed[:, 0]
             gap = np.linalg.norm(S["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1)
             closest = np.where(live, np.minimum(closest, gap), closest)
+            err = np.abs(G.heading_error(S["qpos"][:, :2], K.heading(S["qpos"][:, 3:7]), env._waypoint()))
+            for k, on in enumerate((t < 30, t >= steps // 2)):
+                if on:
+                    err_sum[k], err_n[k] = err_sum[k] + err[live].sum(), err_n[k] + live.sum()
             over |= d
         med = np.median(closest[np.isfinite(closest)]) if np.isfinite(closest).any() else float("nan")
         print(f"  {name}: gripped {gripped.mean():.0%}, dropped {dropped.mean():.0%}, fell {fell.mean():.0%}, "
               f"at the set-down spot {at_goal.mean():.0%}, set-down started {down.mean():.0%}, placed {placed.mean():.0%}; "
-              f"box-goal xy median {start_gap:.2f} m at the start, closest {med:.2f} m")
+              f"box-goal xy median {start_gap:.2f} m at the start, closest {med:.2f} m; heading error to the "
+              f"waypoint (mean) {np.degrees(err_sum[0] / max(err_n[0], 1)):.0f} deg in the first second, "
+              f"{np.degrees(err_sum[1] / max(err_n[1], 1)):.0f} in the second half")
 
 
 def overlap(cfg, tasks, motion_dir) -> None:

@@ -80,11 +80,15 @@ class GaitCycle:
         return np.argmin(d, axis=1) / self.frames
 
 
-def steering(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
-    """(n,) steer in [-1, 1]: the heading error to the waypoint (left positive) over STEER_FULL."""
+def heading_error(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
+    """(n,) rad in [-pi, pi): the direction to the waypoint less the heading, left positive."""
     d = waypoint - root_xy
-    err = (np.arctan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
-    return np.clip(err / STEER_FULL, -1.0, 1.0)
+    return (np.arctan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
+
+
+def steering(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
+    """(n,) steer in [-1, 1]: the heading error to the waypoint over STEER_FULL."""
+    return np.clip(heading_error(root_xy, yaw, waypoint) / STEER_FULL, -1.0, 1.0)
 
 
 def _walk_hinges(speed: float, control_dt: float, curvature: float) -> np.ndarray:
