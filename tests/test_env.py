@@ -426,6 +426,26 @@ def test_a_reference_state_start_picks_up_the_guidance_where_it_stands():
     np.testing.assert_allclose(env._waypoint(), [[2.0, 1.0], [1.2, 0.4], [0.7, 0.2]])
 
 
+def test_a_set_down_start_is_placed_where_its_clip_box_ends_on_the_task_goal_and_guided_there():
+    """A sampler row with `box_end` (a release clip's last box position) is translated so that
+    point lands on the task's first goal, and its guidance starts on the last waypoint (the goal);
+    a row without it stays anchored on the task's box."""
+    def sampler(n, rng, box_size=None):
+        q = np.tile(H.default_qpos(), (n, 1))
+        q[:, :2] = [5.0, 5.0]
+        box = np.array([[5.4, 5.0, 0.9], [5.4, 5.0, 0.9]])       # both held
+        end = np.array([[5.6, 5.0, 0.15], [np.nan] * 3])          # row 0 is a set-down ending 0.2 m further on
+        return {"qpos": q, "qvel": np.zeros((n, 34)), "box_pos": box, "box_end": end,
+                "box_quat": np.tile([1.0, 0, 0, 0], (n, 1))}
+
+    env = LlcEnv(small_cfg(num_envs=2, rsi_fraction=1.0), [make_task(box=0.3, robot=(-2.0, -1.0))], rsi_sampler=sampler)
+    adr = env.layout.box_qpos_adr[0]
+    np.testing.assert_allclose(env._qpos[0, adr:adr + 3], [2.8, 2.0, 0.9])   # its end on the goal (3.0, 2.0)
+    np.testing.assert_allclose(env._qpos[0, :2], [2.4, 2.0])
+    np.testing.assert_allclose(env._qpos[1, adr:adr + 3], [1.5, 0.5, 0.9])   # a carry start: on the task box
+    assert env.task.wp_index.tolist() == [3, 2]                              # the goal; the first post waypoint
+
+
 def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_alone():
     """llc.<stage>.assist: a capped pelvis push toward the object and an upright torque, only in
     the assisted share of envs, and no push once the object is reached."""

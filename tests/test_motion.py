@@ -256,3 +256,19 @@ def test_a_walk_is_footsteps_that_alternate_and_end_with_both_feet_beside_the_pa
     assert z.max() <= P.STAND_Z + 0.015 and z.min() > 0.7 and np.abs(root_xy - path.xy).max() < 0.1
     turn = P._turn_path(np.zeros(2), 0.0, np.pi, 30.0)
     assert (turn.xy == 0).all() and turn.psi[-1] == pytest.approx(np.pi) and len(turn.xy) == 4 * 30 + 1
+
+
+def test_training_resets_anchor_release_clips_at_the_goal_and_carry_clips_on_the_box(lib, tmp_path):
+    """llc.stages.motion_sources: rows of a set-down skill carry `box_end`, their clip's last
+    box position (the env places it on the task's goal); other rows carry NaN there."""
+    from lucid_cli.llc.stages import motion_sources
+
+    lib.save(tmp_path)
+    _, rsi = motion_sources(tmp_path, ["release", "transport"], seed=0, history=2)
+    out = rsi(64, np.random.default_rng(0), box_size=np.full(64, 0.3))
+    has_end = np.isfinite(out["box_end"]).all(axis=1)
+    assert has_end.any() and (~has_end).any()
+    # a release row's box ends set down, below where the clip holds it; its last frame is the clip's
+    assert (out["box_end"][has_end, 2] < out["box_pos"][has_end, 2] - 0.1).mean() > 0.5
+    ends = {tuple(np.round(c.box_pos[-1], 6)) for c in lib.clips if c.skill == "release"}
+    assert all(tuple(np.round(e, 6)) in ends for e in out["box_end"][has_end])

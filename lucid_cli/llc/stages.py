@@ -34,6 +34,9 @@ def load_training_tasks(tasks_dir: Path, objects_per_episode: int) -> list[dict]
     return tasks
 
 
+SET_DOWN_SKILLS = ("release",)  # clips whose reference-state starts are anchored at the task's goal
+
+
 def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: int = 10, fetch_tail: float = 0.0):
     """(demo sampler over every clip's AMP windows, RSI sampler over the stage's skills), in
     the forms AMPPPO.attach_demo and LlcEnv's `rsi_sampler` take.
@@ -46,7 +49,11 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
       of the stage's skills uniformly, then a frame of that skill's clips; box clips are drawn
       nearest the task box's size (`box_size`), and rows of box-free clips (locomotion) carry
       NaN box keys, so the env keeps the task's own object there. With `fetch_tail` > 0, fetch
-      frames come from the last `fetch_tail` seconds of their clips only (the pick-up).
+      frames come from the last `fetch_tail` seconds of their clips only (the pick-up). Rows of
+      a set-down skill (SET_DOWN_SKILLS) also carry `box_end`, the clip's last box position, so
+      the env places them where the clip's box ends on the task's goal (elsewhere NaN: placed on
+      the task's box); anchored on the box, a set-down started 3.5 m from its goal and never
+      practised setting down there (docs/BENCHMARKS.md).
     """
     import numpy as np
     import torch
@@ -73,7 +80,8 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
         out = {"qpos": np.zeros((n, 35)), "qvel": np.zeros((n, 34)),
                "amp_history": np.zeros((n, history - 1, AMP_FEATURE_DIM), np.float32),
                "box_pos": np.full((n, 3), np.nan), "box_quat": np.full((n, 4), np.nan),
-               "box_linvel": np.full((n, 3), np.nan), "box_angvel": np.full((n, 3), np.nan)}
+               "box_linvel": np.full((n, 3), np.nan), "box_angvel": np.full((n, 3), np.nan),
+               "box_end": np.full((n, 3), np.nan)}
         for k, skill in enumerate(skills):
             rows = np.flatnonzero(pick == k)
             if not len(rows):
@@ -88,6 +96,8 @@ def motion_sources(motion_dir: Path, rsi_skills: list[str], seed: int, history: 
                 out["box_pos"][rows], out["box_quat"][rows] = st.box_pos, st.box_quat
                 out["box_linvel"][rows] = st.box_vel[:, :3]
                 out["box_angvel"][rows] = np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])
+                if skill in SET_DOWN_SKILLS:
+                    out["box_end"][rows] = np.stack([lib.clips[c].box_pos[-1] for c in st.clip])
         return out
 
     return demo, rsi

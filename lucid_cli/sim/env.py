@@ -662,7 +662,8 @@ class LlcEnv(VecEnv):
                 # the side the clip's hands close on: its box's y (lateral) extent, where the
                 # largest side put a third of the fetch starts' hands 0.16 m off the faces
                 sides = self._T_box_size[tix, 0, 1] if L.n_boxes else None
-                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v, sides)
+                goal = self._T_goal[tix, 0] if L.n_boxes else None
+                history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v, sides, goal)
         self._qpos[ids, :H.NQ] = qpos
         self._qvel[ids, :H.NV] = qvel
         if L.n_boxes:
@@ -692,7 +693,8 @@ class LlcEnv(VecEnv):
             obj = fresh["obj_pos"]
             self.task.wp_index[ids] = TS.start_waypoint(
                 self._npre[ids, 0], self._nlast[ids, 0], obj[:, 2] - self.task.obj_start_z[ids] > cfg.lift_threshold,
-                np.linalg.norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius)
+                np.linalg.norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius,
+                np.linalg.norm(obj[:, :2] - self._goal_pos[ids, 0, :2], axis=-1) < cfg.near_radius)
         if self.pickup is not None:
             self.pickup.reset(ids, self._box_view(fresh, ids), fresh["hinge_pos"])
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
@@ -868,15 +870,17 @@ class LlcEnv(VecEnv):
         if self.cfg.seconds_per_object > 0:  # the evaluation protocol's budget, in training too
             self.horizon[ids] = MS.episode_horizon(self.cfg.seconds_per_object, self._n_move[ids], self.cfg.timestep * self.cfg.substeps)
 
-    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v, sides):
+    def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v, sides, goal=None):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).
 
         The sampler is called as sampler(n, rng, box_size=sides[use]), `sides` (k,) being the
         lateral (box y) side of each task's first object, the one a clip's hands hold across
         (None without boxes), and returns states in
         its clip frame. A row whose state holds an object (finite box_pos) is translated so that
-        its object lands on the task's first object (xy); a row without one is moved and turned
-        so that its root lands on the task's start pose.
+        its object lands on the task's first object (xy), or, where the sampler gives the clip's
+        final box position (`box_end`, finite: a set-down), so that the clip's box would end on
+        the task's first goal (`goal` (k, 3), xy); a row without one is moved and turned so that
+        its root lands on the task's start pose.
         """
         sample = self.rsi_sampler(len(use), self.rng, box_size=None if sides is None else sides[use])
         q = np.asarray(sample["qpos"], float).reshape(len(use), H.NQ).copy()
@@ -890,6 +894,10 @@ class LlcEnv(VecEnv):
         shift = robot[use, :2] - np.stack([c * q[:, 0] - s * q[:, 1], s * q[:, 0] + c * q[:, 1]], -1)
         if boxed.any():
             shift[boxed] = box_q[use[boxed], 0, :2] - bp[boxed, :2]
+            if "box_end" in sample and goal is not None:  # a set-down ends on the task's goal
+                end = np.asarray(sample["box_end"], float).reshape(-1, 3)
+                at_goal = boxed & np.isfinite(end).all(axis=1)
+                shift[at_goal] = goal[use[at_goal], :2] - end[at_goal, :2]
         spin = K.yaw_quat(turn)
         q[:, :3] = K.quat_rotate(spin, q[:, :3])
         q[:, :2] += shift

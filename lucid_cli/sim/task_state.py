@@ -41,13 +41,17 @@ class TaskState:
         self.obj_start_z[ids] = rest_z
 
 
-def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near: np.ndarray) -> np.ndarray:
-    """The waypoint a reset row starts on: the first of `post` when its object starts lifted (a
-    reference-state start in a carry), the last of `pre` (beside the object) when the humanoid
-    starts near it (a start in a pick-up), else the first. Starting every row on the first `pre`
-    waypoint sent a carry start back along the approach path: measured, a median 2.6 m away and
-    often behind the humanoid (docs/BENCHMARKS.md)."""
+def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near: np.ndarray,
+                   at_goal: np.ndarray | None = None) -> np.ndarray:
+    """The waypoint a reset row starts on: the last (the goal) when its object starts lifted near
+    its goal (a reference-state start in a set-down), the first of `post` when lifted elsewhere
+    (in a carry), the last of `pre` (beside the object) when the humanoid starts near it (in a
+    pick-up), else the first. Starting every row on the first `pre` waypoint sent a carry start
+    back along the approach path: measured, a median 2.6 m away and often behind the humanoid
+    (docs/BENCHMARKS.md)."""
     index = np.where(lifted, npre, np.where(near, npre - 1, 0))
+    if at_goal is not None:
+        index = np.where(lifted & at_goal, nlast, index)
     return np.clip(index, 0, nlast)
 
 
