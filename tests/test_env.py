@@ -428,22 +428,22 @@ def test_a_reference_state_start_picks_up_the_guidance_where_it_stands():
 
 def test_a_set_down_start_is_placed_where_its_clip_box_ends_on_the_task_goal_and_guided_there():
     """A sampler row with `box_end` (a release clip's last box position) is translated so that
-    point lands on the task's first goal, and its guidance starts on the last waypoint (the goal);
-    a row without it stays anchored on the task's box."""
+    point lands on the task's first goal; lifted, each row's guidance starts on the `post` waypoint
+    nearest its box (here the goal); a row without `box_end` stays anchored on the task's box."""
     def sampler(n, rng, box_size=None):
         q = np.tile(H.default_qpos(), (n, 1))
         q[:, :2] = [5.0, 5.0]
         box = np.array([[5.4, 5.0, 0.9], [5.4, 5.0, 0.9]])       # both held
-        end = np.array([[5.6, 5.0, 0.15], [np.nan] * 3])          # row 0 is a set-down ending 0.2 m further on
+        end = np.array([[6.2, 5.0, 0.15], [np.nan] * 3])          # row 0 is a set-down ending 0.8 m further on
         return {"qpos": q, "qvel": np.zeros((n, 34)), "box_pos": box, "box_end": end,
                 "box_quat": np.tile([1.0, 0, 0, 0], (n, 1))}
 
     env = LlcEnv(small_cfg(num_envs=2, rsi_fraction=1.0), [make_task(box=0.3, robot=(-2.0, -1.0))], rsi_sampler=sampler)
     adr = env.layout.box_qpos_adr[0]
-    np.testing.assert_allclose(env._qpos[0, adr:adr + 3], [2.8, 2.0, 0.9])   # its end on the goal (3.0, 2.0)
-    np.testing.assert_allclose(env._qpos[0, :2], [2.4, 2.0])
+    np.testing.assert_allclose(env._qpos[0, adr:adr + 3], [2.2, 2.0, 0.9])   # its end on the goal (3.0, 2.0)
+    np.testing.assert_allclose(env._qpos[0, :2], [1.8, 2.0])
     np.testing.assert_allclose(env._qpos[1, adr:adr + 3], [1.5, 0.5, 0.9])   # a carry start: on the task box
-    assert env.task.wp_index.tolist() == [3, 2]                              # the goal; the first post waypoint
+    assert env.task.wp_index.tolist() == [3, 2]  # the post waypoint nearest each box: the goal; the first
 
 
 def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_alone():

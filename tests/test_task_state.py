@@ -68,6 +68,6 @@ def test_a_reset_starts_on_the_waypoint_its_state_is_at():
     lifted, near = np.array([True, False, False, True]), np.array([True, True, False, False])
     # carrying: the first post waypoint; beside its box: the last pre one; else the first; never past the last
     assert TS.start_waypoint(npre, nlast, lifted, near).tolist() == [2, 1, 0, 0]
-    # carrying near its goal (a set-down start): the last waypoint; on the floor there: as before
-    at_goal = np.array([True, True, False, False])
-    assert TS.start_waypoint(npre, nlast, lifted, near, at_goal).tolist() == [3, 1, 0, 0]
+    # carrying: the post waypoint nearest the object where given (a set-down start near the goal)
+    nearest = np.array([3, 3, 3, 0])
+    assert TS.start_waypoint(npre, nlast, lifted, near, nearest).tolist() == [3, 1, 0, 0]

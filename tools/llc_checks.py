@@ -21,8 +21,10 @@
     python tools/llc_checks.py carry [FILE] [--profile cpu]  from a transport clip's first frame, the box in the hands:
                                                         gripped, dropped, fell, set-down started, placed, for zero
                                                         action and FILE (the pickup prior on; what follows a fetch)
+    python tools/llc_checks.py setdown [FILE] [--profile cpu]  the same from a release clip's first frame, placed where
+                                                        its box ends on the task's goal (what follows a carry)
 
-stand, resets, amp, overlap, falls, reach, start, lift and carry read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start, lift, carry and setdown read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -258,10 +260,11 @@ def start(cfg, tasks, path: str) -> None:
     print(f"  episodes with a pick-up started: {started.sum()} of {n}")
 
 
-def _clip_sampler(lib, clips: np.ndarray, frame_of, history: int, chosen: dict | None = None):
+def _clip_sampler(lib, clips: np.ndarray, frame_of, history: int, chosen: dict | None = None, at_goal: bool = False):
     """An env rsi_sampler: for each reset row one of `clips` (the nearest the task box's side
     between the hands) at frame `frame_of(clip)`, in the env's sampler format; `chosen` gets the
-    clips and frames of the last call."""
+    clips and frames of the last call. `at_goal`: placed where the clip's box ends on the task's
+    goal (the training resets' set-down anchor) instead of on the task's box."""
     sides = np.array([float(np.max(lib.clips[i].box_size)) for i in clips])
 
     def rsi(n, rng, box_size=None):
@@ -271,9 +274,12 @@ def _clip_sampler(lib, clips: np.ndarray, frame_of, history: int, chosen: dict |
             chosen["clip"], chosen["frame"] = clip, frame
         st = lib.states_at(clip, frame, history)
         rot = K.quat_to_mat(st.box_quat)
-        return {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
-                "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
-                "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+        out = {"qpos": st.qpos, "qvel": st.qvel, "amp_history": st.amp_history[:, :-1][:, ::-1],
+               "box_pos": st.box_pos, "box_quat": st.box_quat, "box_linvel": st.box_vel[:, :3],
+               "box_angvel": np.einsum("nij,nj->ni", rot, st.box_vel[:, 3:])}
+        if at_goal:
+            out["box_end"] = np.stack([lib.clips[c].box_pos[-1] for c in clip])
+        return out
 
     return rsi
 
@@ -339,23 +345,26 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
         print(f"  {before:.1f} s before contact: " + "; ".join(cells))
 
 
-def carry(cfg, tasks, motion_dir, path: str | None) -> None:
+def carry(cfg, tasks, motion_dir, path: str | None, skill: str = "transport") -> None:
     """Every ID task's box, the humanoid reset to the first frame of a transport clip (the clip
     nearest the box's side) with the box in its hands where the task's box stands; then one 20 s
     episode per controller with the pickup prior on and the oracle choosing skills: what happens
     after a fetch succeeds (gripped, dropped, fell, stood where a set-down lands the box on its
-    goal, set-down started, placed) and the closest box-goal distance."""
+    goal, set-down started, placed) and the closest box-goal distance. skill "release" (the
+    `setdown` check): from a release clip's first frame placed where its box ends on the task's
+    goal, a metre's carry before it: what follows a carry."""
     from lucid_cli.llc.skill_env import SkillEnv
     from lucid_cli.llc.skill_eval import frozen_actor
     from lucid_cli.motion.library import MotionLibrary
 
     lib = MotionLibrary.load(motion_dir)
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
-    rsi = _clip_sampler(lib, np.array([i for i, c in enumerate(lib.clips) if c.skill == "transport"]), lambda c: 0, history)
+    rsi = _clip_sampler(lib, np.array([i for i, c in enumerate(lib.clips) if c.skill == skill]), lambda c: 0, history,
+                        at_goal=skill == "release")
 
     sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": True}}
     steps = int(cfg["sim"]["episode_steps"])
-    print(f"{len(tasks)} episodes of {steps / 30:.0f} s from a transport clip's first frame, the pickup prior on (first episode)")
+    print(f"{len(tasks)} episodes of {steps / 30:.0f} s from a {skill} clip's first frame, the pickup prior on (first episode)")
     for name in ["zero action"] + ([Path(path).name] if path else []):
         ec = EnvConfig.from_config(sim, num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
                                    reward_weights=dict(llc["carry"]["reward_weights"]), task_mode="fixed", rsi_fraction=1.0)
@@ -459,8 +468,8 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "overlap"])
-    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown", "overlap"])
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
@@ -481,8 +490,9 @@ def main() -> None:
     if args.check == "physics":
         physics()
         return
-    if args.check in ("lift", "carry"):
-        {"lift": lift, "carry": carry}[args.check](*_setup(args.profile, args.overrides), args.file)
+    if args.check in ("lift", "carry", "setdown"):
+        check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]
+        check(*_setup(args.profile, args.overrides), args.file)
         return
     if args.check in ("falls", "reach", "start"):
         if not args.file:

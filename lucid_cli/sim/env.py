@@ -691,10 +691,14 @@ class LlcEnv(VecEnv):
         fresh = self._read(ids)
         if L.n_boxes:  # a reference-state start beside or carrying its box picks up the guidance there
             obj = fresh["obj_pos"]
+            npre, nlast = self._npre[ids, 0], self._nlast[ids, 0]
+            gap = np.linalg.norm(self._paths[ids, 0] - obj[:, None, :2], axis=-1)  # (k, P) to each waypoint
+            j = np.arange(gap.shape[1])
+            gap[(j < npre[:, None]) | (j > nlast[:, None])] = np.inf  # post waypoints only
             self.task.wp_index[ids] = TS.start_waypoint(
-                self._npre[ids, 0], self._nlast[ids, 0], obj[:, 2] - self.task.obj_start_z[ids] > cfg.lift_threshold,
+                npre, nlast, obj[:, 2] - self.task.obj_start_z[ids] > cfg.lift_threshold,
                 np.linalg.norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius,
-                np.linalg.norm(obj[:, :2] - self._goal_pos[ids, 0, :2], axis=-1) < cfg.near_radius)
+                np.argmin(gap, axis=1))
         if self.pickup is not None:
             self.pickup.reset(ids, self._box_view(fresh, ids), fresh["hinge_pos"])
         self.amp_hist[ids] = self._amp_features(fresh)[:, None]
