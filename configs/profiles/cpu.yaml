@@ -3,7 +3,9 @@
 # "Gait prior"): the legs' gait prior on, walking weighted over the grasp terms, task 0.6 / style 0.4; the grip assist on.
 sim:
   amp_history: 2              # 2-step AMP windows: a 10-step window is separated at once and costs 3x the update
-  gait: {speed: 0.8}          # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples)
+  # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples),
+  # turning toward the waypoint (steer: carrying, the straight stride walked the box away from its goal)
+  gait: {speed: 0.8, steer: 1.0}
   grip: {enabled: true}       # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples
   pickup: {enabled: true}     # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box
 llc:
@@ -18,7 +20,8 @@ llc:
   # grasp: hands on the side faces, where the grip clamps; fetch starts only in the pick-up (its last 3.7 s),
   # so a quarter of the resets practise it (whole clips: about a tenth)
   carry: {iterations: 20000, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}, rsi_fetch_tail: 3.7}
-  rearrange: {iterations: 2000}
+  # transport and carry_facing for carry: TokenHSI's carry term pays 0.04 for carrying at the gait's pace and nothing for turning
+  rearrange: {iterations: 2000, reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, transport: 0.3, carry_facing: 0.2, place: 0.25}}
   chain: {iterations: 2000}
 prefill: {transitions: 20000, num_envs: 64}
 wm: {hidden: [256, 256, 256], pretrain_updates: 3000, batch_size: 512}
