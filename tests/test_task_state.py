@@ -66,8 +66,6 @@ def test_the_last_object_placed_stays_active_and_counts_once():
 def test_a_reset_starts_on_the_waypoint_its_state_is_at():
     npre, nlast = np.array([2, 2, 2, 0]), np.array([3, 3, 3, 0])
     lifted, near = np.array([True, False, False, True]), np.array([True, True, False, False])
-    # carrying: the first post waypoint; beside its box: the last pre one; else the first; never past the last
-    assert TS.start_waypoint(npre, nlast, lifted, near).tolist() == [2, 1, 0, 0]
-    # carrying: the post waypoint nearest the object where given (a set-down start near the goal)
-    nearest = np.array([3, 3, 3, 0])
-    assert TS.start_waypoint(npre, nlast, lifted, near, nearest).tolist() == [3, 1, 0, 0]
+    # carrying: the post waypoint nearest the object; beside its box: the last pre one; else the first; never past the last
+    assert TS.start_waypoint(npre, nlast, lifted, near, np.array([2, 3, 3, 1])).tolist() == [2, 1, 0, 0]
+    assert TS.start_waypoint(npre, nlast, lifted, near, np.array([3, 3, 3, 0])).tolist() == [3, 1, 0, 0]  # a set-down start
