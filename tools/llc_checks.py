@@ -40,7 +40,7 @@ import torch
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
 from lucid_cli.config import load_config  # noqa: E402
-from lucid_cli.llc.stages import default_pose_action, load_training_tasks, motion_sources  # noqa: E402
+from lucid_cli.llc.stages import SET_DOWN_SKILLS, default_pose_action, load_training_tasks, motion_sources  # noqa: E402
 from lucid_cli.pipeline import Engine, Registry, Store  # noqa: E402
 from lucid_cli.sim import gait as G  # noqa: E402
 from lucid_cli.sim import kinematics as K  # noqa: E402
@@ -360,7 +360,7 @@ def carry(cfg, tasks, motion_dir, path: str | None, skill: str = "transport") ->
     lib = MotionLibrary.load(motion_dir)
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
     rsi = _clip_sampler(lib, np.array([i for i, c in enumerate(lib.clips) if c.skill == skill]), lambda c: 0, history,
-                        at_goal=skill == "release")
+                        at_goal=skill in SET_DOWN_SKILLS)  # anchored as the training resets are
 
     sim = {**cfg["sim"], "pickup": {**cfg["sim"]["pickup"], "enabled": True}}
     steps = int(cfg["sim"]["episode_steps"])
