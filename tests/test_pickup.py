@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0)
 LEGS = G.LEG_SLICE
 
 
@@ -96,11 +96,12 @@ def test_the_pickup_needs_the_gait_prior():
         small_cfg(pickup={"enabled": True})
 
 
-def _at_the_box(box, seed=0, observe=False):
+def _at_the_box(box, seed=0, observe=False, residual=1.0):
     table = PK.pickup_table(DT)
     k = int(table.index(np.array([box]), np.array([box]))[0])
     grip = {**base_config()["sim"]["grip"], "enabled": True}
-    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True, "observe": observe}, grip=grip,
+    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True, "observe": observe, "residual": residual},
+                    grip=grip,
                     rsi_fraction=0.0, episode_steps=300, seed=seed)
     return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
 
@@ -114,6 +115,17 @@ def test_zero_action_in_front_of_a_box_plays_the_pickup_standing_still():
         ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
         assert np.allclose(ctrl, np.clip(table.hinges[k, frame[0]], *env._limits.T))
         assert env._gait_w[0] == 0.0
+
+
+@pytest.mark.parametrize("residual", [1.0, 0.25])
+def test_while_a_pickup_plays_the_residual_is_scaled_by_sim_pickup_residual(residual):
+    env, table, k = _at_the_box(0.5, residual=residual)
+    action = torch.full((1, H.NUM_HINGES), 0.5)
+    frame = env.pickup.frame.copy()
+    env.step(action)
+    ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
+    want = table.hinges[k, frame[0]] + env._scale_pd * residual * 0.5
+    assert np.allclose(ctrl, np.clip(want, *env._limits.T))
 
 
 def test_the_pickup_reference_alone_lifts_a_large_box_with_the_grip():

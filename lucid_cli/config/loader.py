@@ -143,7 +143,7 @@ AT_LEAST_ONE = {"num_envs", "iterations", "episode_steps", "num_steps_per_env", 
                 "objects_per_episode", "hold_min", "hold_max", "resample_min", "resample_max", "mf_rollout", "mf_epochs",
                 "mf_minibatches", "eval_horizon", "critic_bins"}
 UNIT_INTERVAL = {"rsi_fraction", "fraction", "offset_prob", "gate_closed_prob", "holdout", "gamma", "lam", "lambda_ret",
-                 "slow_critic_rate", "style_weight", "task_weight"}
+                 "slow_critic_rate", "style_weight", "task_weight", "residual"}
 POSITIVE = {"timestep", "learning_rate", "actor_lr", "critic_lr", "seconds_per_object", "threshold", "action_std",
             "walk_speed", "sigma_z"}
 

@@ -46,6 +46,7 @@ class PickupParams:
     margin: float    # m
     lateral: float   # m
     observe: bool
+    residual: float  # scale of the policy's residual while a pick-up or set-down plays (1 = whole)
 
 
 @dataclass(frozen=True)
