@@ -7,7 +7,9 @@ sim:
   # turning toward the waypoint (steer: carrying, the straight stride walked the box away from its goal)
   gait: {speed: 0.8, steer: 1.0}
   grip: {enabled: true}       # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples
-  pickup: {enabled: true}     # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box
+  # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box; the policy sees
+  # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%)
+  pickup: {enabled: true, observe: true, residual: 0.25}
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
   # and reads as fake to the discriminator within this budget (issue 11 measurements)
@@ -21,7 +23,9 @@ llc:
   # so a quarter of the resets practise it (whole clips: about a tenth)
   carry: {iterations: 20000, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}, rsi_fetch_tail: 3.7}
   # transport and carry_facing for carry: TokenHSI's carry term pays 0.04 for carrying at the gait's pace and nothing for turning
-  rearrange: {iterations: 2000, reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, transport: 0.3, carry_facing: 0.2, place: 0.25}}
+  # fetch starts in the pick-up here too: with whole clips the second stage unlearnt the lift
+  rearrange: {iterations: 2000, reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, transport: 0.3, carry_facing: 0.2, place: 0.25},
+              rsi_fetch_tail: 3.7}
   chain: {iterations: 2000}
 prefill: {transitions: 20000, num_envs: 64}
 wm: {hidden: [256, 256, 256], pretrain_updates: 3000, batch_size: 512}

@@ -1,12 +1,14 @@
 # The README's main job: visible learning and a full report in about 20 minutes on 2 cores.
-# The LLC starts from the shipped controller (pretrained/gait/llc_carry-cpu.pt, the cpu profile's
-# long run) and fine-tunes briefly; `--set llc.init_from=none` trains from scratch instead. Its
-# networks, AMP window, noise, gait prior and grip assist therefore match the cpu profile's.
+# The LLC starts from the shipped controller (pretrained/rearrange/llc_rearrange-cpu.pt, the cpu
+# profile's long run through its first two stages) and fine-tunes briefly; `--set llc.init_from=none`
+# trains from scratch instead. Its networks, AMP window, noise, priors, grip assist, reward terms and
+# fetch starts therefore match the cpu profile's.
 sim:
   episode_steps: 300
   amp_history: 2
-  gait: {speed: 0.8}          # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
-  grip: {enabled: true}       # as in the cpu profile that trains it
+  gait: {speed: 0.8, steer: 1.0}   # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
+  grip: {enabled: true}            # as in the cpu profile that trains it
+  pickup: {enabled: true, observe: true, residual: 0.25}
 tasks:
   n_id: 62
   n_ood: 20
@@ -14,13 +16,14 @@ tasks:
 motion:
   clips_per_skill: 2
 llc:
-  init_from: pretrained/gait/llc_carry-cpu.pt
+  init_from: pretrained/rearrange/llc_rearrange-cpu.pt
   policy: {actor_hidden: [256, 256], critic_hidden: [256, 256], disc_hidden: [256, 128], latent_embed_hidden: [128, 128],
            action_std: 0.025}
   ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
   amp: {replay_size: 20000, demo_batch: 256}
-  carry: {iterations: 20}
-  rearrange: {iterations: 40}
+  carry: {iterations: 20, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}, rsi_fetch_tail: 3.7}
+  rearrange: {iterations: 40, rsi_fetch_tail: 3.7,
+              reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, transport: 0.3, carry_facing: 0.2, place: 0.25}}
   chain: {iterations: 40}
 prefill: {transitions: 4000, num_envs: 32}
 wm: {hidden: [128, 128], pretrain_updates: 1000, batch_size: 256, learning_rate: 3.0e-4}
