@@ -176,6 +176,7 @@ llc:
     rsi_skills: [locomotion, fetch, transport, release]  # RSI clip set of this stage
     rsi_fetch_tail: 0.0       # s; as in carry
     objects_per_episode: 1    # single-object episodes
+    assist: {fraction: 0.0, gain: 2.0, max_accel: 3.0, balance_kp: 1500.0, balance_kd: 30.0, decay_samples: 0}  # training wheels, as in carry (0 = off)
   chain:                      # stage 3: adds transit, completion bonus, post-placement retreat; two-object episodes
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}  # w_j of paper Eq. 4

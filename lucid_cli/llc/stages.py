@@ -135,7 +135,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
             cfg["sim"], num_envs=num_envs, threads=rank_threads(threads, world),
             latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
             seed=seed + RANK_SEED_STRIDE * rank,
-            assist=stage_cfg.get("assist"),  # only the carry stage has training wheels
+            assist=stage_cfg.get("assist"),  # training wheels: the carry and rearrange stages
         )
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 
