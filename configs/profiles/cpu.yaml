@@ -1,6 +1,6 @@
 # A workstation run: hours on 2 cores, small nets ([256, 256]-class), batches sized for the CPU.
-# Its llc_carry is the long LLC run carried between stints in pretrained/gait/ (docs/BENCHMARKS.md,
-# "Gait prior"): the legs' gait prior on, walking weighted over the grasp terms, task 0.6 / style 0.4; the grip assist on.
+# Its LLC stages are the long runs carried between stints in pretrained/ (README, "The shipped
+# controller"): the gait and pickup priors, the grip assist, task 0.6 / style 0.4.
 sim:
   amp_history: 2              # 2-step AMP windows: a 10-step window is separated at once and costs 3x the update
   # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples),
