@@ -123,3 +123,16 @@ def test_the_config_dataclasses_hold_no_values_of_their_own():
         with_default = [f.name for f in dataclasses.fields(cls)
                         if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING]
         assert not with_default, f"{cls.__name__}: {with_default}"
+
+
+def test_the_demo_fine_tunes_the_shipped_controller_under_the_settings_that_trained_it():
+    """The demo profile starts from the cpu profile's shipped file: the knobs that shape that
+    controller (networks, noise, priors, reward terms, fetch starts) must be the cpu profile's,
+    or the demo evaluates a different controller than the README reports."""
+    demo, cpu = load_config("demo"), load_config("cpu")
+    for section, key in (("sim", "amp_history"), ("sim", "gait"), ("sim", "grip"), ("sim", "pickup"),
+                         ("llc", "policy")):
+        assert demo[section][key] == cpu[section][key], f"{section}.{key}"
+    for stage in ("carry", "rearrange"):
+        for key in ("reward_weights", "rsi_fetch_tail"):
+            assert demo["llc"][stage][key] == cpu["llc"][stage][key], f"llc.{stage}.{key}"

@@ -45,10 +45,10 @@ def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near
                    nearest_post: np.ndarray) -> np.ndarray:
     """The waypoint a reset row starts on: when its object starts lifted (a reference-state start
     in a carry or a set-down), the `post` waypoint nearest the object (`nearest_post`); the last
-    of `pre` (beside the object) when the humanoid starts near it (in a pick-up); else the first. Starting every row on the first `pre` waypoint sent a carry
-    start back along the approach path (measured: a median 2.6 m away, often behind the
-    humanoid), and the first `post` one sent a set-down start a metre from its goal back to the
-    box (docs/BENCHMARKS.md)."""
+    of `pre` (beside the object) when the humanoid starts near it (in a pick-up); else the first.
+    Starting every row on the first `pre` waypoint sent a carry start back along the approach
+    path (measured: a median 2.6 m away, often behind the humanoid), and the first `post` one sent
+    a set-down start a metre from its goal back to the box (docs/BENCHMARKS.md)."""
     index = np.where(lifted, nearest_post, np.where(near, npre - 1, 0))
     return np.clip(index, 0, nlast)
 
