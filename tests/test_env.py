@@ -465,6 +465,27 @@ def test_assist_pushes_the_first_envs_toward_their_object_and_leaves_the_rest_al
     assert not near.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID, :2].any()  # arrived: no push
 
 
+def test_assist_goal_push_walks_a_lifted_box_toward_its_waypoint_until_it_is_at_its_goal():
+    """assist.goal_push: with the object up, the push leads toward the guidance waypoint (off: none),
+    and stops once the object is within sim.at_target of its goal."""
+    from lucid_cli.sim import humanoid as H
+
+    def push(goal_push, goal=None):
+        env = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0, "goal_push": goal_push}), [make_task()])
+        env.task.obj_start_z[:] = -1.0          # the box reads as lifted
+        if goal is not None:
+            env._goal_pos[0, 0, :2] = goal
+        env._assist_push(env._S)
+        return env, env.backend.bind("xfrc_applied")[0, H.ROOT_BODY_ID, :2].copy()
+
+    env, f = push(True)
+    to = env._waypoint()[0] - env._S["root_pos"][0, :2]
+    assert f @ to > 0.9 * np.linalg.norm(f) * np.linalg.norm(to) > 0
+    assert not push(False)[1].any()                                    # off: a lifted object stops the push
+    box = LlcEnv(small_cfg(num_envs=1), [make_task()])._S["obj_pos"][0, :2]
+    assert not push(True, goal=box + 0.2)[1].any()                     # at its goal: no push
+
+
 def test_state_dict_restores_an_env_mid_episode_so_it_steps_exactly_as_the_original():
     """An exact resume's env part: physics rows, task arrays, random stream (resets included)."""
     from lucid_cli.config import load_config

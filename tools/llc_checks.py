@@ -299,7 +299,9 @@ def lift(cfg, tasks, motion_dir, path: str | None) -> None:
     fetch = np.array([i for i, c in enumerate(lib.clips) if c.skill == "fetch"])
     contact = {i: int(np.argmax(lib.clips[i].held)) for i in fetch}
     llc, history = cfg["llc"], int(cfg["sim"]["amp_history"])
-    controllers = ["clip targets", "zero action, pickup prior"] + ([f"{Path(path).name}, prior off", f"{Path(path).name}, prior on"] if path else [])
+    # a checkpoint that observes the prior's phase (sim.pickup.observe) has no input layout with the prior off
+    off = [] if cfg["sim"]["pickup"]["observe"] else [f"{Path(path).name}, prior off"] if path else []
+    controllers = ["clip targets", "zero action, pickup prior"] + off + ([f"{Path(path).name}, prior on"] if path else [])
     print(f"{len(tasks)} episodes of 5 s per row; held up 0.5 s / gripped / fell (of the falls, how many forward: head ahead of the feet)")
     for before in (0.0, 0.8, 1.8):
         chosen = {}

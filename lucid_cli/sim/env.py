@@ -101,6 +101,7 @@ class AssistParams:
     balance_kp: float      # N m/rad
     balance_kd: float      # N m s/rad
     decay_samples: int     # training samples over which it fades out (0 = never)
+    goal_push: bool        # also push while the object is lifted: toward the guidance waypoint, until it is at its goal
 
 
 @dataclass(frozen=True)
@@ -713,20 +714,27 @@ class LlcEnv(VecEnv):
         """Training wheels for the first envs (cfg.assist.fraction of them), set once per control
         step: a horizontal force on the pelvis toward the active object at the walk speed,
         m * gain * (v* u - v_xy), capped at m * max_accel, while the object is neither reached nor
-        lifted. Returns the fade factor that also scales the upright torque (_assist_balance).
+        lifted; with `goal_push`, once lifted, toward the guidance waypoint until the object is
+        at its goal (the transport). Returns the fade factor that also scales the upright torque
+        (_assist_balance).
         The virtual assistant of Yu, Turk & Liu (2018, "Learning symmetric and low-energy
         locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
         """
         a, ids = self.cfg.assist, self._assisted
         fade = self._assist_fade
+        lifted = S["obj_pos"][ids, 2] - self.task.obj_start_z[ids] > self.cfg.lift_threshold
         d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
+        stop = (np.linalg.norm(d, axis=-1) < self.cfg.rewards.near_object) | lifted
+        if a.goal_push:
+            d = np.where(lifted[:, None], self._waypoint()[ids] - S["root_pos"][ids, :2], d)
+            at_goal = np.linalg.norm(S["obj_pos"][ids, :2] - self._goal_pos[ids, self.task.active[ids], :2], axis=-1) < self.cfg.at_target
+            stop = np.where(lifted, at_goal, stop)
         dist = np.linalg.norm(d, axis=-1)
         want = self.cfg.rewards.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
         force = self._mass * a.gain * (want - S["root_vel"][ids, :2])
         cap = self._mass * a.max_accel
         force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
-        lifted = S["obj_pos"][ids, 2] - self.task.obj_start_z[ids] > self.cfg.lift_threshold
-        force[(dist < self.cfg.rewards.near_object) | lifted] = 0.0
+        force[stop] = 0.0
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
         return fade
 
