@@ -1,5 +1,6 @@
 """Per-skill success and fall rate from the oracle's segments."""
 
+import numpy as np
 import torch
 
 from helpers import skill_tracker
@@ -46,3 +47,20 @@ def test_transit_needs_a_one_metre_retreat():
         t.observe(_s(x, **placed))
     t.episode_end(torch.tensor([1]), torch.tensor([True]))
     assert t.summary()["skill_success"]["transit"] == 1.0
+
+
+def test_fetch_attempts_count_one_per_arrival_and_a_lift_only_after_arriving():
+    """skill_eval's per-attempt fetch share: an arrival opens one attempt however often the root
+    leaves and returns; a lift closes it as a success; a fall, or the next object, as a failure; a
+    box that is already up on arrival (a carry start) is no attempt."""
+    from lucid_cli.llc.skill_eval import FetchAttempts
+
+    f = FetchAttempts(3)
+    f.observe(near=np.array([True, True, True]), up=np.array([False, False, True]))   # rows 0, 1 arrive
+    f.observe(near=np.array([False, True, True]), up=np.array([False, False, True]))  # row 0 steps away
+    f.observe(near=np.array([True, False, False]), up=np.array([False, False, False]))  # and back: no new attempt
+    f.end(np.array([False, True, False]))                                              # row 1 falls
+    f.observe(near=np.array([True, True, False]), up=np.array([True, False, False]))   # row 0 lifts; row 1 arrives again
+    f.observe(near=np.array([True, True, False]), up=np.array([True, True, False]))    # counted once each
+    assert f.summary() == {"attempts": 3, "lifted": 2, "share": 0.6667}
+    assert FetchAttempts(2).summary() == {"attempts": 0, "lifted": 0, "share": None}

@@ -13,6 +13,12 @@ same time.
     sr              SR_k: share of envs whose first episode placed its first k objects
     approach_m      first episode, first object: mean start and closest root-object xy distance
                     (progress toward the box shows here before any segment succeeds)
+    fetch_after_arrival  issue 11's fetch target, per attempt rather than per oracle segment: each
+                    (episode, object) whose root came within the locomotion radius of the resting
+                    object is one attempt, lifted if the object then rose past the lift threshold
+                    before the episode ended or moved on (one still open at the horizon counts as
+                    not lifted). Segments split an attempt wherever psi flickers between locomotion
+                    and fetch at the near radius, so the two shares differ.
 """
 
 from __future__ import annotations
@@ -68,9 +74,15 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     start_dist = _root_object_distance(env)
     closest = start_dist.copy()
     obs = tracked.get_observations()
+    radii, fetches = tracked.tracker.radii, FetchAttempts(n)
     for _ in range(horizon):
+        st = skill_inputs(env)
+        fetches.observe(near=(st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy() < radii.reach,
+                        up=(st["object_pos"][:, 2] - st["object_rest_z"]).numpy() > radii.lift)
+        active = env.task.active.copy()
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
         done = dones.bool()
+        fetches.end(done.numpy() | (env.task.active != active))
         # envs still in their first episode: the placed count before any reset this step
         still = ~first_done & ~done
         placed = torch.where(still, torch.as_tensor(env.task.placed.sum(axis=1)), placed)
@@ -90,7 +102,32 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         "skill_segments": summary["skill_segments"],
         "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
         "approach_m": {"start": round(float(start_dist.mean()), 3), "closest": round(float(closest.mean()), 3)},
+        "fetch_after_arrival": fetches.summary(),
     }
+
+
+class FetchAttempts:
+    """Per-attempt fetch success (the module docstring's fetch_after_arrival), one row per env."""
+
+    def __init__(self, n: int) -> None:
+        self.open = np.zeros(n, dtype=bool)  # arrived at the resting object, not yet lifted
+        self.attempts = self.lifted = 0
+
+    def observe(self, near: np.ndarray, up: np.ndarray) -> None:
+        """One step's state: `near` the root within the locomotion radius of the active object,
+        `up` the object past the lift threshold."""
+        self.lifted += int((self.open & up).sum())
+        arrived = ~self.open & ~up & near
+        self.attempts += int(arrived.sum())
+        self.open = (self.open | arrived) & ~up
+
+    def end(self, rows: np.ndarray) -> None:
+        """The episode ended or moved on to the next object: an open attempt there failed."""
+        self.open &= ~rows
+
+    def summary(self) -> dict:
+        share = round(self.lifted / self.attempts, 4) if self.attempts else None
+        return {"attempts": self.attempts, "lifted": self.lifted, "share": share}
 
 
 def _root_object_distance(env) -> np.ndarray:
