@@ -414,8 +414,8 @@ def checkpoint_eval(
     _print_bench(f"{file.name}: {res['episodes']} ID tasks, {res['horizon_s']} s each", rows, False)
     console.print(f"falls per episode {res['falls_per_episode']}, first episode fell {res['first_fell']}, "
                   + ", ".join(f"SR{k} {v}" for k, v in res["sr"].items()))
-    fa = res["fetch_after_arrival"]
-    console.print(f"fetch after arriving: lifted {fa['lifted']} of {fa['attempts']} attempts ({fa['share']})")
+    console.print("per attempt: " + ", ".join(f"{k} {v['succeeded']} of {v['attempts']} ({v['share']})"
+                                              for k, v in res["per_attempt"].items()))
 
 
 @app.command()

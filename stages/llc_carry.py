@@ -1,7 +1,7 @@
 """Curriculum stage 1: approach, contact and lift."""
 
 NAME = "llc_carry"
-VERSION = 8  # 2: hands on the floor fall, ASE location reward, clip-stance default, per-row RSI; 3: episode length in the history and curve, llc/ and sim/ TensorBoard tags against samples; 4: RSI box clips matched on the box's side between the hands; 5: psi's fetch also while the hands are on the box; the grip lets go of a placed box; 6: a reference-state start beside or carrying its box starts on the guidance waypoint there; 7: a set-down start (release clip) is placed where its box ends on the task's goal; a lifted start is guided from the post waypoint nearest its box; 8: eval.json's fetch_after_arrival (issue 11's per-attempt fetch share)
+VERSION = 8  # 2: hands on the floor fall, ASE location reward, clip-stance default, per-row RSI; 3: episode length in the history and curve, llc/ and sim/ TensorBoard tags against samples; 4: RSI box clips matched on the box's side between the hands; 5: psi's fetch also while the hands are on the box; the grip lets go of a placed box; 6: a reference-state start beside or carrying its box starts on the guidance waypoint there; 7: a set-down start (release clip) is placed where its box ends on the task's goal; a lifted start is guided from the post waypoint nearest its box; 8: eval.json's per_attempt (issue 11's targets: locomotion from 2-6 m, fetch after arriving)
 DEPENDS = ["tasks", "motion"]
 CONFIG = ["sim", "llc.latent", "llc.guidance", "llc.policy", "llc.ppo", "llc.amp", "llc.carry"]
 FILES = ["llc.init_from"]  # a shipped checkpoint to start from (pretrained/); its content is hashed

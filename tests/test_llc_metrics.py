@@ -49,18 +49,22 @@ def test_transit_needs_a_one_metre_retreat():
     assert t.summary()["skill_success"]["transit"] == 1.0
 
 
-def test_fetch_attempts_count_one_per_arrival_and_a_lift_only_after_arriving():
+def test_attempts_count_one_per_arrival_and_a_lift_only_after_arriving():
     """skill_eval's per-attempt fetch share: an arrival opens one attempt however often the root
     leaves and returns; a lift closes it as a success; a fall, or the next object, as a failure; a
     box that is already up on arrival (a carry start) is no attempt."""
-    from lucid_cli.llc.skill_eval import FetchAttempts
+    from lucid_cli.llc.skill_eval import Attempts
 
-    f = FetchAttempts(3)
-    f.observe(near=np.array([True, True, True]), up=np.array([False, False, True]))   # rows 0, 1 arrive
-    f.observe(near=np.array([False, True, True]), up=np.array([False, False, True]))  # row 0 steps away
-    f.observe(near=np.array([True, False, False]), up=np.array([False, False, False]))  # and back: no new attempt
-    f.end(np.array([False, True, False]))                                              # row 1 falls
-    f.observe(near=np.array([True, True, False]), up=np.array([True, False, False]))   # row 0 lifts; row 1 arrives again
-    f.observe(near=np.array([True, True, False]), up=np.array([True, True, False]))    # counted once each
-    assert f.summary() == {"attempts": 3, "lifted": 2, "share": 0.6667}
-    assert FetchAttempts(2).summary() == {"attempts": 0, "lifted": 0, "share": None}
+    f = Attempts(3)
+
+    def see(near, up):
+        f.observe(start=np.array(near) & ~np.array(up), success=np.array(up))
+
+    see([True, True, True], [False, False, True])     # rows 0, 1 arrive
+    see([False, True, True], [False, False, True])    # row 0 steps away
+    see([True, False, False], [False, False, False])  # and back: no new attempt
+    f.end(np.array([False, True, False]))              # row 1 falls
+    see([True, True, False], [True, False, False])    # row 0 lifts; row 1 arrives again
+    see([True, True, False], [True, True, False])     # counted once each
+    assert f.summary() == {"attempts": 3, "succeeded": 2, "share": 0.6667}
+    assert Attempts(2).summary() == {"attempts": 0, "succeeded": 0, "share": None}

@@ -34,7 +34,7 @@ def test_smoke_curriculum_and_export(tmp_path):
         assert set(ev["sr"]) == {str(k) for k in range(1, objects + 1)} and 0 <= ev["first_fell"] <= 1
         assert sum(ev["skill_segments"].values()) >= ev["episodes"]
         assert 0 <= ev["approach_m"]["closest"] <= ev["approach_m"]["start"]
-        assert 0 <= ev["fetch_after_arrival"]["lifted"] <= ev["fetch_after_arrival"]["attempts"]
+        assert all(0 <= a["succeeded"] <= a["attempts"] for a in ev["per_attempt"].values())
 
     export = done["llc_export"]
     assert export.manifest["metrics"]["max_abs_diff_onnx"] < 1e-5

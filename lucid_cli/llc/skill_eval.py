@@ -13,12 +13,14 @@ same time.
     sr              SR_k: share of envs whose first episode placed its first k objects
     approach_m      first episode, first object: mean start and closest root-object xy distance
                     (progress toward the box shows here before any segment succeeds)
-    fetch_after_arrival  issue 11's fetch target, per attempt rather than per oracle segment: each
-                    (episode, object) whose root came within the locomotion radius of the resting
-                    object is one attempt, lifted if the object then rose past the lift threshold
-                    before the episode ended or moved on (one still open at the horizon counts as
-                    not lifted). Segments split an attempt wherever psi flickers between locomotion
-                    and fetch at the near radius, so the two shares differ.
+    per_attempt     issue 11's targets, per attempt rather than per oracle segment (segments split
+                    an attempt wherever psi flickers between locomotion and fetch at the box):
+                    locomotion: each episode or next object that starts 2-6 m (APPROACH_M) from the
+                    resting object is one attempt, succeeded once the root comes within the
+                    locomotion radius; fetch: each (episode, object) whose root came within that
+                    radius of the resting object, succeeded once the object rises past the lift
+                    threshold. An attempt fails when its episode ends or moves on to the next
+                    object first (one still open at the horizon counts as failed).
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ from lucid_cli.llc.export import export_llc, load_llc, obs_layout
 from lucid_cli.llc.skill_env import SkillEnv, skill_inputs
 from lucid_cli.llc.train import STAGE_KEYS, _control_rate, policy_meta
 from lucid_cli.motion.amp_features import AMP_FEATURE_DIM
+
+
+APPROACH_M = (2.0, 6.0)  # m; issue 11's locomotion target: a box 2-6 m away
 
 
 def frozen_actor(policy_path: Path, cfg: dict, stage_name: str, env, seed: int = 0):
@@ -74,15 +79,20 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     start_dist = _root_object_distance(env)
     closest = start_dist.copy()
     obs = tracked.get_observations()
-    radii, fetches = tracked.tracker.radii, FetchAttempts(n)
+    radii, walks, fetches = tracked.tracker.radii, Attempts(n), Attempts(n)
+    fresh = np.ones(n, dtype=bool)  # an episode's or an object's first step
     for _ in range(horizon):
         st = skill_inputs(env)
-        fetches.observe(near=(st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy() < radii.reach,
-                        up=(st["object_pos"][:, 2] - st["object_rest_z"]).numpy() > radii.lift)
+        dist = (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy()
+        near, up = dist < radii.reach, (st["object_pos"][:, 2] - st["object_rest_z"]).numpy() > radii.lift
+        walks.observe(start=fresh & ~up & (APPROACH_M[0] <= dist) & (dist <= APPROACH_M[1]), success=near)
+        fetches.observe(start=near & ~up, success=up)
         active = env.task.active.copy()
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
         done = dones.bool()
-        fetches.end(done.numpy() | (env.task.active != active))
+        fresh = done.numpy() | (env.task.active != active)
+        walks.end(fresh)
+        fetches.end(fresh)
         # envs still in their first episode: the placed count before any reset this step
         still = ~first_done & ~done
         placed = torch.where(still, torch.as_tensor(env.task.placed.sum(axis=1)), placed)
@@ -102,32 +112,32 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         "skill_segments": summary["skill_segments"],
         "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
         "approach_m": {"start": round(float(start_dist.mean()), 3), "closest": round(float(closest.mean()), 3)},
-        "fetch_after_arrival": fetches.summary(),
+        "per_attempt": {"locomotion": walks.summary(), "fetch": fetches.summary()},
     }
 
 
-class FetchAttempts:
-    """Per-attempt fetch success (the module docstring's fetch_after_arrival), one row per env."""
+class Attempts:
+    """Per-attempt success of one skill (the module docstring's per_attempt), one row per env."""
 
     def __init__(self, n: int) -> None:
-        self.open = np.zeros(n, dtype=bool)  # arrived at the resting object, not yet lifted
-        self.attempts = self.lifted = 0
+        self.open = np.zeros(n, dtype=bool)  # begun, not yet succeeded
+        self.attempts = self.succeeded = 0
 
-    def observe(self, near: np.ndarray, up: np.ndarray) -> None:
-        """One step's state: `near` the root within the locomotion radius of the active object,
-        `up` the object past the lift threshold."""
-        self.lifted += int((self.open & up).sum())
-        arrived = ~self.open & ~up & near
-        self.attempts += int(arrived.sum())
-        self.open = (self.open | arrived) & ~up
+    def observe(self, start: np.ndarray, success: np.ndarray) -> None:
+        """One step's state: where an attempt begins (if none is open and it has not already
+        succeeded) and where its goal is met."""
+        self.succeeded += int((self.open & success).sum())
+        begun = ~self.open & start & ~success
+        self.attempts += int(begun.sum())
+        self.open = (self.open | begun) & ~success
 
     def end(self, rows: np.ndarray) -> None:
         """The episode ended or moved on to the next object: an open attempt there failed."""
         self.open &= ~rows
 
     def summary(self) -> dict:
-        share = round(self.lifted / self.attempts, 4) if self.attempts else None
-        return {"attempts": self.attempts, "lifted": self.lifted, "share": share}
+        share = round(self.succeeded / self.attempts, 4) if self.attempts else None
+        return {"attempts": self.attempts, "succeeded": self.succeeded, "share": share}
 
 
 def _root_object_distance(env) -> np.ndarray:
