@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, reverse_ungripped=False)
 LEGS = G.LEG_SLICE
 
 
@@ -26,7 +26,7 @@ def toy_table(frames=5):
     hinges = np.zeros((2, frames, H.NUM_HINGES))
     hinges += np.arange(2)[:, None, None] * 100.0 + np.arange(frames)[None, :, None]
     ahead = np.array([np.linspace(0.4, 0.6, frames), np.linspace(0.5, 0.7, frames)])
-    return PK.PickupTable(hinges, ahead, np.array([0.45, 0.55]), np.array([2, 2]), np.array([[0.2, 0.2], [0.5, 0.5]]))
+    return PK.PickupTable(hinges, ahead, np.array([0.45, 0.55]), np.array([2, 2]), np.array([3, 3]), np.array([[0.2, 0.2], [0.5, 0.5]]))
 
 
 def test_a_pickup_starts_in_front_of_the_box_once_still_and_runs_to_its_last_frame():
@@ -58,6 +58,23 @@ def test_a_carried_box_is_set_down_at_its_goal_by_the_pickup_played_backward():
     for want in ([1, PK.IDLE], [0, PK.IDLE], [PK.IDLE, PK.IDLE]):
         frame, direction = PK.advance(frame, direction, t, ~yes[:2], ~yes[:2], yes[:2], ~yes[:2])
         assert frame.tolist() == want
+
+
+def test_an_ungripped_pick_up_turns_back_at_its_lift_and_a_gripped_one_lifts():
+    """sim.pickup.reverse_ungripped: at the lift frame the box must be held, else the crouch plays
+    back to the stand (idle past frame 0, free to start again); without lift_at it lifts regardless."""
+    t = toy_table()
+    frame, up, no = np.array([2, 2, 1]), np.ones(3, int), np.zeros(3, bool)
+    held = np.array([False, True, False])
+    lift_at = np.full(3, 3)
+    frame, direction = PK.advance(frame, up, t, no, no, no, held, lift_at)
+    assert frame.tolist() == [1, 3, 2] and direction.tolist() == [-1, 1, 1]  # turned back; lifting; not yet at the lift
+    assert PK.advance(np.array([2]), np.ones(1, int), t, no[:1], no[:1], no[:1], held[:1])[0].tolist() == [3]  # off: lifts empty-handed
+    for want in ([0, 4, 1], [PK.IDLE, 4, 0]):                              # row 2 reaches the lift ungripped: back
+        frame, direction = PK.advance(frame, direction, t, no, no, no, held, lift_at)
+        assert frame.tolist() == want
+    real = PK.pickup_table(DT)                                              # the box leaves the floor after the grasp
+    assert ((real.contact < real.lift) & (real.lift < real.frames - 1)).all()
 
 
 def test_the_reference_is_the_pickup_frame_then_the_carry_moved_by_the_gait_stride():

@@ -49,6 +49,7 @@ class PickupParams:
     lateral: float   # m
     observe: bool
     residual: float  # scale of the policy's residual while a pick-up or set-down plays (1 = whole)
+    reverse_ungripped: bool  # a pick-up whose lift comes with the box not gripped plays back to the stand
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class PickupTable:
     ahead: np.ndarray    # (K, F) m, how far the box centre lies ahead of the root at each frame
     land: np.ndarray     # (K,) m, how far ahead of the root in the carry posture a set-down lands the box
     contact: np.ndarray  # (K,) the frame whose hands reach the side faces (the clip's first held frame)
+    lift: np.ndarray     # (K,) the first frame whose box has left the floor
     sizes: np.ndarray    # (K, 2) width, height of each grid box
 
     @property
@@ -81,7 +83,7 @@ def pickup_table(control_dt: float) -> PickupTable:
     """The pick-up reference of each grid box, sampled every control_dt s (built once per process)."""
     from lucid_cli.motion.procedural import pickup_clip  # the IK builder is heavy: only when used
 
-    hinges, ahead, land, contact, sizes = [], [], [], [], []
+    hinges, ahead, land, contact, lift, sizes = [], [], [], [], [], []
     for w in GRID:
         for h in GRID:
             clip = pickup_clip(1.0 / control_dt, (float(w), float(w), float(h)))
@@ -89,8 +91,9 @@ def pickup_table(control_dt: float) -> PickupTable:
             ahead.append(clip.box_pos[:, 0] - clip.qpos[:, 0])
             land.append(float(clip.box_pos[0, 0] - clip.qpos[-1, 0]))
             contact.append(int(np.argmax(clip.held)))
+            lift.append(int(np.argmax(clip.box_pos[:, 2] > clip.box_pos[0, 2] + 1e-3)))
             sizes.append((w, h))
-    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(contact), np.array(sizes))
+    return PickupTable(np.stack(hinges), np.stack(ahead), np.array(land), np.array(contact), np.array(lift), np.array(sizes))
 
 
 def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -107,15 +110,20 @@ def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarr
 
 
 def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrived: np.ndarray, at_goal: np.ndarray,
-            still: np.ndarray, held: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            still: np.ndarray, held: np.ndarray, lift_at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each env's next (frame, direction). Under way, one frame along the direction: a pick-up
     (+1) that has ended stays on its last frame (the carry) while the box is held and goes idle
     when it is not; a set-down (-1) plays the pick-up backward and goes idle past frame 0. An idle
     env picks up once it has `arrived` (in_front, the box neither held nor lifted) and stands
-    `still` (the gait prior blended out); a carrying one sets down once `at_goal` and still."""
+    `still` (the gait prior blended out); a carrying one sets down once `at_goal` and still.
+    With `lift_at` ((n,) each env's lift frame), a pick-up that reaches it with the box not held
+    turns back the same way: rising into the carry posture, which leans back to balance the box,
+    with empty hands topples the humanoid backward (the falls measured in docs/BENCHMARKS.md)."""
     last = table.frames - 1
     busy = frame != IDLE
     carrying = busy & (frame >= last) & (direction > 0)
+    if lift_at is not None:
+        direction = np.where(busy & (direction > 0) & ~carrying & (frame + 1 >= lift_at) & ~held, -1, direction)
     nxt = np.where(busy, np.clip(frame + direction, IDLE, last), IDLE)
     nxt = np.where(carrying & ~held, IDLE, nxt)
     pick = ~busy & arrived & still & ~held
@@ -205,7 +213,8 @@ class PickupState:
         land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
         self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
         self.at_goal = box.floor_goal & ~box.placed & (np.linalg.norm(land - box.goal_xy, axis=-1) < self.params.margin)
-        self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held)
+        lift_at = self.table.lift[self.ref] if self.params.reverse_ungripped else None
+        self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held, lift_at)
 
     def reset(self, ids: np.ndarray, box: "BoxView", hinges: np.ndarray) -> None:
         """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
