@@ -44,6 +44,7 @@ sim:
     lateral: 0.15             # m; ... and at most this far to the side of the heading
     observe: false            # the policy also sees the pick-up's progress, direction and carry (3 fields after the gait's); a checkpoint without them is widened at its warm start, its actions unchanged
     residual: 1.0             # scale of the policy's residual while a pick-up or set-down plays: below 1 the crouch follows the reference more closely (1 = the whole residual)
+    carry_residual: 1.0       # the same scale while the box is carried after a pick-up (1 = the whole residual)
     reverse_ungripped: false  # a pick-up that reaches its lift with the box not gripped plays back to the stand and may start again (off: it lifts empty-handed, and the carry posture's lean topples it backward)
   grip:                       # grip assist (sim/grip.py): a box clamped between both hands moves with them; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off = friction alone (the paper)

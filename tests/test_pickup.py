@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, reverse_ungripped=False)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False)
 LEGS = G.LEG_SLICE
 
 

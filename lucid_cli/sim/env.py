@@ -307,6 +307,8 @@ class LlcEnv(VecEnv):
                 ref = self.pickup.reference(ref, self._gait.stand)
                 if self.cfg.pickup.residual != 1.0:
                     a[self.pickup.under_way] *= self.cfg.pickup.residual
+                if self.cfg.pickup.carry_residual != 1.0:
+                    a[self.pickup.carrying] *= self.cfg.pickup.carry_residual
             self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
         root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._grip is not None:

@@ -49,6 +49,7 @@ class PickupParams:
     lateral: float   # m
     observe: bool
     residual: float  # scale of the policy's residual while a pick-up or set-down plays (1 = whole)
+    carry_residual: float  # the same while the box is carried (the pick-up ended in the grip)
     reverse_ungripped: bool  # a pick-up whose lift comes with the box not gripped plays back to the stand
 
 
