@@ -86,11 +86,18 @@ def test_a_failing_stage_is_named_with_its_worker_and_nothing_downstream_runs(fi
     assert (eng.store.work_dir("a", eng.keys["a"]) / "last_error.txt").exists()
 
 
-def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, tmp_path):
+def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, tmp_path, monkeypatch):
     eng = _engine(fixture_dag.root, ["a.sleep=60"], executor=RayExecutor())
     log = tmp_path / "runs.log"
-    armed, running = threading.Event(), threading.Event()
+    armed, running, cancelling = threading.Event(), threading.Event(), threading.Event()
     running.set()
+    cancel = RayExecutor._cancel
+
+    def noted_cancel(ray, flying):  # on a loaded machine the cancel outlasts the presses' 10 s
+        cancelling.set()
+        cancel(ray, flying)
+
+    monkeypatch.setattr(RayExecutor, "_cancel", staticmethod(noted_cancel))
 
     def on_sigint(signum, frame):  # one Ctrl-C per press; none while the executor cancels
         if armed.is_set():
@@ -101,7 +108,7 @@ def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, 
         deadline = time.time() + 60
         while not _runs(log) and time.time() < deadline:
             time.sleep(0.1)
-        while running.is_set() and time.time() < deadline + 30:
+        while running.is_set() and not cancelling.is_set() and time.time() < deadline + 30:
             armed.set()
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(10.0)
