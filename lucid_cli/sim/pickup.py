@@ -6,10 +6,11 @@ pickup: for the next `frames` control steps the PD reference of every hinge is t
 pick-up (motion/procedural.py `pickup_clip`: crouch 1.3 s, press the hands on the side faces,
 lift to the carry posture) for the grid box nearest the real one, played at the control rate;
 the policy's action stays a residual on it, scaled by `sim.pickup.residual` while a pick-up or
-set-down plays (the whole residual held the crouch back: docs/BENCHMARKS.md). A pickup that ends
-with the box in the grip assist's hold keeps the carry posture as the reference, its legs moved
-by the gait prior's stride, until the grip lets go; one that ends without a hold returns to the
-stand and may start again. With
+set-down plays (the whole residual held the crouch back: docs/BENCHMARKS.md) and by
+`sim.pickup.carry_residual` while the box is carried. A pickup that ends with the box in the grip
+assist's hold keeps the carry posture as the reference, its legs moved by the gait prior's stride,
+until the grip lets go; one that ends without a hold returns to the stand and may start again
+(with `sim.pickup.reverse_ungripped`, one whose lift comes ungripped turns back there). With
 `sim.pickup.observe` the policy also sees where the reference is (`PickupState.observation`:
 OBS_DIM fields after the gait's); off, only its pose shows it.
 Carrying, once stopped where the box would land on its goal (a floor goal), the pick-up plays
