@@ -172,6 +172,9 @@ llc:
     # training wheels (ours, off in the paper: Yu et al. 2018's virtual assistant): the first `fraction`
     # of envs get a pelvis push toward the object at the walk speed and an upright torque (sim/env.py _apply_assist)
     assist: {fraction: 0.0, gain: 2.0, max_accel: 3.0, balance_kp: 1500.0, balance_kd: 30.0, decay_samples: 0, goal_push: false}  # share of envs, 1/s, m/s^2, N m/rad, N m s/rad, training samples over which it fades out linearly (0 = never), also push the lifted object's carrier toward its guidance waypoint
+    # ours: an episode ends (no bootstrap) this long after the humanoid came within sim.near_radius of its
+    # active object unless it has lifted it, so standing at the box stops paying (0 = off; sim/env.py _stalled)
+    stall_seconds: 0.0        # s
   rearrange:                  # stage 2: adds transport and placement
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.15, hands: 0.15, lift: 0.15, carry: 0.3, place: 0.25}   # task-reward weights w_j of paper Eq. 4
@@ -179,12 +182,14 @@ llc:
     rsi_fetch_tail: 0.0       # s; as in carry
     objects_per_episode: 1    # single-object episodes
     assist: {fraction: 0.0, gain: 2.0, max_accel: 3.0, balance_kp: 1500.0, balance_kd: 30.0, decay_samples: 0, goal_push: false}  # training wheels, as in carry (0 = off)
+    stall_seconds: 0.0        # s; as in carry
   chain:                      # stage 3: adds transit, completion bonus, post-placement retreat; two-object episodes
     iterations: 2000          # PPO iterations of this stage
     reward_weights: {walk: 0.1, hands: 0.1, lift: 0.1, carry: 0.25, place: 0.2, retreat: 0.15, bonus: 0.1}  # w_j of paper Eq. 4
     rsi_skills: [locomotion, fetch, transport, release, transit]  # RSI clip set of this stage
     rsi_fetch_tail: 0.0       # s; as in carry
     objects_per_episode: 2    # two-object chains (paper stage 3)
+    stall_seconds: 0.0        # s; as in carry
 
 macro:
   k_steps: 20                 # K: LLC steps per HLC action (paper); a macro step stops early on a fall or a subtask completion

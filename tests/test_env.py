@@ -525,3 +525,26 @@ def test_an_env_on_a_backend_without_exportable_physics_gives_no_resume_state(mo
     env = LlcEnv(small_cfg(num_envs=2), [make_task()])
     monkeypatch.setattr(env.backend, "get_state", lambda: None)   # as the warp backend
     assert env.state_dict() is None
+
+
+def test_stall_ends_an_episode_standing_at_its_box_unlifted_and_nothing_else():
+    """llc.<stage>.stall_seconds: stall_seconds after coming near its object without lifting it, an
+    env is terminated (no bootstrap), not counted as a fall; far from the box, with the box lifted,
+    or with the knob off, the episode goes on."""
+    tasks = [make_task("near", robot=(1.0, 0.5)), make_task("far")]
+    env = LlcEnv(small_cfg(num_envs=2, episode_steps=200, stall_seconds=0.5), tasks)
+    limit = round(0.5 / (env.cfg.timestep * env.cfg.substeps))
+    for step in range(1, limit + 1):
+        _, _, done, extras = env.step(torch.zeros(2, 28))
+        assert not done.any(), step
+    _, _, done, extras = env.step(torch.zeros(2, 28))
+    assert done.tolist() == [1, 0] and extras["terminated"].tolist() == [True, False]
+    assert not extras["time_outs"].any() and extras["log"]["/sim/falls"] == 0.0
+    assert extras["log"]["/sim/stalled"] == 0.5
+
+    lifted = LlcEnv(small_cfg(num_envs=1, episode_steps=200, stall_seconds=0.5), tasks[:1])
+    off = LlcEnv(small_cfg(num_envs=1, episode_steps=200), tasks[:1])
+    for _ in range(limit + 5):
+        lifted.task.obj_start_z[:] = -1.0          # the box reads as lifted
+        assert not lifted.step(torch.zeros(1, 28))[2].any()
+        assert not off.step(torch.zeros(1, 28))[2].any()

@@ -136,6 +136,7 @@ def run_curriculum_stage(ctx, stage_name: str) -> dict:
             latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
             seed=seed + RANK_SEED_STRIDE * rank,
             assist=stage_cfg.get("assist"),  # training wheels: the carry and rearrange stages
+            stall_seconds=float(stage_cfg["stall_seconds"]),
         )
         return LlcEnv(env_cfg, tasks, rsi_sampler=rsi, device="cpu")
 

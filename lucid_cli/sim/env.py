@@ -165,6 +165,7 @@ class EnvConfig:
     reward_weights: dict = field(default_factory=dict)  # llc.<stage>.reward_weights; empty = no task reward (envs not trained on)
     threads: int = 0              # run.threads
     assist: AssistParams | None = None        # llc.<stage>.assist, LLC training only; None = off
+    stall_seconds: float = 0.0    # llc.<stage>.stall_seconds, LLC training only; 0 = off
     start_jitter: StartJitter | None = None   # evaluate.start_jitter; None = the tasks' own start poses
     seconds_per_object: float = 0.0  # > 0: an episode lasts this long per object of its task (macro envs); 0: episode_steps
     seed: int = 0
@@ -258,6 +259,9 @@ class LlcEnv(VecEnv):
         if self._assist_on:
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
             self._assist_fade = 1.0
+        # steps since the humanoid came near its active object without lifting it (0: not yet near)
+        self._stall = np.zeros(n, dtype=np.int64)
+        self._stall_limit = round(cfg.stall_seconds / dt) if cfg.stall_seconds > 0 and cfg.max_boxes else 0
         self._reset_envs(np.arange(n))
         if cfg.seconds_per_object > 0:
             self.max_episode_length = int(MS.episode_horizon(cfg.seconds_per_object, self._T_nmove.max(), cfg.timestep * cfg.substeps))
@@ -334,8 +338,9 @@ class LlcEnv(VecEnv):
         rew, terms = R.compute(self._reward_state(S, prog, root_prev), self.reward_weights,
                                self.cfg.rewards)
         fell = self._fallen(S) & (epn > 1)
+        stalled = self._stalled(S, prog)
         time_out = (epn >= self.horizon) | bad
-        done = fell | time_out
+        done = fell | stalled | time_out
         rew = np.where(bad, 0.0, rew)
 
         feats = self._amp_features(S)
@@ -357,6 +362,8 @@ class LlcEnv(VecEnv):
         self.diverged_total += n_bad
         log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
                "/sim/placed": float(self.task.placed.sum(axis=1).mean())}
+        if self._stall_limit:
+            log["/sim/stalled"] = float(stalled.mean())
         if self._grip is not None:
             log["/sim/gripping"] = float(self._held.mean())
         if self.pickup is not None:  # envs under a pick-up or set-down, and carrying
@@ -366,7 +373,7 @@ class LlcEnv(VecEnv):
             log[f"/reward/{name}"] = float(value.mean())
         extras = {
             "time_outs": torch.from_numpy(time_out.copy()),
-            "terminated": torch.from_numpy(fell.copy()),
+            "terminated": torch.from_numpy(fell | stalled),
             "diverged": torch.from_numpy(bad.copy()),
             "amp_obs": amp_obs,
             "log": log,
@@ -543,6 +550,19 @@ class LlcEnv(VecEnv):
         return (low & (S["contact"] > 0)).any(axis=1)
 
     # ---------------------------------------------------------------- task progress
+    def _stalled(self, S: dict, prog: TS.Events) -> np.ndarray:
+        """Envs whose humanoid came within near_radius of its active object stall_seconds ago and
+        has not lifted it since: ended without a bootstrap, so standing at a box stops paying (every
+        run from the resume point drifted from lifting to standing: docs/BENCHMARKS.md). The clock
+        keeps running once started, whether or not the humanoid stays near; a lift or a new active
+        object stops it."""
+        if not self._stall_limit:
+            return np.zeros(self.num_envs, dtype=bool)
+        near = np.linalg.norm(S["obj_pos"][:, :2] - S["root_pos"][:, :2], axis=-1) < self.cfg.near_radius
+        counting = (near | (self._stall > 0)) & ~prog.placed_active
+        self._stall = np.where(prog.lifted | prog.switched | ~counting, 0, self._stall + 1)
+        return self._stall > self._stall_limit
+
     def _waypoint(self) -> np.ndarray:
         i = np.arange(self.num_envs)
         return self._paths[i, self.task.active, self.task.wp_index] + self.offset
@@ -687,6 +707,7 @@ class LlcEnv(VecEnv):
         self.backend.forward(ids)
 
         self.episode_length_buf[torch.from_numpy(ids)] = 0
+        self._stall[ids] = 0
         self.offset[ids] = 0.0
         self.gate[ids] = True
         self._held[ids] = False
