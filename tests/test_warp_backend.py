@@ -220,23 +220,46 @@ def test_make_backend_builds_warp(runs):
     assert isinstance(b, WarpBackend) and b.bind("qpos").shape == (N_WORLDS, runs["model"].nq)
 
 
-def test_env_observations_match_cpu_backend(runs):
+ENV_STEPS, ENV_EPISODE = 240, 30   # control steps compared; 1 s episodes, each ended by a time-out (or a fall) and a reset
+# within an episode the gap grows as in the physics test; at the end of one the humanoid starts to
+# fall (the env's default pose sags under the PD hold) and its bodies' velocities carry most of it
+ENV_VEL_TOL = 0.1  # observation and AMP entries (velocities in the heading frame), measured 3.0e-2 and 1.7e-2
+ENV_REWARD_TOL = 1e-3  # measured 1.0e-4
+
+
+def env_pair(**kw):
+    """The same LLC env on the cpu backend and the warp backend (warp's CPU device)."""
     from lucid_cli.sim.env import LlcEnv
     from helpers import env_config
 
     tasks = [box_task(0.3, "a"), box_task(0.5, "b")]
-    envs = [LlcEnv(env_config(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
-                             max_furniture=N_FURNITURE, task_mode="fixed", latent_dim=8),
-                   tasks) for kind in ("cpu", "warp")]
+    return [LlcEnv(env_config(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
+                              max_furniture=N_FURNITURE, task_mode="fixed", latent_dim=8,
+                              episode_steps=ENV_EPISODE, **kw), tasks) for kind in ("cpu", "warp")]
+
+
+def test_whole_env_matches_cpu_backend_through_resets(runs):
+    """Observations, rewards, dones (falls and time-outs) and AMP windows of the whole env agree
+    within float32 tolerances over ENV_STEPS control steps of several episodes, each ended by a
+    fall or a time-out and reset: the physics gap (QVEL_TOL) restarts at every reset."""
+    envs = env_pair()
     assert isinstance(envs[1].backend, WarpBackend)
     obs = [e.get_observations()["critic"] for e in envs]
     assert torch.allclose(obs[0], obs[1], atol=1e-4)
     rng = np.random.default_rng(1)
-    for _ in range(5):
-        a = torch.from_numpy(rng.uniform(-0.2, 0.2, (N_WORLDS, 28)).astype(np.float32))
-        out = [e.step(a) for e in envs]
-        (o0, r0, d0, _), (o1, r1, d1, _) = out
-        assert torch.equal(d0, d1)
-        # velocities (body and object, heading frame) carry the qvel-sized gap
-        assert torch.allclose(o0["critic"], o1["critic"], atol=QVEL_TOL)
-        assert torch.allclose(r0, r1, atol=1e-3)
+    worst = {"obs": 0.0, "reward": 0.0, "amp": 0.0}
+    resets, time_outs = 0, 0
+    for _ in range(ENV_STEPS):
+        a = torch.from_numpy(rng.uniform(-0.05, 0.05, (N_WORLDS, 28)).astype(np.float32))
+        (o0, r0, d0, x0), (o1, r1, d1, x1) = [e.step(a) for e in envs]
+        assert torch.equal(d0, d1) and torch.equal(x0["time_outs"], x1["time_outs"])
+        assert torch.equal(x0["terminated"], x1["terminated"])
+        for group in ("policy", "critic"):
+            assert o0[group].shape == o1[group].shape and o0[group].dtype == o1[group].dtype == torch.float32
+        worst["obs"] = max(worst["obs"], float((o0["critic"] - o1["critic"]).abs().max()))
+        worst["reward"] = max(worst["reward"], float((r0 - r1).abs().max()))
+        worst["amp"] = max(worst["amp"], float((x0["amp_obs"] - x1["amp_obs"]).abs().max()))
+        resets, time_outs = resets + int(d0.sum()), time_outs + int(x0["time_outs"].sum())
+    print(f"whole env, warp vs cpu over {ENV_STEPS} steps: " + ", ".join(f"|{k}| {v:.1e}" for k, v in worst.items()))
+    assert time_outs >= N_WORLDS and resets >= 2 * N_WORLDS  # every world reset, more than once
+    assert worst["obs"] < ENV_VEL_TOL and worst["amp"] < ENV_VEL_TOL and worst["reward"] < ENV_REWARD_TOL

@@ -1,6 +1,7 @@
 """Write requirements.lock: every package of the CPU dev environment at an exact version.
 
     python tools/lock.py            # fresh venv, torch==2.13.0 first, then `.[dev]`; freeze
+    python tools/lock.py --keep     # the same, constrained to the current pins: only new packages resolve
     python tools/lock.py --check    # exit 1 if requirements.lock is stale for pyproject.toml
 
 The lock's first line records a digest of pyproject.toml's dependency lists, so a change to
@@ -58,14 +59,20 @@ def normalise(name: str) -> str:
     return name.strip().lower().replace("_", "-").replace(".", "-")
 
 
-def _freeze() -> list[str]:
+def _freeze(keep: bool = False) -> list[str]:
     with tempfile.TemporaryDirectory() as tmp:
         venv = Path(tmp) / "venv"
         pip = [str(venv / "bin" / "python"), "-m", "pip"]
+        # --keep: adding a dependency moves nothing else (pip fails if a pin no longer fits pyproject)
+        pins = []
+        if keep:
+            constraints = Path(tmp) / "constraints.txt"
+            constraints.write_text("\n".join(f"{k}=={v}" for k, v in read_pins().items()) + "\n")
+            pins = ["-c", str(constraints)]
         subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-        subprocess.run(pip + ["install", "-q", "--upgrade", "pip"], check=True)
-        subprocess.run(pip + ["install", "-q", TORCH], check=True)
-        subprocess.run(pip + ["install", "-q", f"{ROOT}[{EXTRAS}]"], check=True)
+        subprocess.run(pip + ["install", "-q", "--upgrade", "pip"] + pins, check=True)
+        subprocess.run(pip + ["install", "-q", TORCH] + pins, check=True)
+        subprocess.run(pip + ["install", "-q", f"{ROOT}[{EXTRAS}]"] + pins, check=True)
         out = subprocess.run(pip + ["freeze", "--all", "--exclude", "lucid-mujoco"],
                              check=True, capture_output=True, text=True).stdout
     return sorted((line for line in out.splitlines() if "==" in line), key=str.lower)
@@ -78,7 +85,7 @@ def main(argv: list[str]) -> int:
             return 1
         print("requirements.lock matches pyproject.toml")
         return 0
-    pins = _freeze()
+    pins = _freeze(keep="--keep" in argv)
     header = [
         "# The whole CPU environment of `.[dev]` at exact versions (Python 3.11, x86_64 Linux).",
         "# Made by `make lock` (tools/lock.py); read as a pip constraints file by `make demo|test`.",

@@ -20,6 +20,7 @@ Quaternions are (w, x, y, z). The discriminator sees AMP_HISTORY consecutive ste
 from __future__ import annotations
 
 import numpy as np
+from array_api_compat import array_namespace, device
 
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
@@ -39,7 +40,7 @@ AMP_LAYOUT = {
 def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.ndarray,
                  root_ang_vel: np.ndarray, hinge_pos: np.ndarray, hinge_vel: np.ndarray,
                  key_pos: np.ndarray) -> np.ndarray:
-    """AMP features (..., 125), float32.
+    """AMP features (..., 125), float32, of NumPy arrays or torch tensors (on their device).
 
     Args (all world frame, leading dims broadcast):
       root_pos (..., 3); root_quat (..., 4) wxyz; root_lin_vel (..., 3);
@@ -47,24 +48,23 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
       body-frame: use amp_features_from_state for raw qpos/qvel);
       hinge_pos, hinge_vel (..., 28); key_pos (..., 4, 3) KEY_BODIES world positions.
     """
+    xp = array_namespace(root_pos)
     yaw = K.heading(root_quat)
-    lead = root_pos.shape[:-1]
+    lead = tuple(root_pos.shape[:-1])
     # the vectors to turn into the heading frame, turned at once: the root's x and z axes
     # (= tan-norm of the heading-removed root rotation), its velocities, the key bodies
-    vecs = np.concatenate([
-        K.tan_norm(root_quat).reshape(*lead, 2, 3), root_lin_vel[..., None, :],
+    vecs = xp.concat([
+        xp.reshape(K.tan_norm(root_quat), (*lead, 2, 3)), root_lin_vel[..., None, :],
         root_ang_vel[..., None, :], key_pos - root_pos[..., None, :]], axis=-2)  # (..., 8, 3)
-    c, s = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
-    out = np.empty((*lead, AMP_FEATURE_DIM), np.float32)
-    turned = np.empty(vecs.shape)
-    turned[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
-    turned[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
-    turned[..., 2] = vecs[..., 2]
+    c, s = xp.cos(yaw)[..., None], xp.sin(yaw)[..., None]
+    out = xp.empty((*lead, AMP_FEATURE_DIM), dtype=xp.float32, device=device(root_pos))
+    turned = xp.stack([c * vecs[..., 0] + s * vecs[..., 1], c * vecs[..., 1] - s * vecs[..., 0],
+                       vecs[..., 2]], axis=-1)
     out[..., 0] = root_pos[..., 2]
-    out[..., 1:13] = turned[..., :4, :].reshape(*lead, 12)   # root rot 6, lin vel 3, ang vel 3
-    out[..., 13:85] = K.joint_tan_norm(hinge_pos).reshape(*lead, 72)  # exact hinge composition
+    out[..., 1:13] = xp.reshape(turned[..., :4, :], (*lead, 12))   # root rot 6, lin vel 3, ang vel 3
+    out[..., 13:85] = xp.reshape(K.joint_tan_norm(hinge_pos), (*lead, 72))  # exact hinge composition
     out[..., 85:113] = hinge_vel
-    out[..., 113:125] = turned[..., 4:, :].reshape(*lead, 12)
+    out[..., 113:125] = xp.reshape(turned[..., 4:, :], (*lead, 12))
     return out
 
 

@@ -1,6 +1,9 @@
-"""Batched rotation utilities (numpy). Quaternions are (w, x, y, z), MuJoCo's convention.
+"""Batched rotation utilities. Quaternions are (w, x, y, z), MuJoCo's convention.
 
-Every function broadcasts over leading dimensions. The heading frame is the world frame
+Every function broadcasts over leading dimensions, and those the env calls per step take NumPy
+arrays or torch tensors alike (array_api_compat picks the namespace; results stay on the
+input's device), so one code path serves the cpu backend's NumPy and the warp backend's
+device tensors. The heading frame is the world frame
 rotated about z by the root's yaw (heading = atan2 of the root x-axis projected on the floor,
 as in ASE/AMP); "removing the heading" left-multiplies by the inverse yaw rotation.
 """
@@ -8,31 +11,43 @@ as in ASE/AMP); "removing the heading" left-multiplies by the inverse yaw rotati
 from __future__ import annotations
 
 import numpy as np
+from array_api_compat import array_namespace, device, is_torch_array
 
 from lucid_cli.sim import humanoid as H
+
+
+def like(const, x):
+    """A constant (NumPy array or number) as an array of x's namespace, dtype and device."""
+    xp = array_namespace(x)
+    return xp.asarray(const, dtype=x.dtype, device=device(x))
 
 
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b of wxyz quaternions."""
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+    return array_namespace(a, b).stack([aw * bw - ax * bx - ay * by - az * bz,
                      aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+
+
 def quat_conj(q: np.ndarray) -> np.ndarray:
     """Conjugate (= inverse for unit quaternions), wxyz."""
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+    return q * like(_CONJ, q)
 
 
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) by unit wxyz quaternions q (..., 4)."""
+    xp = array_namespace(q, v)
     w = q[..., :1]
     u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    u, v = xp.broadcast_arrays(u, v)
+    t = 2.0 * xp.linalg.cross(u, v)
+    return v + w * t + xp.linalg.cross(u, t)
 
 
 def quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -48,13 +63,15 @@ def quat_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 def quat_to_mat(q: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices of wxyz quaternions, normalised first (a zero one gives I)."""
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.maximum(np.linalg.norm(q, axis=-1, keepdims=True), 1e-12)
+    if not is_torch_array(q):
+        q = np.asarray(q, dtype=np.float64)  # a tensor keeps its dtype and device
+    xp = array_namespace(q)
+    q = q / xp.clip(xp.linalg.vector_norm(q, axis=-1, keepdims=True), min=1e-12)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    return xp.stack([
+        xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        xp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        xp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
     ], axis=-2)
 
 
@@ -71,14 +88,15 @@ def heading(q: np.ndarray) -> np.ndarray:
     """Yaw (radians) of wxyz quaternions: atan2 of the rotated x-axis projected on the floor."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     # rotated x axis = first column of the rotation matrix
-    return np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    return array_namespace(q).atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
 
 
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
     """wxyz quaternion of a rotation by yaw about +z."""
-    half = 0.5 * np.asarray(yaw)
-    zero = np.zeros_like(half)
-    return np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+    half = 0.5 * (yaw if is_torch_array(yaw) else np.asarray(yaw))
+    xp = array_namespace(half)
+    zero = xp.zeros_like(half)
+    return xp.stack([xp.cos(half), zero, zero, xp.sin(half)], axis=-1)
 
 
 def remove_heading(q: np.ndarray, yaw: np.ndarray | None = None) -> np.ndarray:
@@ -89,23 +107,26 @@ def remove_heading(q: np.ndarray, yaw: np.ndarray | None = None) -> np.ndarray:
 
 def rotate_z(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) about z by the angle with cos/sin (broadcast to v[..., 0])."""
+    xp = array_namespace(v)
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     rx, ry = cos * x - sin * y, sin * x + cos * y
-    return np.stack([rx, ry, np.broadcast_to(z, rx.shape)], axis=-1)
+    return xp.stack([rx, ry, xp.broadcast_to(z, rx.shape)], axis=-1)
 
 
 def to_heading_frame(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """World vectors v (..., 3) in the heading frame of yaw (broadcast to v[..., 0]): rotate
     by -yaw. For v (n, k, 3) pass yaw[:, None]."""
-    return rotate_z(v, np.cos(yaw), -np.sin(yaw))
+    xp = array_namespace(yaw)
+    return rotate_z(v, xp.cos(yaw), -xp.sin(yaw))
 
 
 def tan_norm(q: np.ndarray) -> np.ndarray:
     """6-D 'tan-norm' of wxyz quaternions: the rotated x and z axes, concatenated (ASE)."""
+    xp = array_namespace(q)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    tan = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], -1)
-    nrm = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
-    return np.concatenate([tan, nrm], axis=-1)
+    tan = xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=-1)
+    nrm = xp.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+    return xp.concat([tan, nrm], axis=-1)
 
 
 _AXES = {"x": np.array([1.0, 0, 0]), "y": np.array([0, 1.0, 0]), "z": np.array([0, 0, 1.0])}
@@ -175,16 +196,17 @@ def joint_tan_norm(hinges: np.ndarray) -> np.ndarray:
     for R = Rx(a) Ry(b) Rz(c) the x axis is (cb cc, ca sc + sa sb cc, sa sc - ca sb cc) and
     the z axis (sb, -sa cb, ca cb); a 1-hinge joint turns about y.
     """
-    cs, sn = np.cos(hinges), np.sin(hinges)
-    out = np.empty(hinges.shape[:-1] + (12, 6))
+    xp = array_namespace(hinges)
+    cs, sn = xp.cos(hinges), xp.sin(hinges)
+    out = xp.empty(tuple(hinges.shape[:-1]) + (12, 6), dtype=hinges.dtype, device=device(hinges))
     ca, sa = cs[..., _T_HINGE], sn[..., _T_HINGE]
     cb, sb = cs[..., _T_HINGE + 1], sn[..., _T_HINGE + 1]
     cc, sc = cs[..., _T_HINGE + 2], sn[..., _T_HINGE + 2]
     sa_sb = sa * sb
     ca_sb = ca * sb
-    out[..., _T_JOINT, :] = np.stack([cb * cc, ca * sc + sa_sb * cc, sa * sc - ca_sb * cc,
+    out[..., _T_JOINT, :] = xp.stack([cb * cc, ca * sc + sa_sb * cc, sa * sc - ca_sb * cc,
                                       sb, -sa * cb, ca * cb], axis=-1)
     c1, s1 = cs[..., _S_HINGE], sn[..., _S_HINGE]
-    z = np.zeros_like(c1)
-    out[..., _S_JOINT, :] = np.stack([c1, z, -s1, s1, z, c1], axis=-1)
+    z = xp.zeros_like(c1)
+    out[..., _S_JOINT, :] = xp.stack([c1, z, -s1, s1, z, c1], axis=-1)
     return out

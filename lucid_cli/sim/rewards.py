@@ -1,7 +1,7 @@
 """Named task-reward terms of the LLC curriculum (reference/algorithms.md; TokenHSI carry,
-HumanVLA rearrangement). Each term maps a RewardState (numpy, one row per env) to (n,)
-values; the env sums `weight * term` over the weights its config names (the curriculum
-stage picks them). Shaping terms lie in [0, 1] and saturate to 1 once their phase is done;
+HumanVLA rearrangement). Each term maps a RewardState (one row per env: NumPy arrays, or torch
+tensors on the env's device) to (n,) values of the same kind; the env sums `weight * term` over
+the weights its config names (the curriculum stage picks them). Shaping terms lie in [0, 1] and saturate to 1 once their phase is done;
 `power` and `object_speed` are penalties (>= 0) and take negative weights.
 """
 
@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from array_api_compat import array_namespace, device
 
 from lucid_cli.errors import LucidError
 
@@ -57,14 +58,16 @@ class RewardState:
 
 
 def _xy_norm(v: np.ndarray) -> np.ndarray:
-    return np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
+    xp = array_namespace(v)
+    return xp.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
 
 
 def _speed_toward(vel: np.ndarray, frm: np.ndarray, to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(speed of vel along the xy direction frm -> to, xy distance)."""
+    xp = array_namespace(vel)
     d = to[..., :2] - frm[..., :2]
     dist = _xy_norm(d)
-    u = d / np.maximum(dist, 1e-6)[..., None]
+    u = d / xp.maximum(dist, 1e-6)[..., None]
     return (vel[..., 0] * u[..., 0] + vel[..., 1] * u[..., 1]), dist
 
 
@@ -76,13 +79,14 @@ def walk(s: RewardState, p: RewardParams) -> np.ndarray:
     last control step; facing max(<heading, direction>, 0). Within near_object speed and facing
     count as met; the whole term is 1 once the object is lifted or placed.
     """
+    xp = array_namespace(s.root_pos)
     v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
     d = s.obj_pos[:, :2] - s.root_pos[:, :2]
-    facing = np.maximum((s.heading * d).sum(axis=-1) / np.maximum(dist, 1e-6), 0.0)
-    speed = np.exp(-4.0 * np.maximum(p.walk_speed - v, 0.0) ** 2)
+    facing = xp.maximum((s.heading * d).sum(axis=-1) / xp.maximum(dist, 1e-6), 0.0)
+    speed = xp.exp(-4.0 * xp.maximum(p.walk_speed - v, 0.0) ** 2)
     near = dist < p.near_object
-    r = 0.5 * np.exp(-0.5 * dist ** 2) + 0.4 * np.where(near, 1.0, speed) + 0.1 * np.where(near, 1.0, facing)
-    return np.where(s.lifted | s.placed, 1.0, r)
+    r = 0.5 * xp.exp(-0.5 * dist ** 2) + 0.4 * xp.where(near, 1.0, speed) + 0.1 * xp.where(near, 1.0, facing)
+    return xp.where(s.lifted | s.placed, 1.0, r)
 
 
 def approach(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -91,9 +95,10 @@ def approach(s: RewardState, p: RewardParams) -> np.ndarray:
     walk's exp terms give a standing policy almost no gradient (0.15 per m/s at v = 0, 3.5 m away:
     the budget of the CPU profiles; docs/BENCHMARKS.md). 1 within near_object, lifted or placed.
     """
+    xp = array_namespace(s.root_pos)
     v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
-    r = np.clip(v / p.walk_speed, 0.0, 1.0)
-    return np.where(s.lifted | s.placed | (dist < p.near_object), 1.0, r)
+    r = xp.clip(v / p.walk_speed, 0.0, 1.0)
+    return xp.where(s.lifted | s.placed | (dist < p.near_object), 1.0, r)
 
 
 def front(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -102,27 +107,30 @@ def front(s: RewardState, p: RewardParams) -> np.ndarray:
     1 once lifted or placed. `walk` counts facing as met within near_object (ASE), but the pickup
     prior starts only with the box in front (sim.pickup.lateral): measured in evaluation, the
     controller stopped with its box a median 0.26 m to the side (docs/BENCHMARKS.md)."""
+    xp = array_namespace(s.root_pos)
     d = s.obj_pos[:, :2] - s.root_pos[:, :2]
     ahead = (s.heading * d).sum(axis=-1)
     side = s.heading[:, 0] * d[:, 1] - s.heading[:, 1] * d[:, 0]
     near = _xy_norm(d) < p.near_object
-    r = np.where(near & (ahead > 0), np.exp(-(side / p.front_width) ** 2), 0.0)
-    return np.where(s.lifted | s.placed, 1.0, r)
+    r = xp.where(near & (ahead > 0), xp.exp(-(side / p.front_width) ** 2), 0.0)
+    return xp.where(s.lifted | s.placed, 1.0, r)
 
 
 def hands(s: RewardState, p: RewardParams) -> np.ndarray:
     """Hands on the object: exp(-5 ||mean(hands) - object||^2) within hands_radius of the root."""
-    err = np.sum((s.hands_pos.mean(axis=1) - s.obj_pos) ** 2, axis=-1)
+    xp = array_namespace(s.root_pos)
+    err = xp.sum((s.hands_pos.mean(axis=1) - s.obj_pos) ** 2, axis=-1)
     near = _xy_norm(s.obj_pos - s.root_pos) < p.hands_radius
-    return np.where(s.placed, 1.0, np.where(near, np.exp(-5.0 * err), 0.0))
+    return xp.where(s.placed, 1.0, xp.where(near, xp.exp(-5.0 * err), 0.0))
 
 
 def across_axis(heading: np.ndarray, box_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(k (n,), along (n, 2)): the box's horizontal axis (0 = x, 1 = y) closest to the root's
     left-right direction, and both axes' projections on the root's left: where hands close."""
-    left = np.stack([-heading[:, 1], heading[:, 0]], axis=-1)          # the root's left, xy
-    along = np.einsum("nik,ni->nk", box_mat[:, :2, :2], left)           # box x and y axes on it
-    return np.argmax(np.abs(along), axis=1), along
+    xp = array_namespace(heading)
+    left = xp.stack([-heading[:, 1], heading[:, 0]], axis=-1)          # the root's left, xy
+    along = xp.sum(box_mat[:, :2, :2] * left[:, :, None], axis=1)      # box x and y axes on it
+    return xp.argmax(xp.abs(along), axis=1), along
 
 
 def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -130,31 +138,34 @@ def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
     are the centres of the faces along the box's horizontal axis closest to the root's left-right
     direction (L on the root's left); within hands_radius of the root, 1 once lifted or placed.
     Where the grip assist clamps (sim/grip.py); `hands` rewards only the hands' midpoint."""
+    xp = array_namespace(s.root_pos)
     k, along = across_axis(s.heading, s.obj_mat)
-    rows = np.arange(len(k))
-    sign = np.sign(along[rows, k]) + (along[rows, k] == 0)              # toward the left, never 0
+    rows = xp.arange(k.shape[0], device=device(k))
+    sign = xp.sign(along[rows, k]) + (along[rows, k] == 0)              # toward the left, never 0
     out = (sign * s.obj_half[rows, k])[:, None] * s.obj_mat[rows, :, k]  # centre -> left face, world
-    err = np.sum((s.hands_pos[:, 1] - (s.obj_pos + out)) ** 2, axis=-1) + \
-        np.sum((s.hands_pos[:, 0] - (s.obj_pos - out)) ** 2, axis=-1)
+    err = xp.sum((s.hands_pos[:, 1] - (s.obj_pos + out)) ** 2, axis=-1) + \
+        xp.sum((s.hands_pos[:, 0] - (s.obj_pos - out)) ** 2, axis=-1)
     near = _xy_norm(s.obj_pos - s.root_pos) < p.hands_radius
-    return np.where(s.lifted | s.placed, 1.0, np.where(near, np.exp(-10.0 * err), 0.0))
+    return xp.where(s.lifted | s.placed, 1.0, xp.where(near, xp.exp(-10.0 * err), 0.0))
 
 
 def lift(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object height gain over lift_height, clipped to [0, 1]."""
-    gain = np.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
-    return np.where(s.placed, 1.0, gain)
+    xp = array_namespace(s.root_pos)
+    gain = xp.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
+    return xp.where(s.placed, 1.0, gain)
 
 
 def carry(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object toward the waypoint (while lifted; stops kicking) and close to its goal."""
-    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    xp = array_namespace(s.root_pos)
+    target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
-    r_vel = np.where(s.lifted & (v > 0), np.exp(-5.0 * (p.carry_speed - v) ** 2), 0.0)
+    r_vel = xp.where(s.lifted & (v > 0), xp.exp(-5.0 * (p.carry_speed - v) ** 2), 0.0)
     goal_dist = _xy_norm(s.goal_pos - s.obj_pos)
-    r_vel = np.where(goal_dist < p.near_object, 1.0, r_vel)  # near the goal: speed no longer asked
-    r_pos = np.exp(-10.0 * np.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
-    return np.where(s.placed, 1.0, 0.5 * r_vel + 0.5 * r_pos)
+    r_vel = xp.where(goal_dist < p.near_object, 1.0, r_vel)  # near the goal: speed no longer asked
+    r_pos = xp.exp(-10.0 * xp.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
+    return xp.where(s.placed, 1.0, 0.5 * r_vel + 0.5 * r_pos)
 
 
 def transport(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -165,14 +176,15 @@ def transport(s: RewardState, p: RewardParams) -> np.ndarray:
     while lifted or within near_object of the goal (lowering it there is allowed), where speed
     is met; 1 once placed. `carry` (TokenHSI) peaks at 1.5 m/s and is ~0 beyond 0.7 m: holding
     the box still earns nearly as much as carrying it at the gait's 0.8 m/s (docs/BENCHMARKS.md)."""
-    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    xp = array_namespace(s.root_pos)
+    target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
     d = _xy_norm(s.goal_pos - s.obj_pos)
     near = d < p.near_object
-    speed = np.where(near, 1.0, np.exp(-4.0 * np.maximum(p.walk_speed - v, 0.0) ** 2))
-    exact = np.exp(-10.0 * np.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
-    r = np.where(s.lifted | near, 0.5 * np.exp(-0.5 * d ** 2) + 0.4 * speed + 0.1 * exact, 0.0)
-    return np.where(s.placed, 1.0, r)
+    speed = xp.where(near, 1.0, xp.exp(-4.0 * xp.maximum(p.walk_speed - v, 0.0) ** 2))
+    exact = xp.exp(-10.0 * xp.sum((s.goal_pos - s.obj_pos) ** 2, axis=-1))
+    r = xp.where(s.lifted | near, 0.5 * xp.exp(-0.5 * d ** 2) + 0.4 * speed + 0.1 * exact, 0.0)
+    return xp.where(s.placed, 1.0, r)
 
 
 def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -182,32 +194,36 @@ def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
     controllers walked the box away from its goal with the heading error growing (74 -> 120 deg
     in 20 s, docs/BENCHMARKS.md), and `carry`/`transport` pay nothing for turning until the box
     already moves toward the goal; ASE's facing term max(cos e, 0) is flat beyond 90 deg."""
-    target = np.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
+    xp = array_namespace(s.root_pos)
+    target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     d = target - s.root_pos[:, :2]
-    cos = (s.heading * d).sum(axis=-1) / np.maximum(_xy_norm(d), 1e-6)
+    cos = (s.heading * d).sum(axis=-1) / xp.maximum(_xy_norm(d), 1e-6)
     near = _xy_norm(s.goal_pos - s.obj_pos) < p.near_object
-    r = np.where(near, 1.0, np.where(s.lifted, 0.5 * (1.0 + cos), 0.0))
-    return np.where(s.placed, 1.0, r)
+    r = xp.where(near, 1.0, xp.where(s.lifted, 0.5 * (1.0 + cos), 0.0))
+    return xp.where(s.placed, 1.0, r)
 
 
 def place(s: RewardState, p: RewardParams) -> np.ndarray:
     """1 when the object rests at its goal: height within place_z and xy within place_xy."""
-    ok = (np.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
+    xp = array_namespace(s.root_pos)
+    ok = (xp.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
          (_xy_norm(s.obj_pos - s.goal_pos) < p.place_xy)
-    return np.where(s.placed | ok, 1.0, 0.0)
+    return xp.where(s.placed | ok, 1.0, 0.0)
 
 
 def retreat(s: RewardState, p: RewardParams) -> np.ndarray:
     """After a placement: move away from the placed object (saturates beyond retreat_distance)."""
+    xp = array_namespace(s.root_pos)
     v, dist = _speed_toward(s.root_vel, s.prev_pos, s.root_pos)  # speed away from prev object
-    r = np.where(v > 0, np.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
-    r = np.where(dist > p.retreat_distance, 1.0, r)
-    return np.where(s.has_prev, r, 0.0)
+    r = xp.where(v > 0, xp.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
+    r = xp.where(dist > p.retreat_distance, 1.0, r)
+    return xp.where(s.has_prev, r, 0.0)
 
 
 def bonus(s: RewardState, p: RewardParams) -> np.ndarray:
     """Subtask-completion bonus: 1 on the step an object becomes placed."""
-    return s.just_placed.astype(np.float64)
+    xp = array_namespace(s.root_pos)
+    return xp.astype(s.just_placed, s.root_pos.dtype)
 
 
 def power(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -217,7 +233,8 @@ def power(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object speed above object_speed_max (m/s); use a negative weight."""
-    return np.maximum(np.linalg.norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
+    xp = array_namespace(s.root_pos)
+    return xp.maximum(xp.linalg.vector_norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
 TERMS = {"walk": walk, "approach": approach, "front": front, "hands": hands, "grasp": grasp, "lift": lift, "carry": carry, "transport": transport,
@@ -235,7 +252,8 @@ def check_weights(weights: dict) -> dict:
 
 def compute(s: RewardState, weights: dict, params: RewardParams) -> tuple[np.ndarray, dict]:
     """Weighted sum of the named terms and each term's (unweighted) values."""
-    total = np.zeros(len(s.root_pos))
+    xp = array_namespace(s.root_pos)
+    total = xp.zeros(s.root_pos.shape[0], dtype=s.root_pos.dtype, device=device(s.root_pos))
     terms = {}
     for name, w in weights.items():
         terms[name] = TERMS[name](s, params)

@@ -5,14 +5,17 @@ which are placed, where along its guidance path the env is, what it placed last)
 is the step's task logic as a pure function of that state, the task's tables and what the
 physics shows, returning the next state and the step's events. The env (sim/env.py) owns one
 `TaskState`, calls `advance` once per control step between the physics and the reward, and
-resets rows with `TaskState.reset`.
+resets rows with `TaskState.reset`. The arrays are NumPy (cpu backend) or torch tensors on the
+env's device (warp backend); `advance` works on either.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
+from array_api_compat import array_namespace, device
 
 
 @dataclass
@@ -27,9 +30,12 @@ class TaskState:
     has_prev: np.ndarray     # (n,) bool: an object has been placed this episode
 
     @classmethod
-    def zeros(cls, n: int, m: int) -> "TaskState":
-        return cls(np.zeros(n, dtype=np.int64), np.zeros((n, m), dtype=bool), np.zeros(n, dtype=np.int64),
-                   np.zeros(n), np.zeros((n, 3)), np.zeros(n, dtype=bool))
+    def zeros(cls, n: int, m: int, like=None) -> "TaskState":
+        """Nothing placed anywhere; NumPy arrays, or arrays of `like`'s namespace and device."""
+        xp, dev = (np, None) if like is None else (array_namespace(like), device(like))
+        z = functools.partial(xp.zeros, device=dev)
+        return cls(z(n, dtype=xp.int64), z((n, m), dtype=xp.bool), z(n, dtype=xp.int64),
+                   z(n, dtype=xp.float64), z((n, 3), dtype=xp.float64), z(n, dtype=xp.bool))
 
     def reset(self, ids: np.ndarray, rest_z: np.ndarray) -> None:
         """Rows ids back to the first object, nothing placed, with its resting height rest_z."""
@@ -49,8 +55,9 @@ def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near
     Starting every row on the first `pre` waypoint sent a carry start back along the approach
     path (measured: a median 2.6 m away, often behind the humanoid), and the first `post` one sent
     a set-down start a metre from its goal back to the box (docs/BENCHMARKS.md)."""
-    index = np.where(lifted, nearest_post, np.where(near, npre - 1, 0))
-    return np.clip(index, 0, nlast)
+    xp = array_namespace(npre)
+    index = xp.where(lifted, nearest_post, xp.where(near, npre - 1, 0))
+    return xp.clip(index, 0, nlast)
 
 
 @dataclass(frozen=True)
@@ -92,33 +99,35 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     makes the next object of the move order active, at its first waypoint, with its current
     height as its resting height.
     """
-    i = np.arange(len(task.active))
+    xp = array_namespace(obj_pos)
+    i = xp.arange(task.active.shape[0], device=device(obj_pos))
     act = task.active
     goal = goal_pos[i, act]
     lifted = obj_pos[:, 2] - task.obj_start_z > th.lift_threshold
-    ok = (np.linalg.norm(obj_pos[:, :2] - goal[:, :2], axis=-1) < th.place_xy) & \
-         (np.abs(obj_pos[:, 2] - goal[:, 2]) < th.place_z) & (obj_speed < th.place_speed) & \
+    ok = (xp.linalg.vector_norm(obj_pos[:, :2] - goal[:, :2], axis=-1) < th.place_xy) & \
+         (xp.abs(obj_pos[:, 2] - goal[:, 2]) < th.place_z) & (obj_speed < th.place_speed) & \
          (act < n_move) & ~task.placed[i, act]
-    placed = task.placed.copy()
+    placed = xp.asarray(task.placed, copy=True)
     placed[i[ok], act[ok]] = True
     # guidance: follow `pre` with the feet, then (once lifted) `post` with the object
     wp = paths[i, act, task.wp_index] + offset
     in_post = task.wp_index >= npre[i, act]
-    tracker = np.where(in_post[:, None], obj_pos[:, :2], feet_xy)
-    near = np.linalg.norm(tracker - wp, axis=-1) < th.waypoint_radius
+    tracker = xp.where(in_post[:, None], obj_pos[:, :2], feet_xy)
+    near = xp.linalg.vector_norm(tracker - wp, axis=-1) < th.waypoint_radius
     at_last_pre = task.wp_index == npre[i, act] - 1
-    wp_index = task.wp_index + (gate & (task.wp_index < nlast[i, act]) & np.where(at_last_pre, lifted, near))
-    prev_pos, has_prev = task.prev_pos.copy(), task.has_prev | ok
+    wp_index = task.wp_index + xp.astype(gate & (task.wp_index < nlast[i, act]) & xp.where(at_last_pre, lifted, near),
+                                         task.wp_index.dtype)
+    prev_pos, has_prev = xp.asarray(task.prev_pos, copy=True), task.has_prev | ok
     prev_pos[ok] = obj_pos[ok]
     # next subtask: the first unplaced object in `move` order
     switched = ok & (act + 1 < n_move)
     active, obj_start_z = act, task.obj_start_z
-    if switched.any():
-        active = np.where(switched, act + 1, act)
-        wp_index = np.where(switched, 0, wp_index)
-        obj_start_z = np.where(switched, box_z[i, active], obj_start_z)
+    if bool(xp.any(switched)):
+        active = xp.where(switched, act + 1, act)
+        wp_index = xp.where(switched, 0, wp_index)
+        obj_start_z = xp.where(switched, box_z[i, active], obj_start_z)
         lifted = lifted & ~switched  # the next object starts at rest
     nxt = replace(task, active=active, placed=placed, wp_index=wp_index, obj_start_z=obj_start_z,
                   prev_pos=prev_pos, has_prev=has_prev)
-    return nxt, Events(lifted=lifted, just_placed=ok.copy(), switched=switched,
+    return nxt, Events(lifted=lifted, just_placed=xp.asarray(ok, copy=True), switched=switched,
                        in_post=wp_index >= npre[i, active], placed_active=placed[i, active])
