@@ -118,3 +118,79 @@ def test_the_task_rule_agrees_on_numpy_and_torch():
             np.testing.assert_array_equal(getattr(ev_np, f.name), getattr(ev_t, f.name).numpy(), err_msg=f.name)
         placements += int(ev_np.just_placed.sum())
     assert placements > 5 and (task_np.active == 1).any() and (task_np.wp_index > 0).any()
+
+
+def test_gait_prior_agrees_on_numpy_and_torch():
+    from lucid_cli.sim import gait as G
+
+    cycle = G.gait_cycle(0.8, 1 / 30, 1.0)
+    on_torch = cycle.on(torch.zeros(1, dtype=torch.float64))
+    rng = np.random.default_rng(4)
+    n = 16
+    phase, weight, steer = rng.random(n), rng.random(n), rng.uniform(-1, 1, n)
+    ref = cycle.reference(phase, weight, steer)
+    ref_t = on_torch.reference(*(torch.from_numpy(x) for x in (phase, weight, steer)))
+    np.testing.assert_allclose(ref, ref_t.numpy(), rtol=1e-12, atol=1e-12)
+    hinges = ref + 0.01 * rng.normal(size=ref.shape)
+    np.testing.assert_array_equal(cycle.phase_of(hinges), on_torch.phase_of(torch.from_numpy(hinges)).numpy())
+    (a,), (t,) = both(G.steering, rng.normal(size=(n, 2)), rng.uniform(-3, 3, n), rng.normal(size=(n, 2)))
+    np.testing.assert_allclose(a, t, rtol=1e-12, atol=1e-12)
+
+
+def test_grip_assist_agrees_on_numpy_and_torch():
+    from lucid_cli.config import base_config
+    from lucid_cli.sim import grip as GR
+
+    p = GR.GripParams(**base_config()["sim"]["grip"])
+    rng = np.random.default_rng(5)
+    n = 32
+    half = rng.uniform(0.1, 0.25, (n, 3))
+    box_pos, box_mat = rng.normal(size=(n, 3)), K.quat_to_mat(unit_quats(rng, n))
+    # hands on the +-y faces, some off them
+    faces = np.stack([half * [0, 1, 0], -half * [0, 1, 0]], axis=1) + 0.05 * rng.normal(size=(n, 2, 3))
+    faces[n // 2:, 0] += 0.3  # one hand off its face
+    hands = box_pos[:, None] + np.einsum("nij,nkj->nki", box_mat, faces)
+    (local, dist), (local_t, dist_t) = both(GR.surface_distance, hands, box_pos, box_mat, half)
+    np.testing.assert_allclose(local, local_t, atol=1e-12)
+    np.testing.assert_allclose(dist, dist_t, atol=1e-12)
+    held = rng.random(n) < 0.5
+    (h, s), (h_t, s_t) = both(GR.update, held, local, dist, half, p=p)
+    np.testing.assert_array_equal(h, h_t)
+    np.testing.assert_array_equal(s, s_t)
+    assert s.any() and (~h).any()
+    args = (h, rng.normal(size=(n, 3)), rng.uniform(-3, 3, n), hands, rng.normal(size=(n, 2, 3)), box_pos,
+            rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.normal(size=(n, 3)), rng.uniform(1, 10, n), rng.random(n))
+    (w, f), (w_t, f_t) = both(GR.forces, *args, p=p)
+    np.testing.assert_allclose(w, w_t, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(f, f_t, rtol=1e-12, atol=1e-12)
+
+
+def test_pickup_prior_agrees_on_numpy_and_torch():
+    from lucid_cli.config import base_config
+    from lucid_cli.sim import pickup as PK
+
+    params = PK.PickupParams(**{**base_config()["sim"]["pickup"], "enabled": True, "reverse_ungripped": True})
+    n, dt = 32, 1 / 30
+    state = PK.PickupState.idle(n, params, dt)
+    state_t = PK.PickupState.idle(n, params, dt, like=torch.zeros(1, dtype=torch.float64))
+    stand = np.zeros(28)
+    rng = np.random.default_rng(6)
+    started = carried = 0
+    for _ in range(200):
+        view = dict(width=rng.uniform(0.2, 0.5, n), height=rng.uniform(0.2, 0.5, n),
+                    ahead=np.stack([rng.uniform(0.2, 0.8, n), rng.uniform(-0.2, 0.2, n)], axis=1),
+                    lifted=rng.random(n) < 0.1, root_xy=rng.normal(size=(n, 2)), heading=np.tile([1.0, 0.0], (n, 1)),
+                    goal_xy=rng.normal(size=(n, 2)), floor_goal=rng.random(n) < 0.8, placed=np.zeros(n, bool))
+        held = (state.frame >= state.table.contact[0]) & (rng.random(n) < 0.99)  # gripped from the contact frame, mostly
+        still = rng.random(n) < 0.7
+        state.step(PK.BoxView(**view), held, still)
+        state_t.step(PK.BoxView(**{k: torch.from_numpy(v) for k, v in view.items()}), torch.from_numpy(held),
+                     torch.from_numpy(still))
+        for name in ("frame", "direction", "ref", "arrived", "at_goal"):
+            np.testing.assert_array_equal(getattr(state, name), getattr(state_t, name).numpy(), err_msg=name)
+        np.testing.assert_array_equal(state.observation(), state_t.observation().numpy())
+        gait_ref = rng.normal(size=(n, 28))
+        np.testing.assert_allclose(state.reference(gait_ref, stand),
+                                   state_t.reference(torch.from_numpy(gait_ref), torch.from_numpy(stand)).numpy(), atol=1e-12)
+        started, carried = started + int((state.frame == 0).sum()), carried + int(state.carrying.sum())
+    assert started > 10 and carried > 0

@@ -21,9 +21,10 @@ controllers walked the box straight on while the heading error to its goal grew 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from array_api_compat import array_namespace, device
 
 from lucid_cli.errors import LucidError
 from lucid_cli.sim import humanoid as H
@@ -54,41 +55,52 @@ class GaitCycle:
 
     @property
     def frames(self) -> int:
-        return len(self.stride)
+        return self.stride.shape[0]
+
+    def on(self, like) -> "GaitCycle":
+        """This cycle with its tables in `like`'s array namespace, dtype and device (the env's arrays)."""
+        xp = array_namespace(like)
+        put = functools.partial(xp.asarray, dtype=like.dtype, device=device(like))
+        return replace(self, stride=put(self.stride), stand=put(self.stand),
+                       left=None if self.left is None else put(self.left),
+                       right=None if self.right is None else put(self.right))
 
     def reference(self, phase: np.ndarray, weight: np.ndarray, steer: np.ndarray | None = None) -> np.ndarray:
         """(n, 28) PD reference: legs blended from stand to the stride at `phase` by `weight`;
         with turning strides, toward the left one by steer in (0, 1], the right by [-1, 0)."""
-        f = (np.asarray(phase) % 1.0) * self.frames
-        i = np.floor(f).astype(np.int64) % self.frames
-        u = (f - np.floor(f))[:, None]
+        xp = array_namespace(phase)
+        f = (phase % 1.0) * self.frames
+        i = xp.astype(xp.floor(f), xp.int64) % self.frames
+        u = (f - xp.floor(f))[:, None]
 
         def at(table):
             return (1 - u) * table[i, LEG_SLICE] + u * table[(i + 1) % self.frames, LEG_SLICE]
 
         legs = at(self.stride)
         if steer is not None and self.left is not None:
-            k = np.asarray(steer)[:, None]
-            legs = legs + np.abs(k) * (np.where(k > 0, at(self.left), at(self.right)) - legs)
-        ref = np.tile(self.stand, (len(f), 1))
-        ref[:, LEG_SLICE] += np.asarray(weight)[:, None] * (legs - self.stand[LEG_SLICE])
+            k = steer[:, None]
+            legs = legs + xp.abs(k) * (xp.where(k > 0, at(self.left), at(self.right)) - legs)
+        ref = xp.tile(self.stand[None], (f.shape[0], 1))
+        ref[:, LEG_SLICE] += weight[:, None] * (legs - self.stand[LEG_SLICE])
         return ref
 
     def phase_of(self, hinges: np.ndarray) -> np.ndarray:
         """(k,) phase of the stride frame whose legs are nearest each row of hinges (k, 28)."""
-        d = np.abs(np.asarray(hinges)[:, None, LEG_SLICE] - self.stride[None, :, LEG_SLICE]).sum(-1)
-        return np.argmin(d, axis=1) / self.frames
+        xp = array_namespace(hinges)
+        d = xp.sum(xp.abs(hinges[:, None, LEG_SLICE] - self.stride[None, :, LEG_SLICE]), axis=-1)
+        return xp.argmin(d, axis=1) / self.frames
 
 
 def heading_error(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
     """(n,) rad in [-pi, pi): the direction to the waypoint less the heading, left positive."""
     d = waypoint - root_xy
-    return (np.arctan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
+    return (array_namespace(d).atan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
 
 
 def steering(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
     """(n,) steer in [-1, 1]: the heading error to the waypoint over STEER_FULL."""
-    return np.clip(heading_error(root_xy, yaw, waypoint) / STEER_FULL, -1.0, 1.0)
+    err = heading_error(root_xy, yaw, waypoint)
+    return array_namespace(err).clip(err / STEER_FULL, -1.0, 1.0)
 
 
 def _walk_hinges(speed: float, control_dt: float, curvature: float) -> np.ndarray:

@@ -27,9 +27,10 @@ from the paper: docs/DEVIATIONS.md.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
+from array_api_compat import array_namespace, device
 
 from lucid_cli.sim import gait as G
 from lucid_cli.sim import rewards as R
@@ -69,6 +70,14 @@ class PickupTable:
     def frames(self) -> int:
         return self.hinges.shape[1]
 
+    def on(self, like, index_like) -> "PickupTable":
+        """This table in the env's arrays: floats as `like`, frame and box indices as `index_like`."""
+        xp = array_namespace(like)
+        put = functools.partial(xp.asarray, device=device(like))
+        return replace(self, hinges=put(self.hinges, dtype=like.dtype), ahead=put(self.ahead, dtype=like.dtype),
+                       land=put(self.land, dtype=like.dtype), contact=put(self.contact, dtype=index_like.dtype),
+                       lift=put(self.lift, dtype=index_like.dtype), sizes=put(self.sizes, dtype=like.dtype))
+
     @property
     def stance(self) -> np.ndarray:
         """(K,) m, the box ahead of the root where a pickup starts."""
@@ -76,8 +85,8 @@ class PickupTable:
 
     def index(self, width: np.ndarray, height: np.ndarray) -> np.ndarray:
         """(n,) the grid box nearest each (width, height)."""
-        d = (self.sizes[None, :, 0] - np.asarray(width)[:, None]) ** 2 + (self.sizes[None, :, 1] - np.asarray(height)[:, None]) ** 2
-        return np.argmin(d, axis=1)
+        d = (self.sizes[None, :, 0] - width[:, None]) ** 2 + (self.sizes[None, :, 1] - height[:, None]) ** 2
+        return array_namespace(d).argmin(d, axis=1)
 
 
 @functools.cache
@@ -101,14 +110,15 @@ def pickup_table(control_dt: float) -> PickupTable:
 def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.ndarray:
     """(n,) the box's extent across the root's left-right: the side its hands close on (the
     faces the grasp reward picks, rewards.across_axis)."""
-    k, _ = R.across_axis(np.stack([np.cos(yaw), np.sin(yaw)], axis=-1), box_mat)
-    return 2.0 * half[np.arange(len(yaw)), k]
+    xp = array_namespace(yaw)
+    k, _ = R.across_axis(xp.stack([xp.cos(yaw), xp.sin(yaw)], axis=-1), box_mat)
+    return 2.0 * half[xp.arange(yaw.shape[0], device=device(yaw)), k]
 
 
 def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarray:
     """(n,) bool: the box is ahead (BoxView.ahead) closer than `stance` + margin and at
     most `lateral` to the side: where a pickup may start once the humanoid has stopped."""
-    return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (np.abs(ahead[:, 1]) < p.lateral)
+    return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (array_namespace(ahead).abs(ahead[:, 1]) < p.lateral)
 
 
 def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrived: np.ndarray, at_goal: np.ndarray,
@@ -121,30 +131,32 @@ def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrive
     With `lift_at` ((n,) each env's lift frame), a pick-up that reaches it with the box not held
     turns back the same way: rising into the carry posture, which leans back to balance the box,
     with empty hands topples the humanoid backward (the falls measured in docs/BENCHMARKS.md)."""
+    xp = array_namespace(frame)
     last = table.frames - 1
     busy = frame != IDLE
     carrying = busy & (frame >= last) & (direction > 0)
     if lift_at is not None:
-        direction = np.where(busy & (direction > 0) & ~carrying & (frame + 1 >= lift_at) & ~held, -1, direction)
-    nxt = np.where(busy, np.clip(frame + direction, IDLE, last), IDLE)
-    nxt = np.where(carrying & ~held, IDLE, nxt)
+        direction = xp.where(busy & (direction > 0) & ~carrying & (frame + 1 >= lift_at) & ~held, -1, direction)
+    nxt = xp.where(busy, xp.clip(frame + direction, IDLE, last), IDLE)
+    nxt = xp.where(carrying & ~held, IDLE, nxt)
     pick = ~busy & arrived & still & ~held
     down = carrying & held & at_goal & still
-    nxt = np.where(pick, 0, np.where(down, last - 1, nxt))
-    return nxt, np.where(pick, 1, np.where(down, -1, direction))
+    nxt = xp.where(pick, 0, xp.where(down, last - 1, nxt))
+    return nxt, xp.where(pick, 1, xp.where(down, -1, direction))
 
 
 def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: PickupTable, stand: np.ndarray) -> np.ndarray:
     """(n, 28) PD reference: the pickup frame for every hinge while one is under way; once it has
     ended, the carry posture, whose legs the gait's stride moves as it moves the stand pose's
     (`stand`, the gait's; the carry leans back over its legs to balance the box); else the gait's."""
-    out = gait_ref.copy()
+    xp = array_namespace(gait_ref)
+    out = xp.asarray(gait_ref, copy=True)
     last = table.frames - 1
     picking = (frame != IDLE) & (frame < last)
     carrying = frame >= last
-    if picking.any():
+    if bool(xp.any(picking)):
         out[picking] = table.hinges[ref[picking], frame[picking]]
-    if carrying.any():
+    if bool(xp.any(carrying)):
         carry = table.hinges[ref[carrying], last]
         legs = G.LEG_SLICE
         carry[:, legs] += gait_ref[carrying][:, legs] - stand[legs]
@@ -156,11 +168,12 @@ def frame_of(hinges: np.ndarray, ahead: np.ndarray, ref: np.ndarray, table: Pick
     """(k,) the pickup frame nearest each pose (mean |hinge error| within MATCH_TOL rad) whose
     box lies where that frame has it (ahead within margin, laterally within `lateral`), else
     IDLE: a reference-state start in the middle of a clip's pick-up goes on from there."""
-    err = np.abs(table.hinges[ref] - np.asarray(hinges)[:, None]).mean(axis=-1)   # (k, F)
-    placed = (np.abs(table.ahead[ref] - ahead[:, :1]) < p.margin) & (np.abs(ahead[:, 1:]) < p.lateral)
-    err = np.where(placed, err, np.inf)
-    best = np.argmin(err, axis=1)
-    return np.where(err[np.arange(len(best)), best] < MATCH_TOL, best, IDLE)
+    xp = array_namespace(hinges)
+    err = xp.mean(xp.abs(table.hinges[ref] - hinges[:, None]), axis=-1)   # (k, F)
+    placed = (xp.abs(table.ahead[ref] - ahead[:, :1]) < p.margin) & (xp.abs(ahead[:, 1:]) < p.lateral)
+    err = xp.where(placed, err, float("inf"))
+    best = xp.argmin(err, axis=1)
+    return xp.where(err[xp.arange(best.shape[0], device=device(best)), best] < MATCH_TOL, best, IDLE)
 
 
 @dataclass
@@ -177,9 +190,17 @@ class PickupState:
     at_goal: np.ndarray    # (n,) carrying, standing where a set-down lands the box on its floor goal
 
     @classmethod
-    def idle(cls, n: int, params: PickupParams, control_dt: float) -> "PickupState":
-        return cls(pickup_table(control_dt), params, np.full(n, IDLE), np.ones(n, dtype=np.int64),
-                   np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool))
+    def idle(cls, n: int, params: PickupParams, control_dt: float, like=None) -> "PickupState":
+        """Every env idle; NumPy arrays, or arrays of `like`'s namespace and device (float dtype: like's)."""
+        table = pickup_table(control_dt)
+        if like is None:
+            xp, dev = np, None
+        else:
+            xp, dev = array_namespace(like), device(like)
+            table = table.on(like, xp.zeros(1, dtype=xp.int64, device=dev))
+        i64, flag = dict(dtype=xp.int64, device=dev), dict(dtype=xp.bool, device=dev)
+        return cls(table, params, xp.full(n, IDLE, **i64), xp.ones(n, **i64), xp.zeros(n, **i64),
+                   xp.zeros(n, **flag), xp.zeros(n, **flag))
 
     @property
     def under_way(self) -> np.ndarray:
@@ -204,9 +225,11 @@ class PickupState:
         """(n, OBS_DIM) float32: the frame as a share of the clip (0 idle, 1 carrying), the
         direction while a pick-up or set-down plays (+1 / -1, else 0), and 1 while carrying. The
         residual sees when the reference will crouch, rise or lower, not only its own pose."""
+        xp = array_namespace(self.frame)
         busy = self.under_way
-        progress = np.where(self.frame == IDLE, 0.0, self.frame / (self.table.frames - 1))
-        return np.stack([progress, np.where(busy, self.direction, 0), self.carrying], axis=1).astype(np.float32)
+        progress = xp.where(self.frame == IDLE, 0.0, self.frame / (self.table.frames - 1))
+        fields = (progress, xp.where(busy, self.direction, 0), self.carrying)
+        return xp.stack([xp.astype(f, xp.float32) for f in fields], axis=1)
 
     def step(self, box: "BoxView", held: np.ndarray, still: np.ndarray) -> None:
         """One control step: an idle env's reference follows its box; then `advance`."""
@@ -214,7 +237,8 @@ class PickupState:
         self.ref[idle] = self.table.index(box.width, box.height)[idle]
         land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
         self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
-        self.at_goal = box.floor_goal & ~box.placed & (np.linalg.norm(land - box.goal_xy, axis=-1) < self.params.margin)
+        self.at_goal = box.floor_goal & ~box.placed & \
+            (array_namespace(land).linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
         lift_at = self.table.lift[self.ref] if self.params.reverse_ungripped else None
         self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held, lift_at)
 
@@ -224,7 +248,7 @@ class PickupState:
         ref = self.table.index(box.width, box.height)
         self.ref[ids] = ref
         frame = frame_of(hinges, box.ahead, ref, self.table, self.params)
-        self.frame[ids] = np.where(box.lifted, self.table.frames - 1, frame)
+        self.frame[ids] = array_namespace(frame).where(box.lifted, self.table.frames - 1, frame)
         self.direction[ids] = 1
 
 
