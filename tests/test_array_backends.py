@@ -103,7 +103,7 @@ def test_the_task_rule_agrees_on_numpy_and_torch():
                   goal_pos=goal, n_move=np.full(n, m))
     th = TS.Thresholds(lift_threshold=0.1, place_xy=0.5, place_z=0.3, place_speed=0.5, waypoint_radius=0.8)
     task_np = TS.TaskState.zeros(n, m)
-    task_t = TS.TaskState.zeros(n, m, like=torch.zeros(1))
+    task_t = TS.TaskState.zeros(n, m, like=torch.zeros(1, dtype=torch.float64))
     placements = 0
     for _ in range(30):
         act = task_np.active

@@ -130,7 +130,7 @@ def test_zero_action_in_front_of_a_box_plays_the_pickup_standing_still():
         frame = env.pickup.frame.copy()
         env.step(torch.zeros(1, H.NUM_HINGES))
         ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
-        assert np.allclose(ctrl, np.clip(table.hinges[k, frame[0]], *env._limits.T))
+        assert np.allclose(ctrl, np.clip(table.hinges[k, frame[0]], *env._limits))
         assert env._gait_w[0] == 0.0
 
 
@@ -142,7 +142,7 @@ def test_while_a_pickup_plays_the_residual_is_scaled_by_sim_pickup_residual(resi
     env.step(action)
     ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
     want = table.hinges[k, frame[0]] + env._scale_pd * residual * 0.5
-    assert np.allclose(ctrl, np.clip(want, *env._limits.T))
+    assert np.allclose(ctrl, np.clip(want, *env._limits))
 
 
 def test_the_pickup_reference_alone_lifts_a_large_box_with_the_grip():

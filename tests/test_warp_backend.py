@@ -225,6 +225,7 @@ ENV_STEPS, ENV_EPISODE = 240, 30   # control steps compared; 1 s episodes, each 
 # fall (the env's default pose sags under the PD hold) and its bodies' velocities carry most of it
 ENV_VEL_TOL = 0.1  # observation and AMP entries (velocities in the heading frame), measured 3.0e-2 and 1.7e-2
 ENV_REWARD_TOL = 1e-3  # measured 1.0e-4
+LOCKSTEP_TOL = 5e-3    # one control step from the same state: observations and AMP, measured 5.5e-4 (rewards 2.8e-6)
 
 
 def env_pair(**kw):
@@ -238,17 +239,37 @@ def env_pair(**kw):
                               episode_steps=ENV_EPISODE, **kw), tasks) for kind in ("cpu", "warp")]
 
 
-def test_whole_env_matches_cpu_backend_through_resets(runs):
+PRIORS = {"gait": {"speed": 0.8, "steer": 1.0}, "grip": {"enabled": True},
+          "pickup": {"enabled": True, "observe": True, "residual": 0.25}}  # the cpu profile's
+
+
+def sync_physics(src, dst) -> None:
+    """dst's physics set to src's state, then its derived fields and observations recomputed: the
+    next step of both starts from the same state (to float32), so float32's gap cannot compound."""
+    for name in ("qpos", "qvel", "act", "qacc_warmstart"):
+        dst.backend.view(name)[:] = torch.from_numpy(src.backend.bind(name))
+    dst.backend.forward()
+    dst._S = dst._read()
+    dst._obs = dst._observations(dst._S)
+
+
+@pytest.mark.parametrize("priors, lockstep", [({}, False), (PRIORS, True)], ids=["plain", "priors-lockstep"])
+def test_whole_env_matches_cpu_backend_through_resets(runs, priors, lockstep):
     """Observations, rewards, dones (falls and time-outs) and AMP windows of the whole env agree
     within float32 tolerances over ENV_STEPS control steps of several episodes, each ended by a
-    fall or a time-out and reset: the physics gap (QVEL_TOL) restarts at every reset."""
-    envs = env_pair()
+    fall or a time-out and reset. Free running (plain env), the physics gap restarts at every
+    reset; with the gait, pickup and grip priors the crouch's contacts make it chaotic within a
+    second (measured: 0.05 m, 1 rad/s after 30 steps), so there the warp env's physics is set to
+    the cpu env's after every step (lockstep) and each step's outputs are compared."""
+    envs = env_pair(**priors)
     assert isinstance(envs[1].backend, WarpBackend)
+    # the warp env computes on torch tensors (the warp arrays themselves), the cpu env on NumPy
+    assert isinstance(envs[1]._qpos, torch.Tensor) and isinstance(envs[0]._qpos, np.ndarray)
     obs = [e.get_observations()["critic"] for e in envs]
     assert torch.allclose(obs[0], obs[1], atol=1e-4)
     rng = np.random.default_rng(1)
     worst = {"obs": 0.0, "reward": 0.0, "amp": 0.0}
-    resets, time_outs = 0, 0
+    resets, time_outs, picked = 0, 0, 0
     for _ in range(ENV_STEPS):
         a = torch.from_numpy(rng.uniform(-0.05, 0.05, (N_WORLDS, 28)).astype(np.float32))
         (o0, r0, d0, x0), (o1, r1, d1, x1) = [e.step(a) for e in envs]
@@ -260,6 +281,14 @@ def test_whole_env_matches_cpu_backend_through_resets(runs):
         worst["reward"] = max(worst["reward"], float((r0 - r1).abs().max()))
         worst["amp"] = max(worst["amp"], float((x0["amp_obs"] - x1["amp_obs"]).abs().max()))
         resets, time_outs = resets + int(d0.sum()), time_outs + int(x0["time_outs"].sum())
-    print(f"whole env, warp vs cpu over {ENV_STEPS} steps: " + ", ".join(f"|{k}| {v:.1e}" for k, v in worst.items()))
+        if priors:
+            assert np.array_equal(envs[0].pickup.frame, envs[1].pickup.frame.numpy())
+            picked += int((envs[0].pickup.frame >= 0).sum())
+        if lockstep:
+            sync_physics(*envs)
+    print(f"whole env ({'lockstep' if lockstep else 'free'}), warp vs cpu over {ENV_STEPS} steps: "
+          + ", ".join(f"|{k}| {v:.1e}" for k, v in worst.items()))
     assert time_outs >= N_WORLDS and resets >= 2 * N_WORLDS  # every world reset, more than once
-    assert worst["obs"] < ENV_VEL_TOL and worst["amp"] < ENV_VEL_TOL and worst["reward"] < ENV_REWARD_TOL
+    assert picked > 0 or not priors  # the pick-up played
+    tol, reward_tol = (LOCKSTEP_TOL, LOCKSTEP_TOL / 10) if lockstep else (ENV_VEL_TOL, ENV_REWARD_TOL)
+    assert worst["obs"] < tol and worst["amp"] < tol and worst["reward"] < reward_tol

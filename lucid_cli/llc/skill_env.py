@@ -87,7 +87,7 @@ class SkillEnv(VecEnv):
         self.thresholds = OracleThresholds.from_config(latent_cfg["oracle"], env.cfg.lift_threshold)
         self.sampler = LatentSampler.from_config(latent_cfg, env.num_envs, seed=seed, device=env.device)
         self.tracker = SkillTracker(env.num_envs, SuccessRadii.of(env.cfg, self.thresholds), self.thresholds, device=env.device)
-        self.skill = torch.zeros(env.num_envs, dtype=torch.long)
+        self.skill = torch.zeros(env.num_envs, dtype=torch.long, device=env.device)
         self.guidance = None
         g = dict(guidance_cfg or {})
         if g and (g["offset_prob"] > 0 or g["gate_closed_prob"] > 0) and hasattr(env, "set_guidance"):
@@ -130,6 +130,6 @@ class SkillEnv(VecEnv):
         if done_ids.numel():
             self.sampler.reset(done_ids)
             if self.guidance is not None:
-                self.guidance.reset(done_ids.numpy())
+                self.guidance.reset(done_ids.cpu().numpy())
         self._set_latent()
         return self.env.get_observations(), rewards, dones, extras

@@ -70,6 +70,12 @@ class Backend(ABC):
         """A torch tensor sharing memory with bind(name) (CPU backends)."""
         return torch.from_numpy(self.bind(name))
 
+    def view(self, name: str):
+        """The env's live (nsim, ...) array of an MjData field, in bind's layout: bind's NumPy
+        array here; a backend whose data lives on a device gives a torch tensor there, and the
+        env then computes on torch tensors on that device (sim/env.py)."""
+        return self.bind(name)
+
 
 class CpuBackend(Backend):
     """mujoco.batch on nthread threads (0 = one per core); bit-identical at any thread count."""

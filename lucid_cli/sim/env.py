@@ -31,6 +31,14 @@ step first, of the state reached by this step (computed before any auto-reset); 
 (n,) bool falls; "diverged" (n,) bool; "log" scalars ("/sim/diverged" counts divergences
 this step, "/sim/falls", "/reward/<term>"). Reset envs restart their AMP history from their
 initial state. Quaternions are (w, x, y, z).
+
+Arrays: the env computes on its backend's arrays (Backend.view): NumPy float64 on the cpu
+backend, torch tensors on the warp backend's device (float32), through one code path
+(array_api_compat picks the namespace: kinematics, AMP features, rewards, the task rule, the
+priors and the grip all take either). What rsl-rl receives is torch on that device either way.
+Resets draw on the host (the task tables, the random stream, the motion clips, mj_setConst of a
+reshaped slot) and write their rows into the env's arrays: the one host round trip of a step
+that resets envs.
 """
 
 from __future__ import annotations
@@ -43,6 +51,7 @@ import mujoco
 
 import numpy as np
 import torch
+from array_api_compat import array_namespace
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
@@ -75,7 +84,7 @@ OBS_LAYOUT = {
     "obj_ang_vel": (235, 3), "obj_corners": (238, 24), "goal_pos": (262, 3),
     "goal_rot": (265, 6), "waypoint": (271, 2),
 }
-_CORNERS = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], float) * 2 - 1
+_CORNERS = np.array([[(k >> 2) & 1, (k >> 1) & 1, k & 1] for k in range(8)], float) * 2 - 1  # (8, 3)
 _MAX_QVEL = 1e3       # rad/s or m/s; beyond this a state counts as diverged
 _MAX_ROOT_XY = 200.0  # m; a humanoid this far out has left any room: diverged
 _log = logging.getLogger("lucid_cli.sim")
@@ -208,12 +217,10 @@ class LlcEnv(VecEnv):
         if cfg.task_mode not in TASK_MODES:
             raise LucidError(f"env task_mode {cfg.task_mode!r}: use one of {', '.join(TASK_MODES)}")
         self.cfg = cfg
-        self.device = device
+        self.device = device  # where rsl-rl finds the env's tensors; the warp backend's device overrides it
         self.num_envs = n = int(cfg.num_envs)
         self.num_actions = H.NUM_HINGES
         self.max_episode_length = int(cfg.episode_steps)
-        self.horizon = np.full(n, self.max_episode_length, dtype=np.int64)  # per-env time limit, control steps
-        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
         self.rsi_sampler = rsi_sampler
         self.rng = np.random.default_rng(cfg.seed)
         self.reward_weights = R.check_weights(cfg.reward_weights)
@@ -224,43 +231,54 @@ class LlcEnv(VecEnv):
                                               self_collision=cfg.self_collision)
         self.backend: Backend = make_backend(cfg.backend, self.model, n, cfg.threads)
         self._bind()
+        if not self._numpy:
+            self.device = str(self._device)
+        xp, zeros = self.xp, self._zeros
+        self.horizon = self._put(np.full(n, self.max_episode_length, dtype=np.int64))  # per-env time limit, control steps
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=self._device or "cpu")
+        self._ep = self.episode_length_buf.numpy() if self._numpy else self.episode_length_buf  # the same counts, env arrays
         self._load_tasks(tasks)
         self._allocate_task_arrays()
 
         M = cfg.max_boxes
-        self.task_index = np.arange(n) % len(self.tasks)
-        self.task = TS.TaskState.zeros(n, M)  # each env's progress; moved on by TS.advance in step
+        self.task_index = np.arange(n) % len(self.tasks)  # host: resets draw and gather tasks there
+        # each env's progress; moved on by TS.advance in step
+        self.task = TS.TaskState.zeros(n, M, like=None if self._numpy else self._qpos)
         self._task_th = TS.Thresholds(cfg.lift_threshold, cfg.place_xy, cfg.place_z, cfg.place_speed, cfg.waypoint_radius)
-        self.offset = np.zeros((n, 2))
-        self.gate = np.ones(n, dtype=bool)
-        self.latent = torch.zeros(n, cfg.latent_dim)
-        self.amp_hist = np.zeros((n, cfg.amp_history, AMP_FEATURE_DIM), np.float32)
+        self.offset = zeros((n, 2))
+        self.gate = xp.ones(n, dtype=xp.bool, device=self._device)
+        self.latent = torch.zeros(n, cfg.latent_dim, device=self._device or "cpu")
+        self.amp_hist = xp.zeros((n, cfg.amp_history, AMP_FEATURE_DIM), dtype=xp.float32, device=self._device)
         self.diverged_total = 0
         self._geom_task = np.full(n, -1)
-        self._offset_pd, self._scale_pd = H.pd_offset(), H.pd_scale()
+        self._offset_pd, self._scale_pd = self._put(H.pd_offset()), self._put(H.pd_scale())
         dt = cfg.timestep * cfg.substeps
         speed = cfg.gait.speed
         self._gait = G.gait_cycle(speed, dt, cfg.gait.steer) if speed > 0 else None
+        if self._gait is not None and not self._numpy:
+            self._gait = self._gait.on(self._qpos)
         self._gait_speed = speed
         self._gait_stop = cfg.gait.stop_radius
         self._gait_rate = dt / max(cfg.gait.blend_seconds, dt)
-        self._phase, self._gait_w = np.zeros(n), np.zeros(n)
-        self.pickup = PK.PickupState.idle(n, cfg.pickup, dt) if cfg.pickup.enabled and cfg.max_boxes else None
+        self._phase, self._gait_w = zeros(n), zeros(n)
+        self.pickup = PK.PickupState.idle(n, cfg.pickup, dt, like=None if self._numpy else self._qpos) \
+            if cfg.pickup.enabled and cfg.max_boxes else None
         self._observe_pickup = self.pickup is not None and cfg.pickup.observe
-        self._limits = H.hinge_ranges()
-        self._assisted = np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0)
-        self._assist_on = bool(self._assisted.any())  # decided once, not per step
+        limits = H.hinge_ranges()
+        self._limits = (self._put(limits[:, 0]), self._put(limits[:, 1]))
+        self._assisted = self._put(np.arange(n) < (round(n * cfg.assist.fraction) if cfg.assist else 0))
+        self._assist_on = bool(xp.any(self._assisted))  # decided once, not per step
         self._grip = cfg.grip if cfg.grip.enabled else None  # off: friction alone
-        self._held = np.zeros(n, dtype=bool)      # grip assist: box clamped between the hands
-        self._grip_offset = np.zeros((n, 3))       # its centre - hands' midpoint at grip, heading frame
-        self._held_obj = np.zeros(n, dtype=np.int64)  # the active index it was gripped under
+        self._held = zeros(n, dtype=xp.bool)      # grip assist: box clamped between the hands
+        self._grip_offset = zeros((n, 3))          # its centre - hands' midpoint at grip, heading frame
+        self._held_obj = zeros(n, dtype=xp.int64)  # the active index it was gripped under
         if self._assist_on or self._grip is not None:
-            self._xfrc = self.backend.bind("xfrc_applied")
+            self._xfrc = self.backend.view("xfrc_applied")
         if self._assist_on:
             self._mass = float(self.model.body_subtreemass[H.ROOT_BODY_ID])
             self._assist_fade = 1.0
         # steps since the humanoid came near its active object without lifting it (0: not yet near)
-        self._stall = np.zeros(n, dtype=np.int64)
+        self._stall = zeros(n, dtype=xp.int64)
         self._stall_limit = round(cfg.stall_seconds / dt) if cfg.stall_seconds > 0 and cfg.max_boxes else 0
         self._reset_envs(np.arange(n))
         if cfg.seconds_per_object > 0:
@@ -281,7 +299,7 @@ class LlcEnv(VecEnv):
 
     def set_latent(self, z) -> None:
         """Set the skill latent z (n, latent_dim) shown in the `latent` group."""
-        z = torch.as_tensor(z, dtype=torch.float32).reshape(self.num_envs, -1).cpu()
+        z = torch.as_tensor(z, dtype=torch.float32).reshape(self.num_envs, -1).to(self.latent.device)
         if z.shape[1] != self.cfg.latent_dim:
             raise LucidError(f"set_latent: z has {z.shape[1]} dims, the env expects "
                              f"{self.cfg.latent_dim} (llc.latent.dim)")
@@ -291,18 +309,22 @@ class LlcEnv(VecEnv):
     def set_guidance(self, offset=None, gate=None) -> None:
         """HLC guidance p^g: 2-D waypoint offset (n, 2) in metres (clipped to norm
         guidance_offset_max) and the waypoint-advance gate (n,) bool (True = may advance)."""
+        xp = self.xp
         if offset is not None:
-            off = np.asarray(torch.as_tensor(offset).cpu(), float).reshape(self.num_envs, 2)
-            norm = np.linalg.norm(off, axis=-1, keepdims=True)
+            off = xp.reshape(self._put(np.asarray(torch.as_tensor(offset).cpu(), float)), (self.num_envs, 2))
+            norm = xp.linalg.vector_norm(off, axis=-1, keepdims=True)
             cap = self.cfg.guidance_offset_max
-            self.offset = off * np.minimum(1.0, cap / np.maximum(norm, 1e-9))
+            self.offset = off * xp.clip(cap / xp.clip(norm, min=1e-9), max=1.0)
         if gate is not None:
-            self.gate = np.asarray(torch.as_tensor(gate).cpu()).reshape(self.num_envs).astype(bool)
+            self.gate = xp.reshape(self._put(np.asarray(torch.as_tensor(gate).cpu()).astype(bool)), (self.num_envs,))
 
     def step(self, actions: torch.Tensor):
-        a = np.asarray(actions.detach().cpu(), dtype=np.float64)
-        np.nan_to_num(a, copy=False, nan=0.0)  # a NaN action must not reach the PD targets
-        np.clip(a, -1.0, 1.0, out=a)
+        xp = self.xp
+        if self._numpy:
+            a = np.asarray(actions.detach().cpu(), dtype=np.float64)
+        else:
+            a = actions.detach().to(device=self._device, dtype=self._qpos.dtype)
+        a = xp.clip(xp.nan_to_num(a, nan=0.0), -1.0, 1.0)  # a NaN action must not reach the PD targets
         if self._gait is None:
             self._hinge_ctrl[:] = self._offset_pd + self._scale_pd * a
         else:  # a residual on the gait reference, kept inside the joint ranges
@@ -313,11 +335,11 @@ class LlcEnv(VecEnv):
                     a[self.pickup.under_way] *= self.cfg.pickup.residual
                 if self.cfg.pickup.carry_residual != 1.0:
                     a[self.pickup.carrying] *= self.cfg.pickup.carry_residual
-            self._hinge_ctrl[:] = np.clip(ref + self._scale_pd * a, self._limits[:, 0], self._limits[:, 1])
-        root_prev = np.array(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
+            self._hinge_ctrl[:] = xp.clip(ref + self._scale_pd * a, *self._limits)
+        root_prev = xp.asarray(self._S["root_pos"], copy=True)  # the read may view the sim's buffers
         if self._grip is not None:
             self._grip_update(self._S)
-        if self._assist_on or self._held.any():  # forces follow the state every substep
+        if self._assist_on or bool(xp.any(self._held)):  # forces follow the state every substep
             fade = self._assist_push(self._S) if self._assist_on else 0.0
             failed = np.zeros(self.num_envs, dtype=bool)
             for _ in range(self.cfg.substeps):
@@ -329,87 +351,102 @@ class LlcEnv(VecEnv):
         else:
             failed = self.backend.step(self.cfg.substeps)
         S = self._read()
-        bad = failed | self._invalid(S)
+        bad = self._put(failed) | self._invalid(S)
 
-        ep = self.episode_length_buf
+        ep = self._ep
         ep += 1
-        epn = ep.numpy()
         prog = self._progress(S)
         rew, terms = R.compute(self._reward_state(S, prog, root_prev), self.reward_weights,
                                self.cfg.rewards)
-        fell = self._fallen(S) & (epn > 1)
+        fell = self._fallen(S) & (ep > 1)
         stalled = self._stalled(S, prog)
-        time_out = (epn >= self.horizon) | bad
+        time_out = (ep >= self.horizon) | bad
         done = fell | stalled | time_out
-        rew = np.where(bad, 0.0, rew)
+        rew = xp.where(bad, 0.0, rew)
 
         feats = self._amp_features(S)
         feats[bad] = 0.0
-        self.amp_hist[:, 1:] = self.amp_hist[:, :-1]
+        self.amp_hist[:, 1:] = xp.asarray(self.amp_hist[:, :-1], copy=True)  # torch refuses overlapping copies
         self.amp_hist[:, 0] = feats
-        amp_obs = torch.from_numpy(self.amp_hist.reshape(self.num_envs, -1).copy())
+        amp_obs = self._torch(xp.reshape(self.amp_hist, (self.num_envs, -1)), copy=True)
 
         if self.pickup is not None:
-            self.pickup.step(self._box_view(S, np.arange(self.num_envs)), self._held, self._gait_w <= 0.0)
+            self.pickup.step(self._box_view(S, self._rows), self._held, self._gait_w <= 0.0)
         if self._gait is not None:
             self._advance_gait(S)
-        ids = np.flatnonzero(done)
+        ids = self._host(done).nonzero()[0]
         if len(ids):
-            S = self._patch(S, ids, self._reset_envs(ids))
+            S = self._patch(S, self._put(ids), self._reset_envs(ids))
         self._S = S
         self._obs = self._observations(S)
-        n_bad = int(bad.sum())
-        self.diverged_total += n_bad
-        log = {"/sim/diverged": float(n_bad), "/sim/falls": float(fell.mean()),
-               "/sim/placed": float(self.task.placed.sum(axis=1).mean())}
+        means = {"/sim/diverged": bad, "/sim/falls": fell, "/sim/placed": xp.sum(self.task.placed, axis=1)}
         if self._stall_limit:
-            log["/sim/stalled"] = float(stalled.mean())
+            means["/sim/stalled"] = stalled
         if self._grip is not None:
-            log["/sim/gripping"] = float(self._held.mean())
+            means["/sim/gripping"] = self._held
         if self.pickup is not None:  # envs under a pick-up or set-down, and carrying
-            log["/sim/picking"] = float(self.pickup.under_way.mean())
-            log["/sim/carrying"] = float(self.pickup.carrying.mean())
-        for name, value in terms.items():
-            log[f"/reward/{name}"] = float(value.mean())
+            means["/sim/picking"] = self.pickup.under_way
+            means["/sim/carrying"] = self.pickup.carrying
+        means.update({f"/reward/{name}": value for name, value in terms.items()})
+        # one host transfer for every logged mean
+        values = self._host(xp.stack([xp.mean(xp.astype(v, self._qpos.dtype)) for v in means.values()])).tolist()
+        log = dict(zip(means, values))
+        n_bad = round(log["/sim/diverged"] * self.num_envs)
+        log["/sim/diverged"] = float(n_bad)
+        self.diverged_total += n_bad
         extras = {
-            "time_outs": torch.from_numpy(time_out.copy()),
-            "terminated": torch.from_numpy(fell | stalled),
-            "diverged": torch.from_numpy(bad.copy()),
+            "time_outs": self._torch(time_out, copy=True),
+            "terminated": self._torch(fell | stalled),
+            "diverged": self._torch(bad, copy=True),
             "amp_obs": amp_obs,
             "log": log,
         }
-        rewards = torch.from_numpy(rew.astype(np.float32))
-        return self._obs, rewards, torch.from_numpy(done.astype(np.int64)), extras
+        rewards = self._torch(xp.astype(rew, xp.float32))
+        return self._obs, rewards, self._torch(xp.astype(done, xp.int64)), extras
 
     def macro_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(s^c (n, 19), s^f (n, 5 + max_boxes)) of the current state; see macro_state.py."""
-        S = self._S
+        """(s^c (n, 19), s^f (n, 5 + max_boxes)) of the current state, NumPy (the macro level
+        runs on the host); see macro_state.py."""
+        S = {k: self._host(v) for k, v in self._S.items()}
+        h = self._host
         i = np.arange(self.num_envs)
-        nxt = np.minimum(self.task.active + 1, self.cfg.max_boxes - 1)
+        active, placed, n_move = h(self.task.active), h(self.task.placed), h(self._n_move)
+        nxt = np.minimum(active + 1, self.cfg.max_boxes - 1)
         return MS.compute(
             root_pos=S["root_pos"], root_vel=S["root_vel"], root_up=S["bmat"][:, 0, 2, 2],
             yaw=S["yaw"], obj_pos=S["obj_pos"], obj_vel=S["obj_lin"],
-            obj_start_z=self.task.obj_start_z, goal_pos=self._goal_pos[i, self.task.active],
-            waypoint=self._waypoint(), hands_mid=S["bpos"][:, list(H.HAND_IDX)].mean(axis=1),
-            next_pos=S["box_pos"][i, nxt], has_next=self.task.active + 1 < self._n_move,
-            placed=self.task.placed, all_done=self.task.placed.sum(axis=1) >= self._n_move,
-            time_frac=self.episode_length_buf.numpy() / self.horizon,
+            obj_start_z=h(self.task.obj_start_z), goal_pos=h(self._goal_pos)[i, active],
+            waypoint=h(self._waypoint()), hands_mid=S["bpos"][:, list(H.HAND_IDX)].mean(axis=1),
+            next_pos=S["box_pos"][i, nxt], has_next=active + 1 < n_move,
+            placed=placed, all_done=placed.sum(axis=1) >= n_move,
+            time_frac=h(self._ep) / h(self.horizon),
             near_radius=self.cfg.near_radius, lift_threshold=self.cfg.lift_threshold,
             hold_radius=self.cfg.hold_radius, at_target=self.cfg.at_target)
 
+    def skill_state(self) -> dict[str, torch.Tensor]:
+        """The oracle's arguments (llc/oracle.py oracle_skill) for every env: float32 torch on the
+        env's device, read from the current state without the copies of state()."""
+        xp, S, i, act = self.xp, self._S, self._rows, self.task.active
+        f32 = lambda a: self._torch(xp.astype(a, xp.float32))  # noqa: E731
+        return {"root_pos": f32(S["bpos"][:, 0]), "hands_pos": f32(S["bpos"][:, list(H.HAND_IDX)]),
+                "object_pos": f32(S["obj_pos"]), "object_rest_z": f32(self.task.obj_start_z),
+                "goal_pos": f32(self._goal_pos[i, act]), "placed": self._torch(self.task.placed[i, act]),
+                "prev_object_pos": f32(self.task.prev_pos), "has_prev": self._torch(xp.asarray(self.task.has_prev, copy=True))}
+
     def state(self) -> dict:
-        """World-frame snapshot for recording, metrics and planners (numpy copies)."""
+        """World-frame snapshot for recording, metrics and planners (NumPy copies)."""
         S = self._S
-        return {"qpos": self._qpos.copy(), "body_pos": S["bpos"].copy(),
-                "body_quat": self._xquat[:, 1:16].copy(), "box_pos": S["box_pos"].copy(),
-                "box_quat": self._qpos[:, self._box_qadr[:, 3:7]].copy(),
-                "box_size": self._box_size.copy(), "box_active": self._box_active.copy(),
-                "goal_pos": self._goal_pos.copy(), "active": self.task.active.copy(),
-                "placed": self.task.placed.copy(), "n_move": self._n_move.copy(),
-                "waypoint": self._waypoint(), "task_index": self.task_index.copy(),
-                "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids].copy(),
-                "furniture_size": self._furn_size.copy(),
-                "prev_object_pos": self.task.prev_pos.copy(), "has_prev": self.task.has_prev.copy()}
+        state = {"qpos": self._qpos, "body_pos": S["bpos"],
+                 "body_quat": self._xquat[:, 1:16], "box_pos": S["box_pos"],
+                 "box_quat": self._qpos[:, self._box_qadr[:, 3:7]],
+                 "box_size": self._box_size, "box_active": self._box_active,
+                 "goal_pos": self._goal_pos, "active": self.task.active,
+                 "placed": self.task.placed, "n_move": self._n_move,
+                 "waypoint": self._waypoint(), "task_index": self.task_index,
+                 "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids],
+                 "furniture_size": self._furn_size,
+                 "prev_object_pos": self.task.prev_pos, "has_prev": self.task.has_prev}
+        return {k: np.array(self._host(v), copy=True) for k, v in state.items()}
 
     def state_dict(self) -> dict:
         """Everything the next step depends on, for an exact resume (llc/resume.py): the physics
@@ -470,84 +507,121 @@ class LlcEnv(VecEnv):
         self._T_yaw = K.heading(np.stack([s.robot_quat for s in self.slots]))
         self._default_qpos = H.default_qpos()
 
+    # ---------------------------------------------------------------- arrays
+    def _put(self, a) -> np.ndarray:
+        """Host values as the env's arrays: themselves on NumPy; on torch, a tensor on the env's
+        device (floats in the physics dtype)."""
+        a = np.asarray(a)
+        if self._numpy:
+            return a
+        t = torch.from_numpy(np.ascontiguousarray(a))
+        return t.to(device=self._device, dtype=self._qpos.dtype if t.is_floating_point() else None)
+
+    def _host(self, a) -> np.ndarray:
+        """An env array as NumPy (itself on NumPy; a host copy of a tensor)."""
+        return a if self._numpy else a.detach().cpu().numpy()
+
+    def _torch(self, a, copy: bool = False) -> torch.Tensor:
+        """An env array as the torch tensor rsl-rl receives (on the env's device)."""
+        if self._numpy:
+            return torch.from_numpy(a.copy() if copy else a)
+        return a.clone() if copy else a
+
+    def _zeros(self, shape, dtype=None):
+        """Zeros in the env's arrays (floats in the physics dtype)."""
+        return self.xp.zeros(shape, dtype=self._qpos.dtype if dtype is None else dtype, device=self._device)
+
     # ---------------------------------------------------------------- physics views
     def _bind(self) -> None:
         before = set(vars(self))
         b = self.backend
-        self._qpos, self._qvel, self._ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+        self._qpos, self._qvel, self._ctrl = b.view("qpos"), b.view("qvel"), b.view("ctrl")
+        self.xp = array_namespace(self._qpos)
+        self._numpy = isinstance(self._qpos, np.ndarray)
+        self._device = None if self._numpy else self._qpos.device
         self._hinge_ctrl = self._ctrl[:, :H.NUM_HINGES]
-        self._mocap_pos, self._mocap_quat = b.bind("mocap_pos"), b.bind("mocap_quat")
-        self._xpos, self._xmat, self._xquat = b.bind("xpos"), b.bind("xmat"), b.bind("xquat")
-        self._cvel, self._com = b.bind("cvel"), b.bind("subtree_com")
-        self._sensor, self._force = b.bind("sensordata"), b.bind("actuator_force")
+        self._mocap_pos, self._mocap_quat = b.view("mocap_pos"), b.view("mocap_quat")
+        self._xpos, self._xmat, self._xquat = b.view("xpos"), b.view("xmat"), b.view("xquat")
+        self._cvel, self._com = b.view("cvel"), b.view("subtree_com")
+        self._sensor, self._force = b.view("sensordata"), b.view("actuator_force")
         L = self.layout
-        self._box_qadr = L.box_qpos_adr[:, None] + np.arange(7)
-        self._box_vadr = L.box_qvel_adr[:, None] + np.arange(6)
+        # layout index tables as the env's arrays (an index on a device lives there)
+        put = self._put
+        self._rows = put(np.arange(self.num_envs))
+        self._box_qadr = put(L.box_qpos_adr[:, None] + np.arange(7))
+        self._box_vadr = put(L.box_qvel_adr[:, None] + np.arange(6))
+        self._box_qpos_adr, self._box_qvel_adr = put(L.box_qpos_adr), put(L.box_qvel_adr)
+        self._box_body_ids = put(L.box_body_ids)
+        self._hand_ids = put(L.body_ids[list(H.HAND_IDX)])
+        self._fall_body_idx, self._fall_sensor_adr = put(L.fall_body_idx), put(L.fall_sensor_adr)
+        self._corners = put(_CORNERS)
         self._body_sl = slice(1, 1 + H.NUM_BODIES)
-        self._fall_thresh = np.where(
+        self._fall_thresh = put(np.where(
             np.array(L.fall_body_idx) == H.HEAD_IDX, self.cfg.fall_height_head,
-            self.cfg.fall_height)
+            self.cfg.fall_height))
         self._views = frozenset(set(vars(self)) - before)  # live physics views and layout constants
 
     def _read(self, ids: np.ndarray | None = None) -> dict:
         """Derived quantities of the current physics state (rows ids, or all)."""
+        xp = self.xp
         sel = slice(None) if ids is None else ids
         qpos, qvel = self._qpos[sel], self._qvel[sel]
-        n = len(qpos)
+        n = qpos.shape[0]
         root_pos = qpos[:, :3]
         root_quat = qpos[:, 3:7]
         yaw = K.heading(root_quat)
         bpos = self._xpos[sel, self._body_sl]
-        bmat = self._xmat[sel, self._body_sl].reshape(n, H.NUM_BODIES, 3, 3)
+        bmat = xp.reshape(self._xmat[sel, self._body_sl], (n, H.NUM_BODIES, 3, 3))
         cv = self._cvel[sel, self._body_sl]
         bang = cv[..., :3]
         r = bpos - self._com[sel, 1][:, None]  # velocity at the body origin: v_com + w x r
-        blin = cv[..., 3:] + np.stack([bang[..., 1] * r[..., 2] - bang[..., 2] * r[..., 1],
+        blin = cv[..., 3:] + xp.stack([bang[..., 1] * r[..., 2] - bang[..., 2] * r[..., 1],
                                        bang[..., 2] * r[..., 0] - bang[..., 0] * r[..., 2],
-                                       bang[..., 0] * r[..., 1] - bang[..., 1] * r[..., 0]], -1)
+                                       bang[..., 0] * r[..., 1] - bang[..., 1] * r[..., 0]], axis=-1)
         L = self.layout
         M = L.n_boxes
         act = self.task.active[sel]
-        rows = np.arange(self.num_envs) if ids is None else ids
+        rows = self._rows if ids is None else ids
         if M:
-            bq = np.take_along_axis(qpos, L.box_qpos_adr[act][:, None] + np.arange(7), axis=1)
-            bv = np.take_along_axis(qvel, L.box_qvel_adr[act][:, None] + np.arange(6), axis=1)
-            omat = self._xmat[rows, L.box_body_ids[act]].reshape(n, 3, 3)
+            bq = xp.take_along_axis(qpos, self._box_qadr[act], axis=1)
+            bv = xp.take_along_axis(qvel, self._box_vadr[act], axis=1)
+            omat = xp.reshape(self._xmat[rows, self._box_body_ids[act]], (n, 3, 3))
             box_pos = qpos[:, self._box_qadr[:, :3]]
         else:
-            bq, bv = np.zeros((n, 7)), np.zeros((n, 6))
-            omat, box_pos = np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 0, 3))
+            bq, bv = self._zeros((n, 7)), self._zeros((n, 6))
+            omat, box_pos = xp.tile(xp.eye(3, dtype=qpos.dtype, device=self._device)[None], (n, 1, 1)), self._zeros((n, 0, 3))
         return {
             "root_pos": root_pos, "root_quat": root_quat, "yaw": yaw,
-            "cos": np.cos(yaw), "sin": np.sin(yaw),
+            "cos": xp.cos(yaw), "sin": xp.sin(yaw),
             "root_vel": qvel[:, :3], "bpos": bpos, "bmat": bmat, "blin": blin, "bang": bang,
             "hinge_pos": qpos[:, 7:35], "hinge_vel": qvel[:, 6:34],
             "obj_pos": bq[:, :3], "obj_mat": omat, "obj_lin": bv[:, :3],
-            "obj_ang": np.einsum("nij,nj->ni", omat, bv[:, 3:]),
+            "obj_ang": xp.einsum("nij,nj->ni", omat, bv[:, 3:]),
             "box_pos": box_pos,
-            "contact": self._sensor[sel][:, L.fall_sensor_adr],
-            "power": np.abs(self._force[sel] * qvel[:, 6:34]).sum(axis=1),
+            "contact": self._sensor[sel][:, self._fall_sensor_adr],
+            "power": xp.sum(xp.abs(self._force[sel] * qvel[:, 6:34]), axis=1),
             # NaN propagates through the sum, so one isfinite covers both arrays
-            "finite": np.isfinite(qpos.sum(axis=1) + qvel.sum(axis=1)),
-            "qvel_max": np.abs(qvel).max(axis=1),
+            "finite": xp.isfinite(xp.sum(qpos, axis=1) + xp.sum(qvel, axis=1)),
+            "qvel_max": xp.max(xp.abs(qvel), axis=1),
         }
 
     def _patch(self, S: dict, ids: np.ndarray, fresh: dict) -> dict:
         """S with rows ids replaced by their fresh read (after those envs were reset)."""
         out = {}
         for k, v in S.items():
-            v = np.array(v, copy=True)
+            v = self.xp.asarray(v, copy=True)
             v[ids] = fresh[k]
             out[k] = v
         return out
 
     def _invalid(self, S: dict) -> np.ndarray:
+        xp = self.xp
         return (~S["finite"]) | (S["qvel_max"] > _MAX_QVEL) | \
-            (np.abs(S["root_pos"][:, :2]).max(axis=1) > _MAX_ROOT_XY)
+            (xp.max(xp.abs(S["root_pos"][:, :2]), axis=1) > _MAX_ROOT_XY)
 
     def _fallen(self, S: dict) -> np.ndarray:
-        low = S["bpos"][:, self.layout.fall_body_idx, 2] < self._fall_thresh
-        return (low & (S["contact"] > 0)).any(axis=1)
+        low = S["bpos"][:, self._fall_body_idx, 2] < self._fall_thresh
+        return self.xp.any(low & (S["contact"] > 0), axis=1)
 
     # ---------------------------------------------------------------- task progress
     def _stalled(self, S: dict, prog: TS.Events) -> np.ndarray:
@@ -556,47 +630,47 @@ class LlcEnv(VecEnv):
         run from the resume point drifted from lifting to standing: docs/BENCHMARKS.md). The clock
         keeps running once started, whether or not the humanoid stays near; a lift or a new active
         object stops it."""
+        xp = self.xp
         if not self._stall_limit:
-            return np.zeros(self.num_envs, dtype=bool)
-        near = np.linalg.norm(S["obj_pos"][:, :2] - S["root_pos"][:, :2], axis=-1) < self.cfg.near_radius
+            return self._zeros(self.num_envs, dtype=xp.bool)
+        near = xp.linalg.vector_norm(S["obj_pos"][:, :2] - S["root_pos"][:, :2], axis=-1) < self.cfg.near_radius
         counting = (near | (self._stall > 0)) & ~prog.placed_active
-        self._stall = np.where(prog.lifted | prog.switched | ~counting, 0, self._stall + 1)
+        self._stall = xp.where(prog.lifted | prog.switched | ~counting, 0, self._stall + 1)
         return self._stall > self._stall_limit
 
     def _waypoint(self) -> np.ndarray:
-        i = np.arange(self.num_envs)
-        return self._paths[i, self.task.active, self.task.wp_index] + self.offset
+        return self._paths[self._rows, self.task.active, self.task.wp_index] + self.offset
 
     def _progress(self, S: dict) -> TS.Events:
         """Move each env's task on (sim/task_state.advance); envs whose active object changed
         have it re-read into S, so observations, rewards and the macro state follow it."""
-        L = self.layout
-        box_z = self._qpos[:, L.box_qpos_adr + 2] if L.n_boxes else np.zeros((self.num_envs, 0))
+        xp, L = self.xp, self.layout
+        box_z = self._qpos[:, self._box_qpos_adr + 2] if L.n_boxes else self._zeros((self.num_envs, 0))
         self.task, events = TS.advance(
             self.task, paths=self._paths, npre=self._npre, nlast=self._nlast, goal_pos=self._goal_pos,
-            n_move=self._n_move, obj_pos=S["obj_pos"], obj_speed=np.linalg.norm(S["obj_lin"], axis=-1),
-            feet_xy=S["bpos"][:, list(H.FOOT_IDX), :2].mean(axis=1), box_z=box_z,
+            n_move=self._n_move, obj_pos=S["obj_pos"], obj_speed=xp.linalg.vector_norm(S["obj_lin"], axis=-1),
+            feet_xy=xp.mean(S["bpos"][:, list(H.FOOT_IDX), :2], axis=1), box_z=box_z,
             offset=self.offset, gate=self.gate, th=self._task_th)
-        if events.switched.any():
-            self._refresh_active(S, np.flatnonzero(events.switched))
+        if bool(xp.any(events.switched)):
+            self._refresh_active(S, xp.nonzero(events.switched)[0])
         return events
 
     def _refresh_active(self, S: dict, j: np.ndarray) -> None:
         """Re-read the active object's state for envs j after their active index changed."""
         fresh = self._read(j)
         for k in ("obj_pos", "obj_mat", "obj_lin", "obj_ang"):
-            S[k] = np.array(S[k], copy=True)
+            S[k] = self.xp.asarray(S[k], copy=True)
             S[k][j] = fresh[k]
 
     def _reward_state(self, S: dict, prog: TS.Events, root_prev: np.ndarray) -> R.RewardState:
-        i = np.arange(self.num_envs)
+        xp, i = self.xp, self._rows
         return R.RewardState(
             root_pos=S["root_pos"], root_vel=S["root_vel"], root_prev=root_prev,
-            heading=np.stack([S["cos"], S["sin"]], axis=-1), dt=self.cfg.timestep * self.cfg.substeps,
+            heading=xp.stack([S["cos"], S["sin"]], axis=-1), dt=self.cfg.timestep * self.cfg.substeps,
             hands_pos=S["bpos"][:, list(H.HAND_IDX)], obj_pos=S["obj_pos"], obj_mat=S["obj_mat"],
-            obj_half=0.5 * self._box_size[i, self.task.active] if self.layout.n_boxes else np.zeros((self.num_envs, 3)),
+            obj_half=0.5 * self._box_size[i, self.task.active] if self.layout.n_boxes else self._zeros((self.num_envs, 3)),
             obj_vel=S["obj_lin"],
-            obj_init_pos=np.concatenate([S["obj_pos"][:, :2], self.task.obj_start_z[:, None]], axis=1),
+            obj_init_pos=xp.concat([S["obj_pos"][:, :2], self.task.obj_start_z[:, None]], axis=1),
             goal_pos=self._goal_pos[i, self.task.active], waypoint=self._waypoint(),
             in_post=prog.in_post, lifted=prog.lifted, placed=prog.placed_active,
             just_placed=prog.just_placed, prev_pos=self.task.prev_pos, has_prev=self.task.has_prev,
@@ -604,32 +678,32 @@ class LlcEnv(VecEnv):
 
     # ---------------------------------------------------------------- observations
     def _amp_features(self, S: dict) -> np.ndarray:
+        """(n, 125) float32 of the state rows S (motion/amp_features.py)."""
         return amp_features(S["root_pos"], S["root_quat"], S["root_vel"], S["bang"][:, 0],
                             S["hinge_pos"], S["hinge_vel"], S["bpos"][:, list(H.KEY_BODY_IDX)])
 
     def _observations(self, S: dict) -> TensorDict:
-        n = len(S["root_pos"])
+        xp = self.xp
+        n = S["root_pos"].shape[0]
         c, s = S["cos"][:, None], S["sin"][:, None]
         root = S["root_pos"]
-        i = np.arange(n)
+        i = self._rows
         act = self.task.active
         omat, gmat = S["obj_mat"], self._goal_mat[i, act]
         half = self._box_size[i, act] * 0.5
-        corners = S["obj_pos"][:, None] + np.einsum("nij,nkj->nki", omat, _CORNERS[None] * half[:, None])
+        corners = S["obj_pos"][:, None] + xp.einsum("nij,nkj->nki", omat, self._corners[None] * half[:, None])
         # every world vector of obs[1:271], in layout order, turned into the heading frame at once
-        vecs = np.concatenate([
+        vecs = xp.concat([
             S["bpos"][:, 1:] - root[:, None],                          # 14 body positions
-            np.swapaxes(S["bmat"][..., ::2], -1, -2).reshape(n, 30, 3),  # 15 x 2 axes (x, z)
+            xp.reshape(xp.swapaxes(S["bmat"][..., ::2], -1, -2), (n, 30, 3)),  # 15 x 2 axes (x, z)
             S["blin"], S["bang"],                                       # 15 + 15 velocities
-            (S["obj_pos"] - root)[:, None], np.swapaxes(omat[..., ::2], -1, -2),
+            (S["obj_pos"] - root)[:, None], xp.swapaxes(omat[..., ::2], -1, -2),
             S["obj_lin"][:, None], S["obj_ang"][:, None], corners - root[:, None],
-            (self._goal_pos[i, act] - root)[:, None], np.swapaxes(gmat[..., ::2], -1, -2),
+            (self._goal_pos[i, act] - root)[:, None], xp.swapaxes(gmat[..., ::2], -1, -2),
         ], axis=1)  # (n, 90, 3)
-        obs = np.empty((n, CRITIC_DIM), np.float32)
-        body = obs[:, 1:271].reshape(n, 90, 3)
-        body[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
-        body[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
-        body[..., 2] = vecs[..., 2]
+        obs = xp.empty((n, CRITIC_DIM), dtype=xp.float32, device=self._device)
+        turned = xp.stack([c * vecs[..., 0] + s * vecs[..., 1], c * vecs[..., 1] - s * vecs[..., 0], vecs[..., 2]], axis=-1)
+        obs[:, 1:271] = xp.reshape(turned, (n, 270))
         obs[:, 0] = root[:, 2]
         wp = self._waypoint() - root[:, :2]
         c, s = c[:, 0], s[:, 0]
@@ -637,26 +711,29 @@ class LlcEnv(VecEnv):
         obs[:, 272] = -s * wp[:, 0] + c * wp[:, 1]
         obs[:, 273:276] = self._box_size[i, act]
         obs[:, 276] = S["obj_pos"][:, 2] - self.task.obj_start_z
-        obs[:, 277] = self.task.placed.sum(axis=1) / np.maximum(self._n_move, 1)
-        obs[:, 278] = self.episode_length_buf.numpy() / self.horizon
-        np.nan_to_num(obs, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+        obs[:, 277] = xp.sum(self.task.placed, axis=1) / xp.clip(self._n_move, min=1)
+        obs[:, 278] = self._ep / self.horizon
+        obs = xp.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
         priors = []  # the priors' fields close the policy group: the gait's, then the pick-up's
         if self._gait is not None:
             angle = 2 * np.pi * self._phase[:, None]
-            priors.append(np.concatenate([np.sin(angle), np.cos(angle), self._gait_w[:, None]], axis=1).astype(np.float32))
+            priors.append(xp.astype(xp.concat([xp.sin(angle), xp.cos(angle), self._gait_w[:, None]], axis=1), xp.float32))
         if self._observe_pickup:
             priors.append(self.pickup.observation())
         if priors:
-            obs = np.concatenate([obs[:, :POLICY_DIM], *priors, obs[:, POLICY_DIM:]], axis=1)
-        critic = torch.from_numpy(obs)
+            obs = xp.concat([obs[:, :POLICY_DIM], *priors, obs[:, POLICY_DIM:]], axis=1)
+        critic = self._torch(obs)
         policy_dim = POLICY_DIM + sum(p.shape[1] for p in priors)
         return TensorDict({"policy": critic[:, :policy_dim], "latent": self.latent.clone(),
                            "critic": critic}, batch_size=[n])
 
     # ---------------------------------------------------------------- resets
     def _reset_envs(self, ids: np.ndarray) -> dict:
-        cfg, L = self.cfg, self.layout
+        """Reset envs ids (host NumPy indices): drawn and composed on the host, written into the
+        env's arrays; returns their fresh read (rows of _read)."""
+        cfg, L, put = self.cfg, self.layout, self._put
         k = len(ids)
+        dev_ids = put(ids)
         if cfg.task_mode == "random":
             self.task_index[ids] = self.rng.integers(len(self.tasks), size=k)
         tix = self.task_index[ids]
@@ -689,48 +766,50 @@ class LlcEnv(VecEnv):
                 sides = self._T_box_size[tix, 0, 1] if L.n_boxes else None
                 goal = self._T_goal[tix, 0] if L.n_boxes else None
                 history = self._apply_rsi(use, qpos, qvel, robot, yaw, box_q, box_v, sides, goal)
-        self._qpos[ids, :H.NQ] = qpos
-        self._qvel[ids, :H.NV] = qvel
+        xp = self.xp
+        self._qpos[dev_ids, :H.NQ] = put(qpos)
+        self._qvel[dev_ids, :H.NV] = put(qvel)
         if L.n_boxes:
             if history is not None or box_v.any():  # free-joint angular qvel is body-frame
                 rot_inv = np.swapaxes(K.quat_to_mat(box_q[..., 3:]), -1, -2)
                 box_v[..., 3:] = np.einsum("nkij,nkj->nki", rot_inv, box_v[..., 3:])
-            self._qpos[ids[:, None, None], self._box_qadr[None]] = box_q
-            self._qvel[ids[:, None, None], self._box_vadr[None]] = box_v
+            self._qpos[dev_ids[:, None, None], self._box_qadr[None]] = put(box_q)
+            self._qvel[dev_ids[:, None, None], self._box_vadr[None]] = put(box_v)
         if L.n_furniture:
-            self._mocap_pos[ids[:, None], L.furn_mocap_ids] = self._T_furn_pos[tix]
-            self._mocap_quat[ids[:, None], L.furn_mocap_ids] = self._T_furn_quat[tix]
-        self._hinge_ctrl[ids] = qpos[:, 7:]  # PD targets hold the initial pose
+            furn = put(L.furn_mocap_ids)
+            self._mocap_pos[dev_ids[:, None], furn] = put(self._T_furn_pos[tix])
+            self._mocap_quat[dev_ids[:, None], furn] = put(self._T_furn_quat[tix])
+        self._hinge_ctrl[dev_ids] = put(qpos[:, 7:])  # PD targets hold the initial pose
         if self._gait is not None:  # the stride frame nearest the start pose; walking if it moves
-            self._phase[ids] = self._gait.phase_of(qpos[:, 7:])
-            self._gait_w[ids] = np.clip(np.linalg.norm(qvel[:, :2], axis=-1) / self._gait_speed, 0.0, 1.0)
+            self._phase[dev_ids] = self._gait.phase_of(put(qpos[:, 7:]))
+            self._gait_w[dev_ids] = put(np.clip(np.linalg.norm(qvel[:, :2], axis=-1) / self._gait_speed, 0.0, 1.0))
         self.backend.forward(ids)
 
-        self.episode_length_buf[torch.from_numpy(ids)] = 0
-        self._stall[ids] = 0
-        self.offset[ids] = 0.0
-        self.gate[ids] = True
-        self._held[ids] = False
+        self._ep[dev_ids] = 0
+        self._stall[dev_ids] = 0
+        self.offset[dev_ids] = 0.0
+        self.gate[dev_ids] = True
+        self._held[dev_ids] = False
         # lift is measured from the task's resting height (an RSI box may start in the hands)
-        self.task.reset(ids, self._T_box_q[tix, 0, 2] if L.n_boxes else 0.0)
+        self.task.reset(dev_ids, put(self._T_box_q[tix, 0, 2] if L.n_boxes else np.zeros(k)))
         # AMP history restarts from the initial state (or the sampler's reference history)
-        fresh = self._read(ids)
+        fresh = self._read(dev_ids)
         if L.n_boxes:  # a reference-state start beside or carrying its box picks up the guidance there
             obj = fresh["obj_pos"]
-            npre, nlast = self._npre[ids, 0], self._nlast[ids, 0]
-            gap = np.linalg.norm(self._paths[ids, 0] - obj[:, None, :2], axis=-1)  # (k, P) to each waypoint
-            j = np.arange(gap.shape[1])
-            gap[(j < npre[:, None]) | (j > nlast[:, None])] = np.inf  # post waypoints only
-            self.task.wp_index[ids] = TS.start_waypoint(
-                npre, nlast, obj[:, 2] - self.task.obj_start_z[ids] > cfg.lift_threshold,
-                np.linalg.norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius,
-                np.argmin(gap, axis=1))
+            npre, nlast = self._npre[dev_ids, 0], self._nlast[dev_ids, 0]
+            gap = xp.linalg.vector_norm(self._paths[dev_ids, 0] - obj[:, None, :2], axis=-1)  # (k, P) to each waypoint
+            j = xp.arange(gap.shape[1], device=self._device)
+            gap[(j < npre[:, None]) | (j > nlast[:, None])] = float("inf")  # post waypoints only
+            self.task.wp_index[dev_ids] = TS.start_waypoint(
+                npre, nlast, obj[:, 2] - self.task.obj_start_z[dev_ids] > cfg.lift_threshold,
+                xp.linalg.vector_norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius,
+                xp.argmin(gap, axis=1))
         if self.pickup is not None:
-            self.pickup.reset(ids, self._box_view(fresh, ids), fresh["hinge_pos"])
-        self.amp_hist[ids] = self._amp_features(fresh)[:, None]
+            self.pickup.reset(dev_ids, self._box_view(fresh, dev_ids), fresh["hinge_pos"])
+        self.amp_hist[dev_ids] = self._amp_features(fresh)[:, None]
         if history is not None:
             use_ids, hist = history
-            self.amp_hist[ids[use_ids], 1:] = hist[:, :cfg.amp_history - 1]
+            self.amp_hist[put(ids[use_ids]), 1:] = put(hist[:, :cfg.amp_history - 1])
         return fresh
 
     def _assist_push(self, S: dict) -> float:
@@ -743,20 +822,21 @@ class LlcEnv(VecEnv):
         The virtual assistant of Yu, Turk & Liu (2018, "Learning symmetric and low-energy
         locomotion"); ours to use in the LLC's locomotion stage, never in evaluation.
         """
-        a, ids = self.cfg.assist, self._assisted
+        xp, a, ids = self.xp, self.cfg.assist, self._assisted
         fade = self._assist_fade
         lifted = S["obj_pos"][ids, 2] - self.task.obj_start_z[ids] > self.cfg.lift_threshold
         d = S["obj_pos"][ids, :2] - S["root_pos"][ids, :2]
-        stop = (np.linalg.norm(d, axis=-1) < self.cfg.rewards.near_object) | lifted
+        stop = (xp.linalg.vector_norm(d, axis=-1) < self.cfg.rewards.near_object) | lifted
         if a.goal_push:
-            d = np.where(lifted[:, None], self._waypoint()[ids] - S["root_pos"][ids, :2], d)
-            at_goal = np.linalg.norm(S["obj_pos"][ids, :2] - self._goal_pos[ids, self.task.active[ids], :2], axis=-1) < self.cfg.at_target
-            stop = np.where(lifted, at_goal, stop)
-        dist = np.linalg.norm(d, axis=-1)
-        want = self.cfg.rewards.walk_speed * d / np.maximum(dist, 1e-6)[:, None]
+            d = xp.where(lifted[:, None], self._waypoint()[ids] - S["root_pos"][ids, :2], d)
+            goal = self._goal_pos[self._rows[ids], self.task.active[ids], :2]
+            at_goal = xp.linalg.vector_norm(S["obj_pos"][ids, :2] - goal, axis=-1) < self.cfg.at_target
+            stop = xp.where(lifted, at_goal, stop)
+        dist = xp.linalg.vector_norm(d, axis=-1)
+        want = self.cfg.rewards.walk_speed * d / xp.clip(dist, min=1e-6)[:, None]
         force = self._mass * a.gain * (want - S["root_vel"][ids, :2])
         cap = self._mass * a.max_accel
-        force *= np.minimum(1.0, cap / np.maximum(np.linalg.norm(force, axis=-1), 1e-9))[:, None]
+        force *= xp.clip(cap / xp.clip(xp.linalg.vector_norm(force, axis=-1), min=1e-9), max=1.0)[:, None]
         force[stop] = 0.0
         self._xfrc[ids, H.ROOT_BODY_ID, :2] = fade * force
         return fade
@@ -772,10 +852,10 @@ class LlcEnv(VecEnv):
         """The upright torque balance_kp * (up x z) - balance_kd * w_xy on the assisted pelvises,
         from the current physics state: set before every physics substep, because a stiff
         damper held over a whole 33 ms control step overshoots and diverges (measured)."""
-        a, ids = self.cfg.assist, self._assisted
-        up = self._xmat[ids, H.ROOT_BODY_ID].reshape(-1, 3, 3)[:, :, 2]   # the pelvis z axis, world frame
+        xp, a, ids = self.xp, self.cfg.assist, self._assisted
+        up = xp.reshape(self._xmat[ids, H.ROOT_BODY_ID], (-1, 3, 3))[:, :, 2]   # the pelvis z axis, world frame
         w = self._cvel[ids, H.ROOT_BODY_ID, :2]
-        torque = a.balance_kp * np.stack([up[:, 1], -up[:, 0]], -1) \
+        torque = a.balance_kp * xp.stack([up[:, 1], -up[:, 0]], axis=-1) \
             - a.balance_kd * w
         self._xfrc[ids, H.ROOT_BODY_ID, 3:5] = fade * torque
 
@@ -784,47 +864,47 @@ class LlcEnv(VecEnv):
         go (of the last object too: a placed box is not gripped again)."""
         if not self.layout.n_boxes:
             return
-        i = np.arange(self.num_envs)
+        xp, i = self.xp, self._rows
         half = 0.5 * self._box_size[i, self.task.active]
         hands = S["bpos"][:, list(H.HAND_IDX)]
         local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
         held, start = GR.update(self._held & (self.task.active == self._held_obj), local, dist, half, self._grip)
         placed = self.task.placed[i, self.task.active]  # set down: let go, and do not grip it again
         held, start = held & ~placed, start & ~placed
-        if start.any():
+        if bool(xp.any(start)):
             back = GR.heading_frame(-S["yaw"][start])
-            rel = S["obj_pos"][start] - hands[start].mean(axis=1)
-            self._grip_offset[start] = np.einsum("nij,nj->ni", back, rel)
-        self._held, self._held_obj = held, self.task.active.copy()
+            rel = S["obj_pos"][start] - xp.mean(hands[start], axis=1)
+            self._grip_offset[start] = xp.einsum("nij,nj->ni", back, rel)
+        self._held, self._held_obj = held, xp.asarray(self.task.active, copy=True)
 
     def _grip_apply(self, release_all: bool = False) -> None:
         """Write the grip's force pair (sim/grip.py) from the current physics state: on the held
         boxes and the hands; zero elsewhere (and everywhere with release_all, after a step)."""
         if self._grip is None:
             return
-        L = self.layout
-        hand_ids = L.body_ids[list(H.HAND_IDX)]
-        self._xfrc[:, L.box_body_ids] = 0.0
+        xp, hand_ids = self.xp, self._hand_ids
+        self._xfrc[:, self._box_body_ids] = 0.0
         self._xfrc[:, hand_ids, :3] = 0.0
-        rows = np.flatnonzero(self._held)
-        if release_all or not len(rows):
+        if release_all:
+            return
+        rows = xp.nonzero(self._held)[0]
+        if not rows.shape[0]:
             return
         act = self.task.active[rows]
-        box_body = L.box_body_ids[act]
+        box_body = self._box_body_ids[act]
         qpos, qvel = self._qpos[rows], self._qvel[rows]
-        vadr = L.box_qvel_adr[act][:, None] + np.arange(6)
-        bv = np.take_along_axis(qvel, vadr, axis=1)   # free joint: world linear, body angular
-        bmat = self._xmat[rows, box_body].reshape(-1, 3, 3)
+        bv = xp.take_along_axis(qvel, self._box_vadr[act], axis=1)   # free joint: world linear, body angular
+        bmat = xp.reshape(self._xmat[rows, box_body], (-1, 3, 3))
         cv = self._cvel[rows][:, hand_ids]
         r = self._xpos[rows][:, hand_ids] - self._com[rows, 1][:, None]
-        hands_vel = cv[..., 3:] + np.cross(cv[..., :3], r)
+        hands_vel = cv[..., 3:] + xp.linalg.cross(cv[..., :3], r)
         size = self._box_size[rows, act]
         mass = self._box_mass[rows, act]
         wrench, hand_force = GR.forces(
-            np.ones(len(rows), dtype=bool), self._grip_offset[rows], K.heading(qpos[:, 3:7]),
+            xp.ones(rows.shape[0], dtype=xp.bool, device=self._device), self._grip_offset[rows], K.heading(qpos[:, 3:7]),
             self._xpos[rows][:, hand_ids], hands_vel, self._xpos[rows, box_body], bv[:, :3],
-            np.einsum("nij,nj->ni", bmat, bv[:, 3:]), self._cvel[rows, H.ROOT_BODY_ID, :3],
-            mass, box_inertia(mass, size).mean(axis=-1), self._grip)
+            xp.einsum("nij,nj->ni", bmat, bv[:, 3:]), self._cvel[rows, H.ROOT_BODY_ID, :3],
+            mass, xp.mean(box_inertia(mass, size), axis=-1), self._grip)
         self._xfrc[rows, box_body] = wrench
         self._xfrc[rows[:, None], hand_ids[None], :3] = hand_force[:, None]
 
@@ -837,11 +917,12 @@ class LlcEnv(VecEnv):
     def _advance_gait(self, S: dict) -> None:
         """One control step of the gait: the phase moves on a frame; the blend weight ramps toward
         walking (1) while the guidance waypoint is farther than stop_radius, else toward 0."""
+        xp = self.xp
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
-        far = np.linalg.norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
+        far = xp.linalg.vector_norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
         if self.pickup is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
             far &= ~self.pickup.standing
-        self._gait_w = np.clip(self._gait_w + np.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
+        self._gait_w = xp.clip(self._gait_w + xp.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
 
     def _box_view(self, S: dict, env_rows: np.ndarray) -> PK.BoxView:
         """The active box as the pickup prior reads it, for the envs env_rows whose state rows S holds."""
@@ -852,7 +933,7 @@ class LlcEnv(VecEnv):
             width=PK.grasp_width(S["yaw"], S["obj_mat"], half), height=2.0 * half[:, 2],
             ahead=K.to_heading_frame(S["obj_pos"] - S["root_pos"], S["yaw"])[:, :2],
             lifted=S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold,
-            root_xy=S["root_pos"][:, :2], heading=np.stack([S["cos"], S["sin"]], axis=1), goal_xy=goal[:, :2],
+            root_xy=S["root_pos"][:, :2], heading=self.xp.stack([S["cos"], S["sin"]], axis=1), goal_xy=goal[:, :2],
             floor_goal=goal[:, 2] - half[:, 2] <= SUPPORT_TOL,  # resting on the floor, as tasks check it
             placed=self.task.placed[env_rows, act])
 
@@ -880,32 +961,34 @@ class LlcEnv(VecEnv):
 
     def _allocate_task_arrays(self) -> None:
         """Per-env copies of the task tables (filled by _gather_task at each reset)."""
-        n, M = self.num_envs, self.cfg.max_boxes
-        self._paths = np.zeros((n,) + self._T_paths.shape[1:])
-        self._npre = np.ones((n, M), dtype=np.int64)
-        self._nlast = np.zeros((n, M), dtype=np.int64)
-        self._goal_pos = np.zeros((n, M, 3))
-        self._goal_mat = np.tile(np.eye(3), (n, M, 1, 1))
-        self._n_move = np.zeros(n, dtype=np.int64)
-        self._box_size = np.zeros((n, M, 3))
-        self._box_active = np.zeros((n, M), dtype=bool)
-        self._box_mass = np.ones((n, M))
-        self._furn_size = np.zeros((n, self.cfg.max_furniture, 3))
+        n, M, put = self.num_envs, self.cfg.max_boxes, self._put
+        self._paths = put(np.zeros((n,) + self._T_paths.shape[1:]))
+        self._npre = put(np.ones((n, M), dtype=np.int64))
+        self._nlast = put(np.zeros((n, M), dtype=np.int64))
+        self._goal_pos = put(np.zeros((n, M, 3)))
+        self._goal_mat = put(np.tile(np.eye(3), (n, M, 1, 1)))
+        self._n_move = put(np.zeros(n, dtype=np.int64))
+        self._box_size = put(np.zeros((n, M, 3)))
+        self._box_active = put(np.zeros((n, M), dtype=bool))
+        self._box_mass = put(np.ones((n, M)))
+        self._furn_size = put(np.zeros((n, self.cfg.max_furniture, 3)))
 
     def _gather_task(self, ids: np.ndarray, tix: np.ndarray) -> None:
-        """Per-env copies of the task arrays the step reads (vectorised lookups)."""
-        self._paths[ids] = self._T_paths[tix]
-        self._npre[ids] = self._T_npre[tix]
-        self._nlast[ids] = self._T_nlast[tix]
-        self._goal_pos[ids] = self._T_goal[tix]
-        self._goal_mat[ids] = self._T_goal_mat[tix]
-        self._n_move[ids] = self._T_nmove[tix]
-        self._box_size[ids] = self._T_box_size[tix]
-        self._box_active[ids] = self._T_box_active[tix]
-        self._box_mass[ids] = self._T_box_mass[tix]
-        self._furn_size[ids] = self._T_furn_size[tix]
+        """Per-env copies of the task arrays the step reads (vectorised lookups on the host tables)."""
+        put, rows = self._put, self._put(ids)
+        self._paths[rows] = put(self._T_paths[tix])
+        self._npre[rows] = put(self._T_npre[tix])
+        self._nlast[rows] = put(self._T_nlast[tix])
+        self._goal_pos[rows] = put(self._T_goal[tix])
+        self._goal_mat[rows] = put(self._T_goal_mat[tix])
+        self._n_move[rows] = put(self._T_nmove[tix])
+        self._box_size[rows] = put(self._T_box_size[tix])
+        self._box_active[rows] = put(self._T_box_active[tix])
+        self._box_mass[rows] = put(self._T_box_mass[tix])
+        self._furn_size[rows] = put(self._T_furn_size[tix])
         if self.cfg.seconds_per_object > 0:  # the evaluation protocol's budget, in training too
-            self.horizon[ids] = MS.episode_horizon(self.cfg.seconds_per_object, self._n_move[ids], self.cfg.timestep * self.cfg.substeps)
+            self.horizon[rows] = put(MS.episode_horizon(self.cfg.seconds_per_object, self._T_nmove[tix],
+                                                        self.cfg.timestep * self.cfg.substeps))
 
     def _apply_rsi(self, use, qpos, qvel, robot, yaw, box_q, box_v, sides, goal=None):
         """Reference-state init for rows `use` of a reset batch (arrays edited in place).

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from array_api_compat import array_namespace, is_torch_array
 
 from lucid_cli.config.choices import INTEGRATORS
 from lucid_cli.errors import LucidError
@@ -256,9 +257,12 @@ def _unit_quat(q) -> np.ndarray:
 
 
 def box_inertia(mass: np.ndarray, size: np.ndarray) -> np.ndarray:
-    """Principal inertia (..., 3) of solid boxes with full side lengths size (..., 3)."""
-    s2 = np.asarray(size) ** 2
-    return np.asarray(mass)[..., None] / 12.0 * np.stack(
+    """Principal inertia (..., 3) of solid boxes with full side lengths size (..., 3) (NumPy, or
+    torch tensors as the env's arrays)."""
+    if not is_torch_array(size):
+        mass, size = np.asarray(mass), np.asarray(size)
+    s2 = size ** 2
+    return mass[..., None] / 12.0 * array_namespace(s2).stack(
         [s2[..., 1] + s2[..., 2], s2[..., 0] + s2[..., 2], s2[..., 0] + s2[..., 1]], axis=-1)
 
 

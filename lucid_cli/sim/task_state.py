@@ -31,11 +31,12 @@ class TaskState:
 
     @classmethod
     def zeros(cls, n: int, m: int, like=None) -> "TaskState":
-        """Nothing placed anywhere; NumPy arrays, or arrays of `like`'s namespace and device."""
+        """Nothing placed anywhere; NumPy arrays, or arrays of `like`'s namespace, device and float dtype."""
         xp, dev = (np, None) if like is None else (array_namespace(like), device(like))
+        real = xp.float64 if like is None else like.dtype
         z = functools.partial(xp.zeros, device=dev)
         return cls(z(n, dtype=xp.int64), z((n, m), dtype=xp.bool), z(n, dtype=xp.int64),
-                   z(n, dtype=xp.float64), z((n, 3), dtype=xp.float64), z(n, dtype=xp.bool))
+                   z(n, dtype=real), z((n, 3), dtype=real), z(n, dtype=xp.bool))
 
     def reset(self, ids: np.ndarray, rest_z: np.ndarray) -> None:
         """Rows ids back to the first object, nothing placed, with its resting height rest_z."""

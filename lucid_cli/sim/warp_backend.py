@@ -1,12 +1,18 @@
 """MuJoCo Warp backend: nsim worlds of one scene model on a GPU (or, slowly, on the CPU).
 
-Same contract as `CpuBackend` (see backends.py), so the env cannot tell them apart except
-by precision (float32 here, float64 there) and speed:
+Same contract as `CpuBackend` (see backends.py), except for precision (float32 here, float64
+there), speed, and the arrays the env computes on:
 
+- `view(name)`, what the env binds, is `torch_view(name)`: a zero-copy torch tensor of the warp
+  array (`wp.to_torch`) in mujoco.batch's layout, on the device that holds the data, so the env's
+  per-step work runs there as torch (sim/env.py) and nothing is mirrored to the host.
 - `bind(name)` gives (nsim, ...) numpy arrays in mujoco.batch's layout (xmat (n, nbody, 9),
   geom_aabb (n, ngeom, 6)). On the CPU device they are the warp buffers themselves (zero
-  copy); on a GPU they are host mirrors, pushed before and pulled after every call.
-  `torch_view(name)` is always zero-copy (`wp.to_torch`), on the device that holds the data.
+  copy); on a GPU they are host mirrors, pushed before and pulled after every call (tests and
+  tools; the env does not bind them). Model fields (`model_field`) are host mirrors on a GPU,
+  pushed by `set_const`, which follows every write of them.
+- Per step, the divergence and overflow flags come to the host in one (2, nsim) bool copy
+  (`_health`): the overflow must raise, and the env's resets are drawn on the host.
 - `step(nstep)` runs nstep full `mjw.step`s, then `mjw.step1` so that positions, velocities
   and position/velocity sensors describe the new state, as CpuBackend's step(stage=VEL)
   does. Acceleration-stage sensors read zero afterwards (step1 clears sensordata).
@@ -210,16 +216,23 @@ class WarpBackend(Backend):
             raise LucidError(f"warp backend: MjData field {name!r} is not available")
         return wp.to_torch(arr).view((self.nsim,) + np.shape(template))
 
+    def view(self, name: str) -> torch.Tensor:
+        """torch_view: the env reads and writes the device arrays themselves, no host mirror."""
+        return self.torch_view(name)
+
     # ---------------------------------------------------------------- host <-> device (CUDA)
-    def _push(self) -> None:
+    def _push(self, model: bool = False) -> None:
+        """Host mirrors to the device: the bound state fields, and with `model` the model fields
+        (written only before set_const). An env on view()'s tensors binds no mirror: nothing to copy."""
         if not self._cuda:
             return
         wp = self._wp
         for _, arr, host_wp, writable in self._views.values():
             if writable:
                 wp.copy(arr, host_wp)
-        for _, arr, host_wp in self._model_views.values():
-            wp.copy(arr, host_wp)
+        if model:
+            for _, arr, host_wp in self._model_views.values():
+                wp.copy(arr, host_wp)
 
     def _pull(self) -> None:
         if not self._cuda:
@@ -249,7 +262,7 @@ class WarpBackend(Backend):
             mujoco.mj_setConst(sm, sd)
             for f, out in outputs.items():
                 out[i] = getattr(sm, f)
-        self._push()
+        self._push(model=True)
 
     def _check_filters(self, ids: np.ndarray) -> None:
         for name in _SHARED_FILTERS:
