@@ -194,3 +194,13 @@ def test_pickup_prior_agrees_on_numpy_and_torch():
                                    state_t.reference(torch.from_numpy(gait_ref), torch.from_numpy(stand)).numpy(), atol=1e-12)
         started, carried = started + int((state.frame == 0).sum()), carried + int(state.carrying.sum())
     assert started > 10 and carried > 0
+
+
+def test_numpy_arrays_compute_with_numpy_itself():
+    """The cpu backend's path pays no wrapper: NumPy arrays get numpy (array_api_compat's NumPy
+    wrapper measured 7x slower in clip), torch tensors array_api_compat's torch namespace."""
+    from lucid_cli.arrays import namespace
+
+    assert namespace(np.zeros(3)) is np
+    xp = namespace(torch.zeros(3))
+    assert xp is not np and xp.concat([torch.zeros(1), torch.ones(1)], axis=0).tolist() == [0.0, 1.0]

@@ -292,3 +292,38 @@ def test_whole_env_matches_cpu_backend_through_resets(runs, priors, lockstep):
     assert picked > 0 or not priors  # the pick-up played
     tol, reward_tol = (LOCKSTEP_TOL, LOCKSTEP_TOL / 10) if lockstep else (ENV_VEL_TOL, ENV_REWARD_TOL)
     assert worst["obs"] < tol and worst["amp"] < tol and worst["reward"] < reward_tol
+
+
+def test_llc_training_runs_on_the_warp_envs_tensors(runs, tmp_path):
+    """AMP-PPO through the skill env on the warp backend's torch env (warp's CPU device here, a
+    GPU's tensors the same way): rollouts, oracle, AMP replay and updates run, and the history
+    holds finite rewards."""
+    import json
+
+    from lucid_cli.config import load_config
+    from lucid_cli.llc.train import train_stage
+    from lucid_cli.motion.amp_features import AMP_FEATURE_DIM
+    from lucid_cli.sim.env import LlcEnv
+    from helpers import env_config
+
+    cfg = load_config("smoke")
+    cfg["run"]["progress"] = False
+    cfg["llc"]["carry"]["iterations"] = 2
+    cfg["llc"]["ppo"].update({"num_envs": N_WORLDS, "num_steps_per_env": 8, "save_interval": 1})
+    cfg["llc"]["policy"]["init_action"] = "zero"
+    history = int(cfg["sim"]["amp_history"])
+    latent = int(cfg["llc"]["latent"]["dim"])
+
+    def make(n):
+        env = LlcEnv(env_config(num_envs=n, backend="warp", threads=1, max_boxes=N_BOXES, max_furniture=N_FURNITURE,
+                                latent_dim=latent, amp_history=history, episode_steps=ENV_EPISODE,
+                                reward_weights=dict(cfg["llc"]["carry"]["reward_weights"])),
+                     [box_task(0.3, "a"), box_task(0.5, "b")])
+        assert isinstance(env._qpos, torch.Tensor)
+        return env
+
+    demo = torch.randn(300, history * AMP_FEATURE_DIM, generator=torch.Generator().manual_seed(0))
+    metrics = train_stage("llc_carry", cfg, make, demo, None, tmp_path / "w", tmp_path / "o")
+    assert metrics["iterations"] == 2
+    rows = json.loads((tmp_path / "o" / "history.json").read_text())
+    assert len(rows) == 2 and all(np.isfinite(r["task_reward"]) and np.isfinite(r["style_reward"]) for r in rows)

@@ -20,7 +20,7 @@ Quaternions are (w, x, y, z). The discriminator sees AMP_HISTORY consecutive ste
 from __future__ import annotations
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
@@ -48,7 +48,7 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
       body-frame: use amp_features_from_state for raw qpos/qvel);
       hinge_pos, hinge_vel (..., 28); key_pos (..., 4, 3) KEY_BODIES world positions.
     """
-    xp = array_namespace(root_pos)
+    xp = namespace(root_pos)
     yaw = K.heading(root_quat)
     lead = tuple(root_pos.shape[:-1])
     # the vectors to turn into the heading frame, turned at once: the root's x and z axes

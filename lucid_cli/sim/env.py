@@ -34,7 +34,7 @@ initial state. Quaternions are (w, x, y, z).
 
 Arrays: the env computes on its backend's arrays (Backend.view): NumPy float64 on the cpu
 backend, torch tensors on the warp backend's device (float32), through one code path
-(array_api_compat picks the namespace: kinematics, AMP features, rewards, the task rule, the
+(lucid_cli/arrays.py picks the namespace: kinematics, AMP features, rewards, the task rule, the
 priors and the grip all take either). What rsl-rl receives is torch on that device either way.
 Resets draw on the host (the task tables, the random stream, the motion clips, mj_setConst of a
 reshaped slot) and write their rows into the env's arrays: the one host round trip of a step
@@ -51,7 +51,7 @@ import mujoco
 
 import numpy as np
 import torch
-from array_api_compat import array_namespace
+from lucid_cli.arrays import namespace
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
@@ -536,7 +536,7 @@ class LlcEnv(VecEnv):
         before = set(vars(self))
         b = self.backend
         self._qpos, self._qvel, self._ctrl = b.view("qpos"), b.view("qvel"), b.view("ctrl")
-        self.xp = array_namespace(self._qpos)
+        self.xp = namespace(self._qpos)
         self._numpy = isinstance(self._qpos, np.ndarray)
         self._device = None if self._numpy else self._qpos.device
         self._hinge_ctrl = self._ctrl[:, :H.NUM_HINGES]

@@ -24,7 +24,7 @@ import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 from lucid_cli.errors import LucidError
 from lucid_cli.sim import humanoid as H
@@ -59,7 +59,7 @@ class GaitCycle:
 
     def on(self, like) -> "GaitCycle":
         """This cycle with its tables in `like`'s array namespace, dtype and device (the env's arrays)."""
-        xp = array_namespace(like)
+        xp = namespace(like)
         put = functools.partial(xp.asarray, dtype=like.dtype, device=device(like))
         return replace(self, stride=put(self.stride), stand=put(self.stand),
                        left=None if self.left is None else put(self.left),
@@ -68,7 +68,7 @@ class GaitCycle:
     def reference(self, phase: np.ndarray, weight: np.ndarray, steer: np.ndarray | None = None) -> np.ndarray:
         """(n, 28) PD reference: legs blended from stand to the stride at `phase` by `weight`;
         with turning strides, toward the left one by steer in (0, 1], the right by [-1, 0)."""
-        xp = array_namespace(phase)
+        xp = namespace(phase)
         f = (phase % 1.0) * self.frames
         i = xp.astype(xp.floor(f), xp.int64) % self.frames
         u = (f - xp.floor(f))[:, None]
@@ -86,7 +86,7 @@ class GaitCycle:
 
     def phase_of(self, hinges: np.ndarray) -> np.ndarray:
         """(k,) phase of the stride frame whose legs are nearest each row of hinges (k, 28)."""
-        xp = array_namespace(hinges)
+        xp = namespace(hinges)
         d = xp.sum(xp.abs(hinges[:, None, LEG_SLICE] - self.stride[None, :, LEG_SLICE]), axis=-1)
         return xp.argmin(d, axis=1) / self.frames
 
@@ -94,13 +94,13 @@ class GaitCycle:
 def heading_error(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
     """(n,) rad in [-pi, pi): the direction to the waypoint less the heading, left positive."""
     d = waypoint - root_xy
-    return (array_namespace(d).atan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
+    return (namespace(d).atan2(d[:, 1], d[:, 0]) - yaw + np.pi) % (2 * np.pi) - np.pi
 
 
 def steering(root_xy: np.ndarray, yaw: np.ndarray, waypoint: np.ndarray) -> np.ndarray:
     """(n,) steer in [-1, 1]: the heading error to the waypoint over STEER_FULL."""
     err = heading_error(root_xy, yaw, waypoint)
-    return array_namespace(err).clip(err / STEER_FULL, -1.0, 1.0)
+    return namespace(err).clip(err / STEER_FULL, -1.0, 1.0)
 
 
 def _walk_hinges(speed: float, control_dt: float, curvature: float) -> np.ndarray:

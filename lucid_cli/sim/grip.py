@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 GRAVITY = 9.81  # m/s^2; the scene's default gravity (-z)
 
@@ -43,7 +43,7 @@ def surface_distance(hands: np.ndarray, box_pos: np.ndarray, box_mat: np.ndarray
     """Hand centres (n, 2, 3) against boxes (centre (n, 3), rotation (n, 3, 3), half sizes (n, 3)):
     returns the hands in the box frame (n, 2, 3) and their distances to the box surface (n, 2),
     0 inside."""
-    xp = array_namespace(hands)
+    xp = namespace(hands)
     local = xp.einsum("nji,nkj->nki", box_mat, hands - box_pos[:, None])
     outside = xp.clip(xp.abs(local) - half[:, None], min=0.0)
     return local, xp.linalg.vector_norm(outside, axis=-1)
@@ -52,7 +52,7 @@ def surface_distance(hands: np.ndarray, box_pos: np.ndarray, box_mat: np.ndarray
 def clamped(local: np.ndarray, dist: np.ndarray, half: np.ndarray, reach: float) -> np.ndarray:
     """(n,) bool: both hands within reach of the surface, on opposite faces of a horizontal box
     axis (the box centre between them along x or y of the box frame)."""
-    xp = array_namespace(local)
+    xp = namespace(local)
     touching = xp.all(dist < reach, axis=1)
     opposite = xp.zeros(local.shape[0], dtype=xp.bool, device=device(local))
     for axis in (0, 1):
@@ -65,14 +65,14 @@ def update(held: np.ndarray, local: np.ndarray, dist: np.ndarray, half: np.ndarr
            p: GripParams) -> tuple[np.ndarray, np.ndarray]:
     """One control step of the grip state: (held now, newly gripped). A grip starts on a clamp
     and lasts until a hand leaves `release` of the surface."""
-    keep = held & array_namespace(dist).all(dist < p.release, axis=1)
+    keep = held & namespace(dist).all(dist < p.release, axis=1)
     start = ~held & clamped(local, dist, half, p.reach)
     return keep | start, start
 
 
 def heading_frame(yaw: np.ndarray) -> np.ndarray:
     """(n, 3, 3) rotations about z by yaw: heading-frame vectors to world."""
-    xp = array_namespace(yaw)
+    xp = namespace(yaw)
     c, s = xp.cos(yaw), xp.sin(yaw)
     R = xp.zeros((yaw.shape[0], 3, 3), dtype=yaw.dtype, device=device(yaw))
     R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s, s, c, 1.0
@@ -87,7 +87,7 @@ def forces(held: np.ndarray, offset: np.ndarray, yaw: np.ndarray, hands: np.ndar
     each hand (n, 3)); zero where not held. `offset` (n, 3) is the box centre minus the hands'
     midpoint at grip time in the heading frame; velocities and spins are world-frame; mass and
     inertia (n,) are the box's mass and mean principal inertia."""
-    xp = array_namespace(hands)
+    xp = namespace(hands)
     target = xp.mean(hands, axis=1) + xp.einsum("nij,nj->ni", heading_frame(yaw), offset)
     acc = p.stiffness * (target - box_pos) - p.damping * (box_vel - xp.mean(hands_vel, axis=1))
     norm = xp.linalg.vector_norm(acc, axis=-1, keepdims=True)

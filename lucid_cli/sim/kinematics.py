@@ -1,7 +1,7 @@
 """Batched rotation utilities. Quaternions are (w, x, y, z), MuJoCo's convention.
 
 Every function broadcasts over leading dimensions, and those the env calls per step take NumPy
-arrays or torch tensors alike (array_api_compat picks the namespace; results stay on the
+arrays or torch tensors alike (lucid_cli/arrays.py picks the namespace; results stay on the
 input's device), so one code path serves the cpu backend's NumPy and the warp backend's
 device tensors. The heading frame is the world frame
 rotated about z by the root's yaw (heading = atan2 of the root x-axis projected on the floor,
@@ -11,14 +11,14 @@ as in ASE/AMP); "removing the heading" left-multiplies by the inverse yaw rotati
 from __future__ import annotations
 
 import numpy as np
-from array_api_compat import array_namespace, device, is_torch_array
+from lucid_cli.arrays import device, is_torch_array, namespace
 
 from lucid_cli.sim import humanoid as H
 
 
 def like(const, x):
     """A constant (NumPy array or number) as an array of x's namespace, dtype and device."""
-    xp = array_namespace(x)
+    xp = namespace(x)
     return xp.asarray(const, dtype=x.dtype, device=device(x))
 
 
@@ -26,7 +26,7 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b of wxyz quaternions."""
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return array_namespace(a, b).stack([aw * bw - ax * bx - ay * by - az * bz,
+    return namespace(a).stack([aw * bw - ax * bx - ay * by - az * bz,
                      aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
@@ -42,7 +42,7 @@ def quat_conj(q: np.ndarray) -> np.ndarray:
 
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) by unit wxyz quaternions q (..., 4)."""
-    xp = array_namespace(q, v)
+    xp = namespace(v)
     w = q[..., :1]
     u = q[..., 1:]
     u, v = xp.broadcast_arrays(u, v)
@@ -65,7 +65,7 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices of wxyz quaternions, normalised first (a zero one gives I)."""
     if not is_torch_array(q):
         q = np.asarray(q, dtype=np.float64)  # a tensor keeps its dtype and device
-    xp = array_namespace(q)
+    xp = namespace(q)
     q = q / xp.clip(xp.linalg.vector_norm(q, axis=-1, keepdims=True), min=1e-12)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return xp.stack([
@@ -88,13 +88,13 @@ def heading(q: np.ndarray) -> np.ndarray:
     """Yaw (radians) of wxyz quaternions: atan2 of the rotated x-axis projected on the floor."""
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     # rotated x axis = first column of the rotation matrix
-    return array_namespace(q).atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    return namespace(q).atan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
 
 
 def yaw_quat(yaw: np.ndarray) -> np.ndarray:
     """wxyz quaternion of a rotation by yaw about +z."""
     half = 0.5 * (yaw if is_torch_array(yaw) else np.asarray(yaw))
-    xp = array_namespace(half)
+    xp = namespace(half)
     zero = xp.zeros_like(half)
     return xp.stack([xp.cos(half), zero, zero, xp.sin(half)], axis=-1)
 
@@ -107,7 +107,7 @@ def remove_heading(q: np.ndarray, yaw: np.ndarray | None = None) -> np.ndarray:
 
 def rotate_z(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
     """Rotate vectors v (..., 3) about z by the angle with cos/sin (broadcast to v[..., 0])."""
-    xp = array_namespace(v)
+    xp = namespace(v)
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     rx, ry = cos * x - sin * y, sin * x + cos * y
     return xp.stack([rx, ry, xp.broadcast_to(z, rx.shape)], axis=-1)
@@ -116,13 +116,13 @@ def rotate_z(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:
 def to_heading_frame(v: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """World vectors v (..., 3) in the heading frame of yaw (broadcast to v[..., 0]): rotate
     by -yaw. For v (n, k, 3) pass yaw[:, None]."""
-    xp = array_namespace(yaw)
+    xp = namespace(yaw)
     return rotate_z(v, xp.cos(yaw), -xp.sin(yaw))
 
 
 def tan_norm(q: np.ndarray) -> np.ndarray:
     """6-D 'tan-norm' of wxyz quaternions: the rotated x and z axes, concatenated (ASE)."""
-    xp = array_namespace(q)
+    xp = namespace(q)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     tan = xp.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=-1)
     nrm = xp.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=-1)
@@ -196,7 +196,7 @@ def joint_tan_norm(hinges: np.ndarray) -> np.ndarray:
     for R = Rx(a) Ry(b) Rz(c) the x axis is (cb cc, ca sc + sa sb cc, sa sc - ca sb cc) and
     the z axis (sb, -sa cb, ca cb); a 1-hinge joint turns about y.
     """
-    xp = array_namespace(hinges)
+    xp = namespace(hinges)
     cs, sn = xp.cos(hinges), xp.sin(hinges)
     out = xp.empty(tuple(hinges.shape[:-1]) + (12, 6), dtype=hinges.dtype, device=device(hinges))
     ca, sa = cs[..., _T_HINGE], sn[..., _T_HINGE]

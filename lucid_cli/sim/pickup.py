@@ -30,7 +30,7 @@ import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 from lucid_cli.sim import gait as G
 from lucid_cli.sim import rewards as R
@@ -72,7 +72,7 @@ class PickupTable:
 
     def on(self, like, index_like) -> "PickupTable":
         """This table in the env's arrays: floats as `like`, frame and box indices as `index_like`."""
-        xp = array_namespace(like)
+        xp = namespace(like)
         put = functools.partial(xp.asarray, device=device(like))
         return replace(self, hinges=put(self.hinges, dtype=like.dtype), ahead=put(self.ahead, dtype=like.dtype),
                        land=put(self.land, dtype=like.dtype), contact=put(self.contact, dtype=index_like.dtype),
@@ -86,7 +86,7 @@ class PickupTable:
     def index(self, width: np.ndarray, height: np.ndarray) -> np.ndarray:
         """(n,) the grid box nearest each (width, height)."""
         d = (self.sizes[None, :, 0] - width[:, None]) ** 2 + (self.sizes[None, :, 1] - height[:, None]) ** 2
-        return array_namespace(d).argmin(d, axis=1)
+        return namespace(d).argmin(d, axis=1)
 
 
 @functools.cache
@@ -110,7 +110,7 @@ def pickup_table(control_dt: float) -> PickupTable:
 def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.ndarray:
     """(n,) the box's extent across the root's left-right: the side its hands close on (the
     faces the grasp reward picks, rewards.across_axis)."""
-    xp = array_namespace(yaw)
+    xp = namespace(yaw)
     k, _ = R.across_axis(xp.stack([xp.cos(yaw), xp.sin(yaw)], axis=-1), box_mat)
     return 2.0 * half[xp.arange(yaw.shape[0], device=device(yaw)), k]
 
@@ -118,7 +118,7 @@ def grasp_width(yaw: np.ndarray, box_mat: np.ndarray, half: np.ndarray) -> np.nd
 def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarray:
     """(n,) bool: the box is ahead (BoxView.ahead) closer than `stance` + margin and at
     most `lateral` to the side: where a pickup may start once the humanoid has stopped."""
-    return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (array_namespace(ahead).abs(ahead[:, 1]) < p.lateral)
+    return (ahead[:, 0] > 0.0) & (ahead[:, 0] < stance + p.margin) & (namespace(ahead).abs(ahead[:, 1]) < p.lateral)
 
 
 def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrived: np.ndarray, at_goal: np.ndarray,
@@ -131,7 +131,7 @@ def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrive
     With `lift_at` ((n,) each env's lift frame), a pick-up that reaches it with the box not held
     turns back the same way: rising into the carry posture, which leans back to balance the box,
     with empty hands topples the humanoid backward (the falls measured in docs/BENCHMARKS.md)."""
-    xp = array_namespace(frame)
+    xp = namespace(frame)
     last = table.frames - 1
     busy = frame != IDLE
     carrying = busy & (frame >= last) & (direction > 0)
@@ -149,7 +149,7 @@ def reference(gait_ref: np.ndarray, frame: np.ndarray, ref: np.ndarray, table: P
     """(n, 28) PD reference: the pickup frame for every hinge while one is under way; once it has
     ended, the carry posture, whose legs the gait's stride moves as it moves the stand pose's
     (`stand`, the gait's; the carry leans back over its legs to balance the box); else the gait's."""
-    xp = array_namespace(gait_ref)
+    xp = namespace(gait_ref)
     out = xp.asarray(gait_ref, copy=True)
     last = table.frames - 1
     picking = (frame != IDLE) & (frame < last)
@@ -168,7 +168,7 @@ def frame_of(hinges: np.ndarray, ahead: np.ndarray, ref: np.ndarray, table: Pick
     """(k,) the pickup frame nearest each pose (mean |hinge error| within MATCH_TOL rad) whose
     box lies where that frame has it (ahead within margin, laterally within `lateral`), else
     IDLE: a reference-state start in the middle of a clip's pick-up goes on from there."""
-    xp = array_namespace(hinges)
+    xp = namespace(hinges)
     err = xp.mean(xp.abs(table.hinges[ref] - hinges[:, None]), axis=-1)   # (k, F)
     placed = (xp.abs(table.ahead[ref] - ahead[:, :1]) < p.margin) & (xp.abs(ahead[:, 1:]) < p.lateral)
     err = xp.where(placed, err, float("inf"))
@@ -196,7 +196,7 @@ class PickupState:
         if like is None:
             xp, dev = np, None
         else:
-            xp, dev = array_namespace(like), device(like)
+            xp, dev = namespace(like), device(like)
             table = table.on(like, xp.zeros(1, dtype=xp.int64, device=dev))
         i64, flag = dict(dtype=xp.int64, device=dev), dict(dtype=xp.bool, device=dev)
         return cls(table, params, xp.full(n, IDLE, **i64), xp.ones(n, **i64), xp.zeros(n, **i64),
@@ -225,7 +225,7 @@ class PickupState:
         """(n, OBS_DIM) float32: the frame as a share of the clip (0 idle, 1 carrying), the
         direction while a pick-up or set-down plays (+1 / -1, else 0), and 1 while carrying. The
         residual sees when the reference will crouch, rise or lower, not only its own pose."""
-        xp = array_namespace(self.frame)
+        xp = namespace(self.frame)
         busy = self.under_way
         progress = xp.where(self.frame == IDLE, 0.0, self.frame / (self.table.frames - 1))
         fields = (progress, xp.where(busy, self.direction, 0), self.carrying)
@@ -238,7 +238,7 @@ class PickupState:
         land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
         self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
         self.at_goal = box.floor_goal & ~box.placed & \
-            (array_namespace(land).linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
+            (namespace(land).linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
         lift_at = self.table.lift[self.ref] if self.params.reverse_ungripped else None
         self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held, lift_at)
 
@@ -248,7 +248,7 @@ class PickupState:
         ref = self.table.index(box.width, box.height)
         self.ref[ids] = ref
         frame = frame_of(hinges, box.ahead, ref, self.table, self.params)
-        self.frame[ids] = array_namespace(frame).where(box.lifted, self.table.frames - 1, frame)
+        self.frame[ids] = namespace(frame).where(box.lifted, self.table.frames - 1, frame)
         self.direction[ids] = 1
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 from lucid_cli.errors import LucidError
 
@@ -58,13 +58,13 @@ class RewardState:
 
 
 def _xy_norm(v: np.ndarray) -> np.ndarray:
-    xp = array_namespace(v)
+    xp = namespace(v)
     return xp.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
 
 
 def _speed_toward(vel: np.ndarray, frm: np.ndarray, to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(speed of vel along the xy direction frm -> to, xy distance)."""
-    xp = array_namespace(vel)
+    xp = namespace(vel)
     d = to[..., :2] - frm[..., :2]
     dist = _xy_norm(d)
     u = d / xp.maximum(dist, 1e-6)[..., None]
@@ -79,7 +79,7 @@ def walk(s: RewardState, p: RewardParams) -> np.ndarray:
     last control step; facing max(<heading, direction>, 0). Within near_object speed and facing
     count as met; the whole term is 1 once the object is lifted or placed.
     """
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
     d = s.obj_pos[:, :2] - s.root_pos[:, :2]
     facing = xp.maximum((s.heading * d).sum(axis=-1) / xp.maximum(dist, 1e-6), 0.0)
@@ -95,7 +95,7 @@ def approach(s: RewardState, p: RewardParams) -> np.ndarray:
     walk's exp terms give a standing policy almost no gradient (0.15 per m/s at v = 0, 3.5 m away:
     the budget of the CPU profiles; docs/BENCHMARKS.md). 1 within near_object, lifted or placed.
     """
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     v, dist = _speed_toward((s.root_pos - s.root_prev) / s.dt, s.root_pos, s.obj_pos)
     r = xp.clip(v / p.walk_speed, 0.0, 1.0)
     return xp.where(s.lifted | s.placed | (dist < p.near_object), 1.0, r)
@@ -107,7 +107,7 @@ def front(s: RewardState, p: RewardParams) -> np.ndarray:
     1 once lifted or placed. `walk` counts facing as met within near_object (ASE), but the pickup
     prior starts only with the box in front (sim.pickup.lateral): measured in evaluation, the
     controller stopped with its box a median 0.26 m to the side (docs/BENCHMARKS.md)."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     d = s.obj_pos[:, :2] - s.root_pos[:, :2]
     ahead = (s.heading * d).sum(axis=-1)
     side = s.heading[:, 0] * d[:, 1] - s.heading[:, 1] * d[:, 0]
@@ -118,7 +118,7 @@ def front(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def hands(s: RewardState, p: RewardParams) -> np.ndarray:
     """Hands on the object: exp(-5 ||mean(hands) - object||^2) within hands_radius of the root."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     err = xp.sum((s.hands_pos.mean(axis=1) - s.obj_pos) ** 2, axis=-1)
     near = _xy_norm(s.obj_pos - s.root_pos) < p.hands_radius
     return xp.where(s.placed, 1.0, xp.where(near, xp.exp(-5.0 * err), 0.0))
@@ -127,7 +127,7 @@ def hands(s: RewardState, p: RewardParams) -> np.ndarray:
 def across_axis(heading: np.ndarray, box_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(k (n,), along (n, 2)): the box's horizontal axis (0 = x, 1 = y) closest to the root's
     left-right direction, and both axes' projections on the root's left: where hands close."""
-    xp = array_namespace(heading)
+    xp = namespace(heading)
     left = xp.stack([-heading[:, 1], heading[:, 0]], axis=-1)          # the root's left, xy
     along = xp.sum(box_mat[:, :2, :2] * left[:, :, None], axis=1)      # box x and y axes on it
     return xp.argmax(xp.abs(along), axis=1), along
@@ -138,7 +138,7 @@ def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
     are the centres of the faces along the box's horizontal axis closest to the root's left-right
     direction (L on the root's left); within hands_radius of the root, 1 once lifted or placed.
     Where the grip assist clamps (sim/grip.py); `hands` rewards only the hands' midpoint."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     k, along = across_axis(s.heading, s.obj_mat)
     rows = xp.arange(k.shape[0], device=device(k))
     sign = xp.sign(along[rows, k]) + (along[rows, k] == 0)              # toward the left, never 0
@@ -151,14 +151,14 @@ def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def lift(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object height gain over lift_height, clipped to [0, 1]."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     gain = xp.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
     return xp.where(s.placed, 1.0, gain)
 
 
 def carry(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object toward the waypoint (while lifted; stops kicking) and close to its goal."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
     r_vel = xp.where(s.lifted & (v > 0), xp.exp(-5.0 * (p.carry_speed - v) ** 2), 0.0)
@@ -176,7 +176,7 @@ def transport(s: RewardState, p: RewardParams) -> np.ndarray:
     while lifted or within near_object of the goal (lowering it there is allowed), where speed
     is met; 1 once placed. `carry` (TokenHSI) peaks at 1.5 m/s and is ~0 beyond 0.7 m: holding
     the box still earns nearly as much as carrying it at the gait's 0.8 m/s (docs/BENCHMARKS.md)."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     v, _ = _speed_toward(s.obj_vel, s.obj_pos, target)
     d = _xy_norm(s.goal_pos - s.obj_pos)
@@ -194,7 +194,7 @@ def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
     controllers walked the box away from its goal with the heading error growing (74 -> 120 deg
     in 20 s, docs/BENCHMARKS.md), and `carry`/`transport` pay nothing for turning until the box
     already moves toward the goal; ASE's facing term max(cos e, 0) is flat beyond 90 deg."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     target = xp.where(s.in_post[:, None], s.waypoint, s.goal_pos[:, :2])
     d = target - s.root_pos[:, :2]
     cos = (s.heading * d).sum(axis=-1) / xp.maximum(_xy_norm(d), 1e-6)
@@ -205,7 +205,7 @@ def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def place(s: RewardState, p: RewardParams) -> np.ndarray:
     """1 when the object rests at its goal: height within place_z and xy within place_xy."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     ok = (xp.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
          (_xy_norm(s.obj_pos - s.goal_pos) < p.place_xy)
     return xp.where(s.placed | ok, 1.0, 0.0)
@@ -213,7 +213,7 @@ def place(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def retreat(s: RewardState, p: RewardParams) -> np.ndarray:
     """After a placement: move away from the placed object (saturates beyond retreat_distance)."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     v, dist = _speed_toward(s.root_vel, s.prev_pos, s.root_pos)  # speed away from prev object
     r = xp.where(v > 0, xp.exp(-5.0 * (p.walk_speed - v) ** 2), 0.0)
     r = xp.where(dist > p.retreat_distance, 1.0, r)
@@ -222,7 +222,7 @@ def retreat(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def bonus(s: RewardState, p: RewardParams) -> np.ndarray:
     """Subtask-completion bonus: 1 on the step an object becomes placed."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     return xp.astype(s.just_placed, s.root_pos.dtype)
 
 
@@ -233,7 +233,7 @@ def power(s: RewardState, p: RewardParams) -> np.ndarray:
 
 def object_speed(s: RewardState, p: RewardParams) -> np.ndarray:
     """Object speed above object_speed_max (m/s); use a negative weight."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     return xp.maximum(xp.linalg.vector_norm(s.obj_vel, axis=-1) - p.object_speed_max, 0.0)
 
 
@@ -252,7 +252,7 @@ def check_weights(weights: dict) -> dict:
 
 def compute(s: RewardState, weights: dict, params: RewardParams) -> tuple[np.ndarray, dict]:
     """Weighted sum of the named terms and each term's (unweighted) values."""
-    xp = array_namespace(s.root_pos)
+    xp = namespace(s.root_pos)
     total = xp.zeros(s.root_pos.shape[0], dtype=s.root_pos.dtype, device=device(s.root_pos))
     terms = {}
     for name, w in weights.items():

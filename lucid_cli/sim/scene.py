@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from array_api_compat import array_namespace, is_torch_array
+from lucid_cli.arrays import is_torch_array, namespace
 
 from lucid_cli.config.choices import INTEGRATORS
 from lucid_cli.errors import LucidError
@@ -262,7 +262,7 @@ def box_inertia(mass: np.ndarray, size: np.ndarray) -> np.ndarray:
     if not is_torch_array(size):
         mass, size = np.asarray(mass), np.asarray(size)
     s2 = size ** 2
-    return mass[..., None] / 12.0 * array_namespace(s2).stack(
+    return mass[..., None] / 12.0 * namespace(s2).stack(
         [s2[..., 1] + s2[..., 2], s2[..., 0] + s2[..., 2], s2[..., 0] + s2[..., 1]], axis=-1)
 
 

@@ -15,7 +15,7 @@ import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
-from array_api_compat import array_namespace, device
+from lucid_cli.arrays import device, namespace
 
 
 @dataclass
@@ -32,7 +32,7 @@ class TaskState:
     @classmethod
     def zeros(cls, n: int, m: int, like=None) -> "TaskState":
         """Nothing placed anywhere; NumPy arrays, or arrays of `like`'s namespace, device and float dtype."""
-        xp, dev = (np, None) if like is None else (array_namespace(like), device(like))
+        xp, dev = (np, None) if like is None else (namespace(like), device(like))
         real = xp.float64 if like is None else like.dtype
         z = functools.partial(xp.zeros, device=dev)
         return cls(z(n, dtype=xp.int64), z((n, m), dtype=xp.bool), z(n, dtype=xp.int64),
@@ -56,7 +56,7 @@ def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near
     Starting every row on the first `pre` waypoint sent a carry start back along the approach
     path (measured: a median 2.6 m away, often behind the humanoid), and the first `post` one sent
     a set-down start a metre from its goal back to the box (docs/BENCHMARKS.md)."""
-    xp = array_namespace(npre)
+    xp = namespace(npre)
     index = xp.where(lifted, nearest_post, xp.where(near, npre - 1, 0))
     return xp.clip(index, 0, nlast)
 
@@ -100,7 +100,7 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     makes the next object of the move order active, at its first waypoint, with its current
     height as its resting height.
     """
-    xp = array_namespace(obj_pos)
+    xp = namespace(obj_pos)
     i = xp.arange(task.active.shape[0], device=device(obj_pos))
     act = task.active
     goal = goal_pos[i, act]
