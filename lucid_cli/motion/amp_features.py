@@ -58,8 +58,10 @@ def amp_features(root_pos: np.ndarray, root_quat: np.ndarray, root_lin_vel: np.n
         root_ang_vel[..., None, :], key_pos - root_pos[..., None, :]], axis=-2)  # (..., 8, 3)
     c, s = xp.cos(yaw)[..., None], xp.sin(yaw)[..., None]
     out = xp.empty((*lead, AMP_FEATURE_DIM), dtype=xp.float32, device=device(root_pos))
-    turned = xp.stack([c * vecs[..., 0] + s * vecs[..., 1], c * vecs[..., 1] - s * vecs[..., 0],
-                       vecs[..., 2]], axis=-1)
+    turned = xp.empty(vecs.shape, dtype=vecs.dtype, device=device(vecs))
+    turned[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
+    turned[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
+    turned[..., 2] = vecs[..., 2]
     out[..., 0] = root_pos[..., 2]
     out[..., 1:13] = xp.reshape(turned[..., :4, :], (*lead, 12))   # root rot 6, lin vel 3, ang vel 3
     out[..., 13:85] = xp.reshape(K.joint_tan_norm(hinge_pos), (*lead, 72))  # exact hinge composition

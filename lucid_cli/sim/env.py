@@ -702,8 +702,10 @@ class LlcEnv(VecEnv):
             (self._goal_pos[i, act] - root)[:, None], xp.swapaxes(gmat[..., ::2], -1, -2),
         ], axis=1)  # (n, 90, 3)
         obs = xp.empty((n, CRITIC_DIM), dtype=xp.float32, device=self._device)
-        turned = xp.stack([c * vecs[..., 0] + s * vecs[..., 1], c * vecs[..., 1] - s * vecs[..., 0], vecs[..., 2]], axis=-1)
-        obs[:, 1:271] = xp.reshape(turned, (n, 270))
+        body = obs[:, 1:271].reshape(n, 90, 3)  # a view on NumPy and torch alike (unit last stride)
+        body[..., 0] = c * vecs[..., 0] + s * vecs[..., 1]
+        body[..., 1] = c * vecs[..., 1] - s * vecs[..., 0]
+        body[..., 2] = vecs[..., 2]
         obs[:, 0] = root[:, 2]
         wp = self._waypoint() - root[:, :2]
         c, s = c[:, 0], s[:, 0]
