@@ -312,6 +312,7 @@ def test_bench_sim_reports_env_and_raw_rates():
     (row,) = out["results"]
     assert row["envs"] == 4 and row["env_steps_per_s"] > 0 and row["raw_steps_per_s"] > 0
     assert row["ratio"] == pytest.approx(row["env_steps_per_s"] / row["raw_steps_per_s"])
+    assert row["env_only_ms"] > 0  # the env's own work per step, the physics step a no-op
 
 
 def test_nan_actions_are_neutralised():

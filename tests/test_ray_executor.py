@@ -127,6 +127,10 @@ def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, 
         signal.signal(signal.SIGINT, previous)
     assert time.time() - t0 < 50, "the driver waited for the 60 s stage instead of cancelling it"
     assert not eng.store.has("a", eng.keys["a"])
+    # the worker removes it on its way out; Ray may report the cancel before that finishes (loaded machine)
+    deadline = time.time() + 15
+    while list((fixture_dag.root / "a").glob(".tmp-*")) and time.time() < deadline:
+        time.sleep(0.2)
     assert not list((fixture_dag.root / "a").glob(".tmp-*")), "the cancelled task left its temp folder"
 
 

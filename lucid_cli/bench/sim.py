@@ -89,7 +89,10 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
     """Control steps/s of the full env and of raw physics (mujoco.batch, or MuJoCo Warp with
     backend="warp") for each env count.
 
-    Returns {"results": [{"envs", "env_steps_per_s", "raw_steps_per_s", "ratio"}, ...]}.
+    Returns {"results": [{"envs", "env_steps_per_s", "raw_steps_per_s", "ratio", "env_only_ms"}, ...]}:
+    env_only_ms is the env's own work per control step (all envs), timed with the physics step
+    replaced by a no-op in a third block of each round: steadier than the ratio on a shared machine,
+    where load moves both rates.
     `cfg` is a loaded config (default: configs/base.yaml's); its `sim:` section shapes the env.
     """
     from lucid_cli.config import base_config
@@ -110,7 +113,9 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
         targets = [H.action_to_target(a) for a in actions]
         ctrl, qpos = raw.bind("ctrl"), raw.bind("qpos")
         per_round = max(1, steps // rounds)
-        env_time = raw_time = 0.0
+        env_time = raw_time = own_time = 0.0
+        physics = env.backend.step
+        no_physics = lambda nstep: np.zeros(n, dtype=bool)  # noqa: E731 (the state stays put; nothing diverges)
         for r in range(rounds + 1):  # round 0 warms both up and is not counted
             t0 = time.perf_counter()
             for k in range(per_round):
@@ -126,13 +131,20 @@ def bench_sim(envs_list=(16, 64, 256), steps: int = 150, threads: int = 0, round
             for k in range(per_round):
                 env.step(torch.from_numpy(actions[k % 32]))
             t2 = time.perf_counter()
+            env.backend.step = no_physics
+            for k in range(per_round):
+                env.step(torch.from_numpy(actions[k % 32]))
+            env.backend.step = physics
+            t3 = time.perf_counter()
             if r:
                 raw_time += t1 - t0
                 env_time += t2 - t1
+                own_time += t3 - t2
         counted = n * per_round * rounds
         env_rate, raw_rate = counted / env_time, counted / raw_time
         results.append({"envs": int(n), "env_steps_per_s": env_rate, "raw_steps_per_s": raw_rate,
-                        "ratio": env_rate / raw_rate, "backend": backend, "threads": raw.nthread,
+                        "ratio": env_rate / raw_rate, "env_only_ms": 1e3 * own_time / (per_round * rounds),
+                        "backend": backend, "threads": raw.nthread,
                         "diverged": env.diverged_total})
     return {"results": results}
 
