@@ -68,7 +68,7 @@ class _RawWarp:
         write_geometry(self.b.model_field, env.layout, ids, [env.slots[t] for t in env.task_index])
         self.b.set_const(ids)
         for name, src in (("qpos", env._qpos), ("mocap_pos", env._mocap_pos), ("mocap_quat", env._mocap_quat), ("ctrl", env._ctrl)):
-            self.b.bind(name)[:] = src
+            self.b.bind(name)[:] = env._host(src)  # the env's arrays are device tensors on warp
         self.b.forward()
         self.nthread = 0
         self.start = {k: self.b.bind(k).copy() for k in ("qpos", "qvel")}

@@ -15,8 +15,6 @@ import numpy as np
 from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import kinematics as K
 
-N_ROOT_QPOS, N_ROOT_QVEL = 7, 6
-
 
 class HandoffTeleport:
     """A macro env (lucid_cli/macro/env.py HumanoidMacroEnv) plus `reset_humanoid(env_ids)`."""
@@ -25,8 +23,6 @@ class HandoffTeleport:
         self.macro_env = macro_env
         self.llc = macro_env.env  # the LlcEnv
         self.tasks = tasks
-        self.nq = N_ROOT_QPOS + H.NUM_HINGES
-        self.nv = N_ROOT_QVEL + H.NUM_HINGES
 
     def __getattr__(self, name):
         return getattr(self.macro_env, name)
@@ -34,16 +30,16 @@ class HandoffTeleport:
     @staticmethod
     def supported(macro_env) -> bool:
         inner = getattr(macro_env, "env", None)
-        return inner is not None and all(hasattr(inner, a) for a in ("backend", "task", "state"))
+        return inner is not None and all(hasattr(inner, a) for a in ("place_humanoid", "state"))
 
     def pose_for(self, i: int) -> tuple[np.ndarray, int]:
         """(qpos (nq,), waypoint index) of the favourable pose for env i's active object."""
         task = self.tasks[i]
-        k = int(self.llc.task.active[i])
+        st = self.llc.state()
+        k = int(st["active"][i])
         name = task.move[min(k, len(task.move) - 1)]
         pre = task.plan.get(name, {}).get("pre") or []
         obj = np.asarray(task.objects[name].init_pos, float)  # objects not yet moved rest where they started
-        st = self.llc.state()
         obj = st["box_pos"][i, k] if k < st["box_pos"].shape[1] else obj
         stand = np.asarray(pre[-1], float) if pre else obj[:2] - 0.6 * _unit(obj[:2] - st["body_pos"][i, 0, :2])
         yaw = float(np.arctan2(obj[1] - stand[1], obj[0] - stand[0]))
@@ -56,13 +52,8 @@ class HandoffTeleport:
         ids = np.asarray(env_ids, dtype=np.int64).reshape(-1)
         if len(ids) == 0:
             return
-        qpos, qvel = self.llc.backend.bind("qpos"), self.llc.backend.bind("qvel")
-        for i in ids:
-            q, wp = self.pose_for(int(i))
-            qpos[i, :self.nq] = q
-            qvel[i, :self.nv] = 0.0
-            self.llc.task.wp_index[i] = wp
-        self.llc.backend.forward(ids)
+        poses = [self.pose_for(int(i)) for i in ids]
+        self.llc.place_humanoid(ids, np.stack([q for q, _ in poses]), np.array([wp for _, wp in poses]))
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -83,23 +83,23 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     fresh = np.ones(n, dtype=bool)  # an episode's or an object's first step
     for _ in range(horizon):
         st = skill_inputs(env)
-        dist = (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy()
-        near, up = dist < radii.reach, (st["object_pos"][:, 2] - st["object_rest_z"]).numpy() > radii.lift
+        dist = _np((st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1))
+        near, up = dist < radii.reach, _np(st["object_pos"][:, 2] - st["object_rest_z"]) > radii.lift
         walks.observe(start=fresh & ~up & (APPROACH_M[0] <= dist) & (dist <= APPROACH_M[1]), success=near)
         fetches.observe(start=near & ~up, success=up)
-        active = env.task.active.copy()
+        active = _np(env.task.active).copy()
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
-        done = dones.bool()
-        fresh = done.numpy() | (env.task.active != active)
+        done = dones.bool().cpu()
+        fresh = _np(done) | (_np(env.task.active) != active)
         walks.end(fresh)
         fetches.end(fresh)
         # envs still in their first episode: the placed count before any reset this step
         still = ~first_done & ~done
-        placed = torch.where(still, torch.as_tensor(env.task.placed.sum(axis=1)), placed)
+        placed = torch.where(still, torch.as_tensor(_np(env.task.placed).sum(axis=1)), placed)
         new = done & ~first_done
-        first_fell |= new & extras["terminated"].bool()
+        first_fell |= new & extras["terminated"].bool().cpu()
         first_done |= new
-        first_object = ~first_done.numpy() & (env.task.active == 0)
+        first_object = ~first_done.numpy() & (_np(env.task.active) == 0)
         closest[first_object] = np.minimum(closest, _root_object_distance(env))[first_object]
     summary = tracked.tracker.summary()
     return {
@@ -143,4 +143,9 @@ class Attempts:
 def _root_object_distance(env) -> np.ndarray:
     """(n,) xy distance from each env's root to its active object."""
     st = skill_inputs(env)
-    return (st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1).numpy()
+    return _np((st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1))
+
+
+def _np(x) -> np.ndarray:
+    """A host NumPy view or copy of an env array or tensor (the warp env's live on its device)."""
+    return x.detach().cpu().numpy() if torch.is_tensor(x) else np.asarray(x)

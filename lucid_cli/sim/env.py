@@ -423,6 +423,16 @@ class LlcEnv(VecEnv):
             near_radius=self.cfg.near_radius, lift_threshold=self.cfg.lift_threshold,
             hold_radius=self.cfg.hold_radius, at_target=self.cfg.at_target)
 
+    def place_humanoid(self, ids: np.ndarray, qpos: np.ndarray, wp_index: np.ndarray) -> None:
+        """Put the humanoids of envs ids (host indices) at rest in the poses qpos (k, humanoid nq),
+        their guidance at waypoints wp_index (k,) of the active object; objects stay where they
+        are. The favourable-pose handoff of the baselines (evaluation/handoff.py)."""
+        rows = self._put(np.asarray(ids, dtype=np.int64))
+        self._qpos[rows, :H.NQ] = self._put(qpos)
+        self._qvel[rows, :H.NV] = 0.0
+        self.task.wp_index[rows] = self._put(np.asarray(wp_index, dtype=np.int64))
+        self.backend.forward(np.asarray(ids, dtype=np.int64))
+
     def skill_state(self) -> dict[str, torch.Tensor]:
         """The oracle's arguments (llc/oracle.py oracle_skill) for every env: float32 torch on the
         env's device, read from the current state without the copies of state()."""

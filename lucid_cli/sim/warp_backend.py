@@ -9,7 +9,8 @@ there), speed, and the arrays the env computes on:
 - `bind(name)` gives (nsim, ...) numpy arrays in mujoco.batch's layout (xmat (n, nbody, 9),
   geom_aabb (n, ngeom, 6)). On the CPU device they are the warp buffers themselves (zero
   copy); on a GPU they are host mirrors, pushed before and pulled after every call (tests and
-  tools; the env does not bind them). Model fields (`model_field`) are host mirrors on a GPU,
+  tools; the env does not bind them, and on a GPU a bound mirror's push would overwrite what the
+  env wrote through view(): writers go through the env, e.g. LlcEnv.place_humanoid). Model fields (`model_field`) are host mirrors on a GPU,
   pushed by `set_const`, which follows every write of them.
 - Per step, the divergence and overflow flags come to the host in one (2, nsim) bool copy
   (`_health`): the overflow must raise, and the env's resets are drawn on the host.
