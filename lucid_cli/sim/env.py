@@ -453,7 +453,7 @@ class LlcEnv(VecEnv):
                  "goal_pos": self._goal_pos, "active": self.task.active,
                  "placed": self.task.placed, "n_move": self._n_move,
                  "waypoint": self._waypoint(), "task_index": self.task_index,
-                 "furniture_pos": self._mocap_pos[:, self.layout.furn_mocap_ids],
+                 "furniture_pos": self._mocap_pos[:, self._furn_mocap_ids],
                  "furniture_size": self._furn_size,
                  "prev_object_pos": self.task.prev_pos, "has_prev": self.task.has_prev}
         return {k: np.array(self._host(v), copy=True) for k, v in state.items()}
@@ -560,8 +560,8 @@ class LlcEnv(VecEnv):
         self._rows = put(np.arange(self.num_envs))
         self._box_qadr = put(L.box_qpos_adr[:, None] + np.arange(7))
         self._box_vadr = put(L.box_qvel_adr[:, None] + np.arange(6))
-        self._box_qpos_adr, self._box_qvel_adr = put(L.box_qpos_adr), put(L.box_qvel_adr)
-        self._box_body_ids = put(L.box_body_ids)
+        self._box_qpos_adr = put(L.box_qpos_adr)
+        self._box_body_ids, self._furn_mocap_ids = put(L.box_body_ids), put(L.furn_mocap_ids)
         self._hand_ids = put(L.body_ids[list(H.HAND_IDX)])
         self._fall_body_idx, self._fall_sensor_adr = put(L.fall_body_idx), put(L.fall_sensor_adr)
         self._corners = put(_CORNERS)
@@ -788,7 +788,7 @@ class LlcEnv(VecEnv):
             self._qpos[dev_ids[:, None, None], self._box_qadr[None]] = put(box_q)
             self._qvel[dev_ids[:, None, None], self._box_vadr[None]] = put(box_v)
         if L.n_furniture:
-            furn = put(L.furn_mocap_ids)
+            furn = self._furn_mocap_ids
             self._mocap_pos[dev_ids[:, None], furn] = put(self._T_furn_pos[tix])
             self._mocap_quat[dev_ids[:, None], furn] = put(self._T_furn_quat[tix])
         self._hinge_ctrl[dev_ids] = put(qpos[:, 7:])  # PD targets hold the initial pose
