@@ -6,10 +6,14 @@ sim:
   # the LLC acts as a residual on the 0.8 m/s stride (without it no variant stepped in 7M samples),
   # turning toward the waypoint (steer: carrying, the straight stride walked the box away from its goal)
   gait: {speed: 0.8, steer: 1.0}
-  grip: {enabled: true}       # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples
+  # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples; it clamps with the hands within
+  # 0.15 m of the faces (at 0.08, 22 of the resume point's 27 lift falls came with the box not gripped)
+  grip: {enabled: true, reach: 0.15}
   # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box; the policy sees
-  # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%)
-  pickup: {enabled: true, observe: true, residual: 0.25}
+  # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%);
+  # it starts with the box within 0.07 m of straight ahead, turns back when the lift comes ungripped, and 0.6 of the
+  # residual acts while carrying (with these four, the resume point fetched 49% of attempts against 34%: BENCHMARKS, thirteenth stint)
+  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6}
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
   # and reads as fake to the discriminator within this budget (issue 11 measurements)
