@@ -127,11 +127,14 @@ def test_ctrl_c_cancels_the_running_task_and_keeps_its_work_folder(fixture_dag, 
         signal.signal(signal.SIGINT, previous)
     assert time.time() - t0 < 50, "the driver waited for the 60 s stage instead of cancelling it"
     assert not eng.store.has("a", eng.keys["a"])
-    # the worker removes it on its way out; Ray may report the cancel before that finishes (loaded machine)
-    deadline = time.time() + 15
+    # the worker removes it on its way out, which Ray may report before it happens: measured in full
+    # test runs, up to a minute later. Waiting past the body's 60 s also tells a cancel that never
+    # reached the worker, whose body would then have committed its artifact.
+    deadline = time.time() + 75
     while list((fixture_dag.root / "a").glob(".tmp-*")) and time.time() < deadline:
-        time.sleep(0.2)
+        time.sleep(0.5)
     assert not list((fixture_dag.root / "a").glob(".tmp-*")), "the cancelled task left its temp folder"
+    assert not eng.store.has("a", eng.keys["a"]), "the cancel never reached the worker: its stage finished"
 
 
 def test_resources_come_from_run_ray_with_per_stage_overrides(fixture_dag):
