@@ -47,6 +47,13 @@ def build_remote(job: dict) -> dict:
     """The body of one Ray task: the engine's build of one stage, in the worker process."""
     for k, v in job["env"].items():
         os.environ[k] = v
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        # Ray cancels a running task with an interrupt of this thread; a worker that inherited an
+        # ignored SIGINT would never see it and finish the stage (seen in full test runs)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     from rich.console import Console
 
     from lucid_cli.pipeline import Engine, Registry, Store
