@@ -65,17 +65,6 @@ def _finite(obj):
     return obj
 
 
-def _remove_tree(path: Path) -> None:
-    """rmtree that a second Ctrl-C (or a Ray cancel repeated) cannot stop halfway: a half-removed
-    temp folder would stay behind; removing one takes milliseconds."""
-    while True:
-        try:
-            shutil.rmtree(path, ignore_errors=True)
-            return
-        except KeyboardInterrupt:
-            continue
-
-
 def _disk_full(e: BaseException, where: Path) -> bool:
     """A write that failed for want of space (errno 28, or torch's zip writer: "unexpected pos")."""
     if isinstance(e, OSError) and e.errno == 28:
@@ -208,7 +197,7 @@ class Engine:
             with torch_threads(self.cfg.get("run", {}).get("torch_threads")):
                 metrics = stage.run(ctx) or {}
         except BaseException as e:
-            _remove_tree(tmp)
+            shutil.rmtree(tmp, ignore_errors=True)
             if isinstance(e, KeyboardInterrupt):
                 raise Interrupted(f"interrupted during {name} ({key[:12]}); {_resume_hint(work)}") from None
             if isinstance(e, SystemExit):

@@ -159,9 +159,7 @@ class RayExecutor:
         for root in {s.engine.store.root.resolve() for s in steps} - self._checked:
             _check_shared_store(ray, root)
             self._checked.add(root)
-        # a fresh worker per stage (max_calls=1): nothing one build leaves in its process (threads,
-        # signal state, caches, a cancel that came late) reaches the next
-        remote = ray.remote(max_retries=0, max_calls=1)(build_remote)
+        remote = ray.remote(max_retries=0)(build_remote)
         env = {k: v for k, v in os.environ.items() if k.startswith(FORWARDED_ENV)}
         done: dict[tuple[str, str], object] = {}
         flying: dict = {}  # ObjectRef -> step
