@@ -46,6 +46,7 @@ sim:
     residual: 1.0             # scale of the policy's residual while a pick-up or set-down plays: below 1 the crouch follows the reference more closely (1 = the whole residual)
     carry_residual: 1.0       # the same scale while the box is carried after a pick-up (1 = the whole residual)
     reverse_ungripped: false  # a pick-up that reaches its lift with the box not gripped plays back to the stand and may start again (off: it lifts empty-handed, and the carry posture's lean topples it backward)
+    let_go: false             # a set-down's grip assist lets go where the reference's hands leave the box (its contact frame) and grips it no more in that set-down (off: it holds until a hand is `sim.grip.release` from a face, and may lift the box again as the humanoid stands)
   grip:                       # grip assist (sim/grip.py): a box clamped between both hands moves with them; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off = friction alone (the paper)
     reach: 0.08               # m; hand centre to box surface that counts as touching (hand radius 0.04)
@@ -232,6 +233,7 @@ hlc:
   slow_critic_rate: 0.02      # EMA rate of the slow critic per update (DreamerV3)
   bc_start: 1.0               # beta_BC at iteration 0 (oracle warm start)
   bc_decay_iters: 200         # beta_BC anneals linearly to 0 over these iterations
+  bc_heads: skill             # skill = the paper (BC on the categorical skill head only) | all = also the oracle's zero guidance offset and open gate (docs/DEVIATIONS.md)
   hidden: [512, 512]          # actor and critic MLP widths (Linear-LayerNorm-SiLU)
   collect_steps: 1            # real macro steps per env per iteration with the current HLC (Algorithm 1 l. 12)
   wm_updates: 1               # world-model updates per iteration (Algorithm 1 l. 14)

@@ -270,7 +270,18 @@ def test_bc_loss_is_minus_log_prob_of_the_oracle_skill():
     """-log pi(c = psi(s)) averaged over the batch, on the unimixed categorical."""
     d = _dist([[0.0, 0.0, 0.0, 0.0], [math.log(3.0), 0.0, 0.0, 0.0]], [[0.0, 0.0]] * 2, [[0.0, 0.0]] * 2, [0.0, 0.0])
     p1 = 0.99 * 3 / 6 + 0.0025
-    assert float(bc_loss(d, torch.tensor([2.0, 0.0]))) == pytest.approx((math.log(4) - math.log(p1)) / 2, rel=1e-5)
+    assert float(bc_loss(d, torch.tensor([2.0, 0.0]), "skill")) == pytest.approx((math.log(4) - math.log(p1)) / 2, rel=1e-5)
+
+
+def test_bc_loss_on_all_heads_is_minus_log_prob_of_the_oracles_whole_action():
+    """hlc.bc_heads all: -log pi(psi(s), offset 0, gate open): the skill's unimixed categorical,
+    the squashed Gaussian at u = 0 (tanh's Jacobian there is offset_max per axis) and the gate's
+    unimixed Bernoulli at 1."""
+    d = _dist([[0.0, 0.0, 0.0, 0.0]], [[0.3, -0.2]], [[0.0, 0.0]], [1.0])
+    s = 0.9 / (1 + math.exp(-2.0)) + 0.1
+    log_n = sum(-0.5 * math.log(2 * math.pi) - math.log(s) - m * m / (2 * s * s) for m in (0.3, -0.2))
+    want = -(math.log(0.25) + log_n - 2 * math.log(0.5) + math.log(0.99 / (1 + math.exp(-1.0)) + 0.005))
+    assert float(bc_loss(d, torch.tensor([2.0]), "all")) == pytest.approx(want, rel=1e-5)
 
 
 def test_slow_critic_is_a_frozen_copy_updated_by_ema():

@@ -348,7 +348,7 @@ def _mf_iterate(monkeypatch, beta, envs=4, **cfg):
     monkeypatch.setattr(MF, "critic_loss", lambda *a: (seen["critic_weight"].append(a[-1]), real_critic_loss(*a))[1])
     monkeypatch.setattr(MF, "real_returns", lambda *a: (lambda out: (seen["returns"].append(out[0]), out)[1])(real_returns(*a)))
     monkeypatch.setattr(MF, "surrogate_loss", lambda *a: (torch.tensor(2.0, requires_grad=True), torch.tensor(0.5)))
-    monkeypatch.setattr(MF, "bc_loss", lambda dist, oracle: torch.tensor(3.0, requires_grad=True))
+    monkeypatch.setattr(MF, "bc_loss", lambda dist, oracle, heads: torch.tensor(3.0, requires_grad=True))
     trainer = MF.PPOTrainer(ag, ppo_config(**{"mf_rollout": 3, "mf_epochs": 2, "mf_minibatches": 2, **cfg}))
     rows, m = trainer.iterate(Collector(env, MacroReward(env.layout, "dense")), beta)
     return rows, m, seen

@@ -116,10 +116,33 @@ def test_bc_loss_alone_makes_the_skill_head_copy_the_oracle():
     oracle = (s_c[:, 0] > 0).long() * 2 + (s_c[:, 1] > 0).long()  # a geometric rule over 4 skills
     opt = torch.optim.Adam(actor.parameters(), lr=3e-3)
     for _ in range(300):
-        loss = bc_loss(actor(s_c, s_f), oracle)
+        loss = bc_loss(actor(s_c, s_f), oracle, "skill")
         opt.zero_grad(); loss.backward(); opt.step()
     agree = (actor(s_c, s_f).skill.probs.argmax(-1) == oracle).float().mean()
     assert float(agree) > 0.95
+
+
+def test_bc_loss_on_all_heads_makes_the_mode_the_oracles_action():
+    """hlc.bc_heads all: the deterministic action becomes psi's skill, no offset, the gate open
+    (the oracle's evaluation action); on the skill head alone the gate and offset stay untrained."""
+    torch.manual_seed(0)
+    s_c, s_f = torch.randn(256, 3), torch.zeros(256, 2)
+    oracle = (s_c[:, 0] > 0).long() * 2 + (s_c[:, 1] > 0).long()
+    for heads in ("skill", "all"):
+        torch.manual_seed(1)
+        actor = Actor(3, 2, 5, 0.5, [32])
+        with torch.no_grad():
+            actor.net[-1].bias[-1] = -1.0   # an untrained gate leaning closed, as the demo's HLC ended
+        opt = torch.optim.Adam(actor.parameters(), lr=3e-3)
+        for _ in range(300):
+            loss = bc_loss(actor(s_c, s_f), oracle, heads)
+            opt.zero_grad(); loss.backward(); opt.step()
+        a = actor.act(s_c, s_f, deterministic=True)
+        assert float((a.skill == oracle).float().mean()) > 0.95
+        if heads == "all":
+            assert float(a.gate.mean()) == 1.0 and float(a.offset.abs().max()) < 0.02
+        else:
+            assert float(a.gate.mean()) < 0.5
 
 
 def test_beta_bc_anneals_linearly_to_zero():
@@ -210,7 +233,7 @@ def test_imagined_update_reports_its_terms_weights_the_slow_critic_and_clones_th
     oracle = torch.randint(0, 5, (64,), generator=torch.Generator().manual_seed(4))
     agent = D.ActorCritic(3, 4, 5, 0.5, ac_config(hidden=(16, 16), slow_critic_weight=0.0, gamma=1.0))  # d_t = 1
     with torch.no_grad():
-        want_bc = float(bc_loss(agent.actor(traj["s_c"][0], traj["s_f"][0]), oracle))
+        want_bc = float(bc_loss(agent.actor(traj["s_c"][0], traj["s_f"][0]), oracle, "skill"))
     m = agent.update_imagined(traj, start_oracle=oracle, beta_bc=0.5)
     assert m["actor/bc"] == pytest.approx(want_bc, rel=1e-5)
     assert m["critic/grad_norm"] > 0 and m["actor/grad_norm"] > 0

@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False)
 LEGS = G.LEG_SLICE
 
 
@@ -113,13 +113,13 @@ def test_the_pickup_needs_the_gait_prior():
         small_cfg(pickup={"enabled": True})
 
 
-def _at_the_box(box, seed=0, observe=False, residual=1.0):
+def _at_the_box(box, seed=0, observe=False, residual=1.0, let_go=False, **kw):
     table = PK.pickup_table(DT)
     k = int(table.index(np.array([box]), np.array([box]))[0])
     grip = {**base_config()["sim"]["grip"], "enabled": True}
-    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, pickup={"enabled": True, "observe": observe, "residual": residual},
-                    grip=grip,
-                    rsi_fraction=0.0, episode_steps=300, seed=seed)
+    cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, grip=grip,
+                    pickup={"enabled": True, "observe": observe, "residual": residual, "let_go": let_go},
+                    rsi_fraction=0.0, episode_steps=300, seed=seed, **kw)
     return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
 
 
@@ -173,6 +173,27 @@ def test_at_a_floor_goal_zero_action_sets_the_carried_box_down_and_the_grip_lets
     assert env.pickup.frame[0] > table.frames // 2                       # ... while lowering, before the crouch's end
     env.step(torch.zeros(1, H.NUM_HINGES))
     assert not env._held[0]                                         # the grip let go of the placed box
+
+
+@pytest.mark.parametrize("let_go", [False, True])
+def test_with_let_go_a_set_down_lets_go_at_the_contact_frame(let_go):
+    """sim.pickup.let_go: a set-down that plays back past the contact frame (where the reference's
+    hands open) lets go of its box and does not grip it again in that set-down; without it the
+    grip holds while the hands stay within `release` of the faces (the thirteenth stint's set-downs
+    that held on and lifted the box again as the humanoid stood). Placement is made unreachable."""
+    env, table, k = _at_the_box(0.5, let_go=let_go, place_xy=1e-4)
+    contact = int(table.contact[k])
+    while not env._held[0] and env.pickup.frame[0] < table.frames - 1:   # the pick-up's hands close on the box
+        env.step(torch.zeros(1, H.NUM_HINGES))
+    assert env._held[0] and contact <= env.pickup.frame[0] < contact + 5
+    env.pickup.direction[0] = -1                                     # ... and it turns into a set-down there
+    while env.pickup.frame[0] > contact:
+        env.step(torch.zeros(1, H.NUM_HINGES))
+        assert env._held[0]                                          # still lowering: held
+    for _ in range(3):
+        env.step(torch.zeros(1, H.NUM_HINGES))
+        assert bool(env._held[0]) is not let_go                        # the hands open: let go (with the knob)
+    assert not env.task.placed[0, 0]
 
 
 def test_with_observe_the_policy_sees_the_pickups_progress_direction_and_carry():

@@ -8,7 +8,7 @@ sim:
   amp_history: 2
   gait: {speed: 0.8, steer: 1.0}   # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
   grip: {enabled: true, reach: 0.15}   # as in the cpu profile that trains it
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6}
+  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6, let_go: true}
 tasks:
   n_id: 62
   n_ood: 20
@@ -27,5 +27,5 @@ llc:
   chain: {iterations: 40}
 prefill: {transitions: 4000, num_envs: 32}
 wm: {hidden: [128, 128], pretrain_updates: 1000, batch_size: 256, learning_rate: 3.0e-4}
-hlc: {iterations: 60, num_envs: 32, batch_size: 64, seq_len: 16, hidden: [128, 128], bc_decay_iters: 30, collect_steps: 2, actor_lr: 3.0e-4, critic_lr: 3.0e-4, mf_rollout: 8}
+hlc: {iterations: 60, num_envs: 32, bc_heads: all, batch_size: 64, seq_len: 16, hidden: [128, 128], bc_decay_iters: 30, collect_steps: 2, actor_lr: 3.0e-4, critic_lr: 3.0e-4, mf_rollout: 8}
 evaluate: {seeds: [0, 1, 2], recordings_per_split: 2}

@@ -16,6 +16,7 @@ INIT_ACTIONS = ("default_pose", "zero")     # llc/train.py: a fresh actor's mean
 LR_SCHEDULES = ("fixed", "adaptive")        # llc/amp_ppo.py: constant (ASE) or rsl-rl's KL rule
 MACRO_REWARDS = ("sparse", "dense")         # macro/reward.py
 HLC_ALGOS = ("wm", "mf")                    # hlc/train.py: LUCID, or the model-free baseline
+BC_HEADS = ("skill", "all")                 # hlc/actor_critic.py bc_loss: the heads the oracle warm start clones
 MF_BUDGETS = ("own", "lucid")               # macro/stages.py: the mf baseline's iteration budget
 METHODS = ("lucid", "fsm", "oracle")        # evaluation/runner.py
 SPLITS = ("id", "ood", "ext")               # sim/tasks.py
@@ -35,6 +36,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "llc.chain.rsi_skills": SKILLS,
     "macro.reward": MACRO_REWARDS,
     "hlc.algo": HLC_ALGOS,
+    "hlc.bc_heads": BC_HEADS,
     "hlc.mf_budget": MF_BUDGETS,
     "evaluate.methods": METHODS,
     "evaluate.splits": SPLITS,

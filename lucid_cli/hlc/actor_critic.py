@@ -91,9 +91,17 @@ def actor_loss(dist: ActionDist, action: HLAction, advantage: torch.Tensor, weig
     }
 
 
-def bc_loss(dist: ActionDist, oracle_skill: torch.Tensor) -> torch.Tensor:
-    """Behaviour cloning of the skill head toward psi's labels: -log pi(c = psi(s) | s)."""
-    return -dist.skill.log_prob(oracle_skill.long()).mean()
+def bc_loss(dist: ActionDist, oracle_skill: torch.Tensor, heads: str) -> torch.Tensor:
+    """Behaviour cloning toward the oracle: heads "skill" (the paper), -log pi(c = psi(s) | s);
+    "all", -log pi(psi(s), offset 0, gate open | s), the whole action the oracle plays in
+    evaluation (a short HLC run whose reward is never seen otherwise keeps the untrained gate,
+    which closes the waypoint advance: docs/DEVIATIONS.md)."""
+    skill = oracle_skill.long()
+    if heads == "skill":
+        return -dist.skill.log_prob(skill).mean()
+    zero = torch.zeros(skill.shape[0], 2, device=skill.device)
+    parts = dist.log_prob_parts(HLAction(skill, zero, zero, torch.ones(skill.shape[0], device=skill.device)))
+    return -(parts["skill"] + parts["offset"] + parts["gate"]).mean()
 
 
 def make_slow(critic: Critic) -> Critic:

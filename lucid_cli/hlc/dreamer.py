@@ -66,6 +66,7 @@ class ACConfig:
     slow_critic_rate: float
     slow_critic_weight: float
     imagine_horizon: int
+    bc_heads: str
 
     @classmethod
     def from_config(cls, hlc: dict) -> "ACConfig":
@@ -124,7 +125,7 @@ class ActorCritic:
         m.update(am)
         loss = aloss
         if start_oracle is not None and beta_bc > 0:
-            bc = bc_loss(self.actor(s_c[0], s_f[0]), start_oracle)
+            bc = bc_loss(self.actor(s_c[0], s_f[0]), start_oracle, c.bc_heads)
             loss = loss + beta_bc * bc
             m["actor/bc"] = float(bc.detach())
         m["actor/grad_norm"] = self._step(self.actor_opt, self.actor.parameters(), loss, c.actor_grad_clip)

@@ -104,7 +104,7 @@ class PPOTrainer:
                 ent = dist.entropy()
                 loss, clip_frac = surrogate_loss(dist.log_prob(A.index(idx)), OLD[idx], ADV[idx], ent, c.mf_clip, c.entropy_coef)
                 if beta > 0:
-                    bc = bc_loss(dist, OR[idx])
+                    bc = bc_loss(dist, OR[idx], ag.cfg.bc_heads)
                     loss = loss + beta * bc
                     cm["actor/bc"] = float(bc.detach())
                 cm["actor/grad_norm"] = ag._step(ag.actor_opt, ag.actor.parameters(), loss, ag.cfg.actor_grad_clip)

@@ -882,6 +882,8 @@ class LlcEnv(VecEnv):
         local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
         held, start = GR.update(self._held & (self.task.active == self._held_obj), local, dist, half, self._grip)
         placed = self.task.placed[i, self.task.active]  # set down: let go, and do not grip it again
+        if self.pickup is not None:
+            placed = placed | self.pickup.letting_go
         held, start = held & ~placed, start & ~placed
         if bool(xp.any(start)):
             back = GR.heading_frame(-S["yaw"][start])

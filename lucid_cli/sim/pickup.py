@@ -14,7 +14,9 @@ until the grip lets go; one that ends without a hold returns to the stand and ma
 `sim.pickup.observe` the policy also sees where the reference is (`PickupState.observation`:
 OBS_DIM fields after the gait's); off, only its pose shows it.
 Carrying, once stopped where the box would land on its goal (a floor goal), the pick-up plays
-backward: the set-down, which lowers the box onto the floor, lets go and stands up.
+backward: the set-down, which lowers the box onto the floor, lets go and stands up. With
+`sim.pickup.let_go` the grip assist lets go where the reference's hands leave the box (without it
+a hand still within the grip's `release` of a face lifted the box again as the humanoid stood up).
 
 Why: measured on this machine (docs/BENCHMARKS.md, "Pickup prior"): 19.8M samples of the gait-prior
 LLC never brought its hands below 0.8 m at a box whose centre was at 0.17 m, and from the clips'
@@ -53,6 +55,7 @@ class PickupParams:
     residual: float  # scale of the policy's residual while a pick-up or set-down plays (1 = whole)
     carry_residual: float  # the same while the box is carried (the pick-up ended in the grip)
     reverse_ungripped: bool  # a pick-up whose lift comes with the box not gripped plays back to the stand
+    let_go: bool  # a set-down's grip lets go once its reference's hands leave the box (the contact frame)
 
 
 @dataclass(frozen=True)
@@ -211,6 +214,12 @@ class PickupState:
     def carrying(self) -> np.ndarray:
         """(n,) bool: a pick-up has ended with the box held (its last frame, the carry)."""
         return self.frame >= self.table.frames - 1
+
+    @property
+    def letting_go(self) -> np.ndarray:
+        """(n,) bool: a set-down has played back past the contact frame, where the reference's
+        hands open: with `let_go` the grip assist lets go there and does not grip again."""
+        return self.under_way & (self.direction < 0) & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
 
     @property
     def standing(self) -> np.ndarray:
