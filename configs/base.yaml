@@ -46,6 +46,8 @@ sim:
     residual: 1.0             # scale of the policy's residual while a pick-up or set-down plays: below 1 the crouch follows the reference more closely (1 = the whole residual)
     carry_residual: 1.0       # the same scale while the box is carried after a pick-up (1 = the whole residual)
     reverse_ungripped: false  # a pick-up that reaches its lift with the box not gripped plays back to the stand and may start again (off: it lifts empty-handed, and the carry posture's lean topples it backward)
+    release_raised: false     # a box carried over its raised goal (a furniture top: the set-down lowers to the floor only) is let go once the humanoid stands still with it within `margin` of the goal, and drops onto the surface (off: it is never put down there)
+    stop_at_landing: false    # carrying to a floor goal on the last waypoint, the stride walks on until the set-down would land the box within `margin` of the goal, and the set-down starts there without waiting for the stride to blend out (off: it stops `gait.stop_radius` from the waypoint, where a heading off the goal left the landing 0.2-0.3 m away and the set-down never started)
     let_go: false             # a set-down's grip assist lets go where the reference's hands leave the box (its contact frame) and grips it no more in that set-down (off: it holds until a hand is `sim.grip.release` from a face, and may lift the box again as the humanoid stands)
   grip:                       # grip assist (sim/grip.py): a box clamped between both hands moves with them; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off = friction alone (the paper)
@@ -64,6 +66,7 @@ sim:
   place_xy: 0.2               # m; placed = xy within this of the goal (the paper's success radius) ...
   place_z: 0.05               # m; ... and height within this ...
   place_speed: 0.5            # m/s; ... and slower than this (at rest)
+  follow_dropped: true        # a box back at rest short of its goal sends the guidance back to it (the last `pre` waypoint moves to where it lies; the next lift resumes `post` at the waypoint nearest it); off: the guidance stays on `post` and leads the humanoid on without its box
   rewards:                    # shaping constants of the reward terms (algorithms.md; TokenHSI, HumanVLA)
     walk_speed: 1.0           # m/s target approach speed (ASE location task 1.0; the clips walk 0.6-1.4)
     near_object: 0.5          # m; walk reward is 1 within this distance

@@ -101,7 +101,7 @@ def test_the_task_rule_agrees_on_numpy_and_torch():
     goal = rng.uniform(0, 2, (n, m, 3))
     tables = dict(paths=rng.uniform(0, 2, (n, m, p, 2)), npre=rng.integers(1, 3, (n, m)), nlast=np.full((n, m), p - 1),
                   goal_pos=goal, n_move=np.full(n, m))
-    th = TS.Thresholds(lift_threshold=0.1, place_xy=0.5, place_z=0.3, place_speed=0.5, waypoint_radius=0.8)
+    th = TS.Thresholds(lift_threshold=0.1, place_xy=0.5, place_z=0.3, place_speed=0.5, waypoint_radius=0.8, follow_dropped=True)
     task_np = TS.TaskState.zeros(n, m)
     task_t = TS.TaskState.zeros(n, m, like=torch.zeros(1, dtype=torch.float64))
     placements = 0
@@ -169,7 +169,8 @@ def test_pickup_prior_agrees_on_numpy_and_torch():
     from lucid_cli.config import base_config
     from lucid_cli.sim import pickup as PK
 
-    params = PK.PickupParams(**{**base_config()["sim"]["pickup"], "enabled": True, "reverse_ungripped": True})
+    params = PK.PickupParams(**{**base_config()["sim"]["pickup"], "enabled": True, "reverse_ungripped": True, "let_go": True,
+                                "release_raised": True})
     n, dt = 32, 1 / 30
     state = PK.PickupState.idle(n, params, dt)
     state_t = PK.PickupState.idle(n, params, dt, like=torch.zeros(1, dtype=torch.float64))
@@ -180,13 +181,14 @@ def test_pickup_prior_agrees_on_numpy_and_torch():
         view = dict(width=rng.uniform(0.2, 0.5, n), height=rng.uniform(0.2, 0.5, n),
                     ahead=np.stack([rng.uniform(0.2, 0.8, n), rng.uniform(-0.2, 0.2, n)], axis=1),
                     lifted=rng.random(n) < 0.1, root_xy=rng.normal(size=(n, 2)), heading=np.tile([1.0, 0.0], (n, 1)),
-                    goal_xy=rng.normal(size=(n, 2)), floor_goal=rng.random(n) < 0.8, placed=np.zeros(n, bool))
+                    goal_xy=rng.normal(size=(n, 2)), floor_goal=rng.random(n) < 0.8, placed=np.zeros(n, bool),
+                    pos=np.concatenate([rng.normal(size=(n, 2)), rng.uniform(0, 1, (n, 1))], axis=1), goal_z=rng.uniform(0, 1, n))
         held = (state.frame >= state.table.contact[0]) & (rng.random(n) < 0.99)  # gripped from the contact frame, mostly
         still = rng.random(n) < 0.7
         state.step(PK.BoxView(**view), held, still)
         state_t.step(PK.BoxView(**{k: torch.from_numpy(v) for k, v in view.items()}), torch.from_numpy(held),
                      torch.from_numpy(still))
-        for name in ("frame", "direction", "ref", "arrived", "at_goal"):
+        for name in ("frame", "direction", "ref", "arrived", "at_goal", "over_raised", "dropping", "letting_go"):
             np.testing.assert_array_equal(getattr(state, name), getattr(state_t, name).numpy(), err_msg=name)
         np.testing.assert_array_equal(state.observation(), state_t.observation().numpy())
         gait_ref = rng.normal(size=(n, 28))

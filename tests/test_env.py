@@ -225,6 +225,30 @@ def test_progress_placing_advances_the_active_object_and_pays_the_bonus():
     assert f[0, 5] == 1 and f[0, 6] == 0 and f[0, 4] == 0   # placed_0, not placed_1, not done
 
 
+@pytest.mark.parametrize("follow", [True, False])
+def test_a_box_dropped_on_its_way_moves_the_guidance_back_to_where_it_lies(follow):
+    """sim.follow_dropped: carrying box a on its `post` path, the box comes to rest 1 m short of its
+    goal: the waypoint becomes the box (the humanoid goes back for it), in this episode only."""
+    env = LlcEnv(small_cfg(num_envs=2, follow_dropped=follow), [make_task()])
+    hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))
+    env.task.wp_index[:] = 2                                  # both on box a's first post waypoint
+    adr = env.layout.box_qpos_adr[0]
+    env._qpos[0, adr:adr + 3] = [2.6, 1.5, 0.15]               # env 0's box at rest on the floor, off its goal
+    env._qpos[1, adr:adr + 3] = [2.6, 1.5, 0.8]                # env 1's up in the air (carried)
+    env.backend.forward(np.arange(2))
+    env.step(hold)
+    box = env.state()["box_pos"][0, 0, :2]
+    if follow:
+        assert env.task.wp_index[0] == 1                       # back on the last `pre` waypoint ...
+        np.testing.assert_allclose(env.state()["waypoint"][0], box, atol=0.02)   # ... now where the box lies
+    else:
+        assert env.task.wp_index[0] == 2                       # the guidance walks on without it
+        np.testing.assert_allclose(env.state()["waypoint"][0], [2.0, 1.0])
+    assert env.task.wp_index[1] >= 2                           # a box still up stays on post
+    env._reset_envs(np.arange(2))
+    np.testing.assert_allclose(env._paths[0, 0], env._paths[1, 0])   # a reset restores the task's path
+
+
 def test_guidance_waypoints_advance_gate_and_offset():
     env = LlcEnv(small_cfg(num_envs=2), [make_task()])
     hold = torch.from_numpy(np.tile(H.target_to_action(H.default_hinges()), (2, 1)).astype(np.float32))

@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False, release_raised=False, stop_at_landing=False)
 LEGS = G.LEG_SLICE
 
 
@@ -53,6 +53,8 @@ def test_a_carried_box_is_set_down_at_its_goal_by_the_pickup_played_backward():
     at_goal, still = np.array([True, False, True]), np.array([True, True, False])
     frame, direction = PK.advance(carrying, np.ones(3, int), t, ~yes, at_goal, still, yes)
     assert frame.tolist() == [last - 1, last, last] and direction.tolist() == [-1, 1, 1]  # only at the goal, still
+    frame, direction = PK.advance(carrying, np.ones(3, int), t, ~yes, at_goal, still, yes, still_down=yes)
+    assert frame.tolist() == [last - 1, last, last - 1]        # stop_at_landing: on the landing, still or not
     # backward to frame 0 whatever the grip does (the placement lets go), then idle
     frame, direction = np.array([2, 0]), np.array([-1, -1])
     for want in ([1, PK.IDLE], [0, PK.IDLE], [PK.IDLE, PK.IDLE]):
@@ -113,12 +115,13 @@ def test_the_pickup_needs_the_gait_prior():
         small_cfg(pickup={"enabled": True})
 
 
-def _at_the_box(box, seed=0, observe=False, residual=1.0, let_go=False, **kw):
+def _at_the_box(box, seed=0, observe=False, residual=1.0, let_go=False, release_raised=False, stop_at_landing=False, **kw):
     table = PK.pickup_table(DT)
     k = int(table.index(np.array([box]), np.array([box]))[0])
     grip = {**base_config()["sim"]["grip"], "enabled": True}
     cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, grip=grip,
-                    pickup={"enabled": True, "observe": observe, "residual": residual, "let_go": let_go},
+                    pickup={"enabled": True, "observe": observe, "residual": residual, "let_go": let_go,
+                            "release_raised": release_raised, "stop_at_landing": stop_at_landing},
                     rsi_fraction=0.0, episode_steps=300, seed=seed, **kw)
     return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
 
@@ -194,6 +197,51 @@ def test_with_let_go_a_set_down_lets_go_at_the_contact_frame(let_go):
         env.step(torch.zeros(1, H.NUM_HINGES))
         assert bool(env._held[0]) is not let_go                        # the hands open: let go (with the knob)
     assert not env.task.placed[0, 0]
+
+
+def test_with_release_raised_a_box_carried_still_over_its_raised_goal_is_let_go():
+    """sim.pickup.release_raised: the set-down lowers a box to the floor only, so a carried box
+    over a goal on a furniture top was never put down (13 of the 62 ID tasks' first goals are
+    raised). Carrying it within `margin` of such a goal and above it, standing still, the grip
+    lets go (PickupState.letting_go, which the grip assist reads: the let_go test above)."""
+    from dataclasses import replace
+
+    rows = 6
+    view = PK.BoxView(width=np.full(rows, 0.4), height=np.full(rows, 0.4), ahead=np.tile([0.45, 0.0], (rows, 1)),
+                      lifted=np.ones(rows, bool), root_xy=np.zeros((rows, 2)), heading=np.tile([1.0, 0.0], (rows, 1)),
+                      goal_xy=np.tile([0.5, 0.0], (rows, 1)), floor_goal=np.array([False, False, True, False, False, False]),
+                      placed=np.zeros(rows, bool), pos=np.tile([0.45, 0.0, 0.9], (rows, 1)), goal_z=np.full(rows, 0.6))
+    view = replace(view, pos=np.array([[0.45, 0, 0.9], [0.45, 0, 0.9], [0.45, 0, 0.9], [0.45, 0, 0.5], [0.8, 0, 0.9], [0.45, 0, 0.9]]))
+    still = np.array([True, False, True, True, True, True])
+    for release in (True, False):
+        state = PK.PickupState.idle(rows, replace(P, release_raised=release), DT)
+        state.frame[:] = state.table.frames - 1                      # every row carrying its box
+        state.step(view, np.ones(rows, bool), still)
+        want = [True, False, False, False, False, True] if release else [False] * rows
+        # rows: over it and still; not still yet; a floor goal (the set-down's); box below the top; 0.3 m off it; again
+        assert state.letting_go.tolist() == want
+        assert state.standing[0] == release                          # over it, the gait blends out
+
+
+@pytest.mark.parametrize("stop_at_landing", [False, True])
+def test_with_stop_at_landing_a_carrier_walks_on_past_the_stop_radius_until_the_landing_is_on_its_goal(stop_at_landing):
+    """sim.pickup.stop_at_landing: carrying to a floor goal on the last waypoint, the stride's stop
+    is the set-down's landing on the goal, not the root's distance to the waypoint (a trace stood
+    0.43 m from its waypoint, the landing 0.26 m off the goal, for the last 5 s of its episode)."""
+    env, table, k = _at_the_box(0.5, stop_at_landing=stop_at_landing)
+    i = np.arange(1)
+    env.task.wp_index[:] = env._nlast[i, env.task.active]                # on the goal's waypoint ...
+    root = env._read()["root_pos"][0, :2]
+    env._paths[0, 0, env.task.wp_index[0]] = root + [0.3, 0.0]            # ... 0.3 m away: inside the stop radius
+    env.pickup.frame[:] = table.frames - 1                                # carrying, held, toward a floor goal
+    env.pickup.to_floor[:], env.pickup.at_goal[:], env.pickup.arrived[:] = True, False, False
+    env._gait_w[:] = 0.0
+    env._advance_gait(env._read())
+    assert bool(env._gait_w[0] > 0.0) is stop_at_landing                    # walks on (the landing is not there yet)
+    env.pickup.at_goal[:] = True                                         # the landing is on the goal: stop
+    env._gait_w[:] = 0.5
+    env._advance_gait(env._read())
+    assert env._gait_w[0] < 0.5
 
 
 def test_with_observe_the_policy_sees_the_pickups_progress_direction_and_carry():

@@ -5,7 +5,7 @@ import numpy as np
 from lucid_cli.sim import task_state as TS
 from lucid_cli.sim.task_state import TaskState, Thresholds, advance
 
-TH = Thresholds(lift_threshold=0.1, place_xy=0.2, place_z=0.05, place_speed=0.5, waypoint_radius=0.5)
+TH = Thresholds(lift_threshold=0.1, place_xy=0.2, place_z=0.05, place_speed=0.5, waypoint_radius=0.5, follow_dropped=False)
 # one env, two objects; object 0's path: pre (0, 0) -> (1, 0) [beside it], post (2, 0) -> (3, 0)
 PATHS = np.zeros((1, 2, 4, 2))
 PATHS[0, 0] = [[0, 0], [1, 0], [2, 0], [3, 0]]
@@ -69,3 +69,34 @@ def test_a_reset_starts_on_the_waypoint_its_state_is_at():
     # carrying: the post waypoint nearest the object; beside its box: the last pre one; else the first; never past the last
     assert TS.start_waypoint(npre, nlast, lifted, near, np.array([2, 3, 3, 1])).tolist() == [2, 1, 0, 0]
     assert TS.start_waypoint(npre, nlast, lifted, near, np.array([3, 3, 3, 0])).tolist() == [3, 1, 0, 0]  # a set-down start
+
+
+def test_with_follow_dropped_a_box_dropped_on_its_way_sends_the_guidance_back_to_it():
+    """sim.follow_dropped: on `post`, a box back at rest short of its goal puts the guidance on the
+    last `pre` waypoint (the env moves that waypoint to the box); the next lift resumes `post` at
+    the waypoint nearest the box, not the first (which lies behind where it was dropped)."""
+    from dataclasses import replace
+
+    follow = replace(TH, follow_dropped=True)
+    paths = np.zeros((1, 2, 5, 2))
+    paths[0, 0] = [[0, 0], [1, 0], [2, 0], [3, 0], [4, 0]]   # pre (0, 0) -> (1, 0), post (2, 0) -> (4, 0)
+    paths[0, 1] = [[5, 5]] * 5
+    tables = {**TABLES, "paths": paths, "nlast": np.array([[4, 4]]),
+              "goal_pos": np.array([[[4.0, 0.0, 0.2], [6.0, 6.0, 0.2]]])}
+
+    def go(task, obj, th):
+        return advance(task, **tables, obj_pos=np.array([obj], float), obj_speed=np.zeros(1), feet_xy=np.array([[3.0, 0.0]]),
+                       box_z=np.array([[0.2, 0.3]]), offset=np.zeros((1, 2)), gate=np.array([True]), th=th)
+
+    task = fresh()
+    task.wp_index[:] = 2                                          # carrying on `post`
+    carried, ev = go(task, (2.9, 0.0, 0.6), follow)               # still up: no drop
+    assert not ev.dropped[0] and carried.wp_index[0] >= 2
+    down, ev = go(task, (2.9, 0.0, 0.2), follow)                  # back at rest 1.1 m short of its goal
+    assert ev.dropped[0] and down.wp_index[0] == 1 and not ev.in_post[0]
+    up, ev = go(down, (2.9, 0.0, 0.4), follow)                    # lifted again where it lay
+    assert up.wp_index[0] == 3 and ev.in_post[0] and not ev.dropped[0]   # the post waypoint nearest it
+    stays, ev = go(task, (2.9, 0.0, 0.2), TH)                     # off: the guidance stays on post
+    assert not ev.dropped[0] and stays.wp_index[0] == 2
+    placed, ev = go(task, (4.05, 0.0, 0.2), follow)               # set down on its goal: placed, not dropped
+    assert ev.just_placed[0] and not ev.dropped[0]

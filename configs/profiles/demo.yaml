@@ -8,7 +8,7 @@ sim:
   amp_history: 2
   gait: {speed: 0.8, steer: 1.0}   # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
   grip: {enabled: true, reach: 0.15}   # as in the cpu profile that trains it
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6, let_go: true}
+  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6, let_go: true, release_raised: true, stop_at_landing: true}
 tasks:
   n_id: 62
   n_ood: 20

@@ -166,6 +166,7 @@ class EnvConfig:
     place_xy: float
     place_z: float
     place_speed: float
+    follow_dropped: bool
     rewards: R.RewardParams
 
     num_envs: int                 # llc.ppo.num_envs, or the caller's count
@@ -244,7 +245,8 @@ class LlcEnv(VecEnv):
         self.task_index = np.arange(n) % len(self.tasks)  # host: resets draw and gather tasks there
         # each env's progress; moved on by TS.advance in step
         self.task = TS.TaskState.zeros(n, M, like=None if self._numpy else self._qpos)
-        self._task_th = TS.Thresholds(cfg.lift_threshold, cfg.place_xy, cfg.place_z, cfg.place_speed, cfg.waypoint_radius)
+        self._task_th = TS.Thresholds(cfg.lift_threshold, cfg.place_xy, cfg.place_z, cfg.place_speed, cfg.waypoint_radius,
+                                      cfg.follow_dropped)
         self.offset = zeros((n, 2))
         self.gate = xp.ones(n, dtype=xp.bool, device=self._device)
         self.latent = torch.zeros(n, cfg.latent_dim, device=self._device or "cpu")
@@ -661,6 +663,10 @@ class LlcEnv(VecEnv):
             n_move=self._n_move, obj_pos=S["obj_pos"], obj_speed=xp.linalg.vector_norm(S["obj_lin"], axis=-1),
             feet_xy=xp.mean(S["bpos"][:, list(H.FOOT_IDX), :2], axis=1), box_z=box_z,
             offset=self.offset, gate=self.gate, th=self._task_th)
+        if bool(xp.any(events.dropped)):  # the guidance goes back to where the dropped box lies
+            j = xp.nonzero(events.dropped)[0]
+            act = self.task.active[j]
+            self._paths[j, act, self._npre[j, act] - 1] = S["obj_pos"][j, :2]
         if bool(xp.any(events.switched)):
             self._refresh_active(S, xp.nonzero(events.switched)[0])
         return events
@@ -935,6 +941,9 @@ class LlcEnv(VecEnv):
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = xp.linalg.vector_norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
         if self.pickup is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
+            if self.cfg.pickup.stop_at_landing:  # on the last waypoint, walk on until the set-down would land on the goal
+                last = self.task.wp_index == self._nlast[self._rows, self.task.active]
+                far |= self.pickup.to_floor & last
             far &= ~self.pickup.standing
         self._gait_w = xp.clip(self._gait_w + xp.where(far, self._gait_rate, -self._gait_rate), 0.0, 1.0)
 
@@ -949,6 +958,7 @@ class LlcEnv(VecEnv):
             lifted=S["obj_pos"][:, 2] - self.task.obj_start_z[env_rows] > self.cfg.lift_threshold,
             root_xy=S["root_pos"][:, :2], heading=self.xp.stack([S["cos"], S["sin"]], axis=1), goal_xy=goal[:, :2],
             floor_goal=goal[:, 2] - half[:, 2] <= SUPPORT_TOL,  # resting on the floor, as tasks check it
+            pos=S["obj_pos"], goal_z=goal[:, 2],
             placed=self.task.placed[env_rows, act])
 
     @property

@@ -56,6 +56,8 @@ class PickupParams:
     carry_residual: float  # the same while the box is carried (the pick-up ended in the grip)
     reverse_ungripped: bool  # a pick-up whose lift comes with the box not gripped plays back to the stand
     let_go: bool  # a set-down's grip lets go once its reference's hands leave the box (the contact frame)
+    release_raised: bool  # a box carried over its raised goal (on furniture) is let go there
+    stop_at_landing: bool  # carrying to a floor goal, the stride stops where the set-down lands the box
 
 
 @dataclass(frozen=True)
@@ -125,12 +127,14 @@ def in_front(ahead: np.ndarray, stance: np.ndarray, p: PickupParams) -> np.ndarr
 
 
 def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrived: np.ndarray, at_goal: np.ndarray,
-            still: np.ndarray, held: np.ndarray, lift_at: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+            still: np.ndarray, held: np.ndarray, lift_at: np.ndarray | None = None,
+            still_down: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Each env's next (frame, direction). Under way, one frame along the direction: a pick-up
     (+1) that has ended stays on its last frame (the carry) while the box is held and goes idle
     when it is not; a set-down (-1) plays the pick-up backward and goes idle past frame 0. An idle
     env picks up once it has `arrived` (in_front, the box neither held nor lifted) and stands
-    `still` (the gait prior blended out); a carrying one sets down once `at_goal` and still.
+    `still` (the gait prior blended out); a carrying one sets down once `at_goal` and still
+    (`still_down`, where given: the stride need not have blended out).
     With `lift_at` ((n,) each env's lift frame), a pick-up that reaches it with the box not held
     turns back the same way: rising into the carry posture, which leans back to balance the box,
     with empty hands topples the humanoid backward (the falls measured in docs/BENCHMARKS.md)."""
@@ -143,7 +147,7 @@ def advance(frame: np.ndarray, direction: np.ndarray, table: PickupTable, arrive
     nxt = xp.where(busy, xp.clip(frame + direction, IDLE, last), IDLE)
     nxt = xp.where(carrying & ~held, IDLE, nxt)
     pick = ~busy & arrived & still & ~held
-    down = carrying & held & at_goal & still
+    down = carrying & held & at_goal & (still if still_down is None else still_down)
     nxt = xp.where(pick, 0, xp.where(down, last - 1, nxt))
     return nxt, xp.where(pick, 1, xp.where(down, -1, direction))
 
@@ -191,6 +195,9 @@ class PickupState:
     ref: np.ndarray        # (n,) reference (grid box) index
     arrived: np.ndarray    # (n,) in front of its box, which is neither held nor lifted
     at_goal: np.ndarray    # (n,) carrying, standing where a set-down lands the box on its floor goal
+    over_raised: np.ndarray  # (n,) carrying, the box over its raised goal (release_raised)
+    to_floor: np.ndarray     # (n,) carrying with the box held toward a floor goal (where a set-down can land it)
+    dropping: np.ndarray     # (n,) ... and standing still there: the grip lets go this step
 
     @classmethod
     def idle(cls, n: int, params: PickupParams, control_dt: float, like=None) -> "PickupState":
@@ -203,7 +210,7 @@ class PickupState:
             table = table.on(like, xp.zeros(1, dtype=xp.int64, device=dev))
         i64, flag = dict(dtype=xp.int64, device=dev), dict(dtype=xp.bool, device=dev)
         return cls(table, params, xp.full(n, IDLE, **i64), xp.ones(n, **i64), xp.zeros(n, **i64),
-                   xp.zeros(n, **flag), xp.zeros(n, **flag))
+                   xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag))
 
     @property
     def under_way(self) -> np.ndarray:
@@ -217,15 +224,17 @@ class PickupState:
 
     @property
     def letting_go(self) -> np.ndarray:
-        """(n,) bool: a set-down has played back past the contact frame, where the reference's
-        hands open: with `let_go` the grip assist lets go there and does not grip again."""
-        return self.under_way & (self.direction < 0) & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
+        """(n,) bool: where the grip assist lets go and does not grip again: with `let_go`, a
+        set-down played back past the contact frame, where the reference's hands open; with
+        `release_raised`, a box carried over its raised goal once the humanoid stands still."""
+        set_down = self.under_way & (self.direction < 0) & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
+        return set_down | self.dropping
 
     @property
     def standing(self) -> np.ndarray:
         """(n,) bool: where the gait prior should blend out: arrived at the box or, carrying, at its
         goal, or a pick-up or set-down under way."""
-        return self.arrived | (self.carrying & self.at_goal) | self.under_way
+        return self.arrived | (self.carrying & self.at_goal) | self.over_raised | self.under_way
 
     def reference(self, gait_ref: np.ndarray, stand: np.ndarray) -> np.ndarray:
         return reference(gait_ref, self.frame, self.ref, self.table, stand)
@@ -246,10 +255,18 @@ class PickupState:
         self.ref[idle] = self.table.index(box.width, box.height)[idle]
         land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
         self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
-        self.at_goal = box.floor_goal & ~box.placed & \
-            (namespace(land).linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
+        xp = namespace(land)
+        self.at_goal = box.floor_goal & ~box.placed & (xp.linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
+        # a raised goal has no set-down reference (the pick-up lowers a box to the floor): over it, let go
+        self.over_raised = self.carrying & held & ~box.floor_goal & ~box.placed & (box.pos[:, 2] > box.goal_z) & \
+            (xp.linalg.vector_norm(box.pos[:, :2] - box.goal_xy, axis=-1) < self.params.margin) & self.params.release_raised
+        self.dropping = self.over_raised & still
+        self.to_floor = self.carrying & held & box.floor_goal & ~box.placed
         lift_at = self.table.lift[self.ref] if self.params.reverse_ungripped else None
-        self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held, lift_at)
+        # stopping at the landing, the set-down starts on it: a stride blending out drifts off it
+        still_down = still | self.params.stop_at_landing
+        self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held,
+                                             lift_at, still_down)
 
     def reset(self, ids: np.ndarray, box: "BoxView", hinges: np.ndarray) -> None:
         """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
@@ -273,4 +290,6 @@ class BoxView:
     heading: np.ndarray     # (n, 2) unit vector the root faces
     goal_xy: np.ndarray     # (n, 2)
     floor_goal: np.ndarray  # (n,) bool: its goal rests on the floor
+    pos: np.ndarray         # (n, 3) its centre
+    goal_z: np.ndarray      # (n,) its goal's centre height
     placed: np.ndarray      # (n,) bool

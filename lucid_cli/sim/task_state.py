@@ -70,6 +70,7 @@ class Thresholds:
     place_z: float
     place_speed: float
     waypoint_radius: float
+    follow_dropped: bool  # sim.follow_dropped: the guidance goes back to a box dropped on its way
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,8 @@ class Events:
     switched: np.ndarray      # the active object changed (the next one in the move order)
     in_post: np.ndarray       # the guidance is on the carry path (after `pre`)
     placed_active: np.ndarray  # the (new) active object is placed
+    dropped: np.ndarray       # with follow_dropped: the carried object came back to rest short of its goal; the
+                              # guidance is back on the last `pre` waypoint, which the env moves to where it lies
 
 
 def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.ndarray, goal_pos: np.ndarray,
@@ -98,7 +101,11 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     tracker (the feet on `pre`, the object on `post`) is within waypoint_radius of it; the last
     `pre` waypoint (beside the object) is passed only once the object is lifted. A placement
     makes the next object of the move order active, at its first waypoint, with its current
-    height as its resting height.
+    height as its resting height. With `follow_dropped`, an object on `post` that is no longer
+    lifted and not placed is `dropped`: the guidance goes back to the last `pre` waypoint, and a
+    lift there resumes `post` at the waypoint nearest the object (not the first, which may lie
+    behind where it was dropped). Without it the guidance stayed on `post` and walked the
+    humanoid on without its box (docs/BENCHMARKS.md, fourteenth stint).
     """
     xp = namespace(obj_pos)
     i = xp.arange(task.active.shape[0], device=device(obj_pos))
@@ -116,8 +123,16 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     tracker = xp.where(in_post[:, None], obj_pos[:, :2], feet_xy)
     near = xp.linalg.vector_norm(tracker - wp, axis=-1) < th.waypoint_radius
     at_last_pre = task.wp_index == npre[i, act] - 1
-    wp_index = task.wp_index + xp.astype(gate & (task.wp_index < nlast[i, act]) & xp.where(at_last_pre, lifted, near),
-                                         task.wp_index.dtype)
+    step = gate & (task.wp_index < nlast[i, act]) & xp.where(at_last_pre, lifted, near)
+    wp_index = task.wp_index + xp.astype(step, task.wp_index.dtype)
+    dropped = xp.zeros_like(ok)
+    if th.follow_dropped:
+        j = xp.arange(paths.shape[2], device=device(obj_pos))
+        gap = xp.linalg.vector_norm(paths[i, act] - obj_pos[:, None, :2], axis=-1)   # (n, P)
+        gap = xp.where((j < npre[i, act][:, None]) | (j > nlast[i, act][:, None]), float("inf"), gap)
+        wp_index = xp.where(step & at_last_pre, xp.astype(xp.argmin(gap, axis=1), wp_index.dtype), wp_index)
+        dropped = in_post & ~lifted & ~ok
+        wp_index = xp.where(dropped, npre[i, act] - 1, wp_index)
     prev_pos, has_prev = xp.asarray(task.prev_pos, copy=True), task.has_prev | ok
     prev_pos[ok] = obj_pos[ok]
     # next subtask: the first unplaced object in `move` order
@@ -131,4 +146,4 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     nxt = replace(task, active=active, placed=placed, wp_index=wp_index, obj_start_z=obj_start_z,
                   prev_pos=prev_pos, has_prev=has_prev)
     return nxt, Events(lifted=lifted, just_placed=xp.asarray(ok, copy=True), switched=switched,
-                       in_post=wp_index >= npre[i, active], placed_active=placed[i, active])
+                       in_post=wp_index >= npre[i, active], placed_active=placed[i, active], dropped=dropped)
