@@ -223,6 +223,31 @@ def test_with_release_raised_a_box_carried_still_over_its_raised_goal_is_let_go(
         assert state.standing[0] == release                          # over it, the gait blends out
 
 
+def test_with_stop_at_landing_the_landing_is_predicted_from_the_held_box():
+    """Carrying, the set-down's landing is where the held box goes (its position plus the
+    reference's forward move from the carry to the landing), not a fixed distance ahead of the
+    root: a looser grip holds the box off the reference's hands (a trace started its set-down
+    with the root-based landing 0.10 m from the goal and the box 0.36 m from it)."""
+    from dataclasses import replace
+
+    t = PK.pickup_table(DT)
+    k = int(t.index(np.array([0.4]), np.array([0.4]))[0])
+    forward = t.land[k] - t.ahead[k, t.frames - 1]
+    root_land = np.array([t.land[k], 0.0])                              # the root at 0, facing +x
+    box_on = np.array([root_land[0] - forward, 0.0, 0.9])                # a box whose own landing is the root's
+    box_off = box_on + [0.0, 0.3, 0.0]                                   # held 0.3 m to the side
+    view = PK.BoxView(width=np.full(2, 0.4), height=np.full(2, 0.4), ahead=np.tile([0.45, 0.0], (2, 1)),
+                      lifted=np.ones(2, bool), root_xy=np.zeros((2, 2)), heading=np.tile([1.0, 0.0], (2, 1)),
+                      goal_xy=np.tile(root_land, (2, 1)), floor_goal=np.ones(2, bool), placed=np.zeros(2, bool),
+                      pos=np.stack([box_on, box_off]), goal_z=np.full(2, 0.2))
+    for on, want in ((False, [True, True]), (True, [True, False])):
+        state = PK.PickupState.idle(2, replace(P, stop_at_landing=on), DT)
+        state.frame[:] = t.frames - 1
+        state.ref[:] = k
+        state.step(view, np.ones(2, bool), np.zeros(2, bool))
+        assert state.at_goal.tolist() == want                           # off: the root decides; on: the box
+
+
 @pytest.mark.parametrize("stop_at_landing", [False, True])
 def test_with_stop_at_landing_a_carrier_walks_on_past_the_stop_radius_until_the_landing_is_on_its_goal(stop_at_landing):
     """sim.pickup.stop_at_landing: carrying to a floor goal on the last waypoint, the stride's stop

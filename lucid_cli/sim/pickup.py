@@ -254,6 +254,9 @@ class PickupState:
         idle = self.frame == IDLE
         self.ref[idle] = self.table.index(box.width, box.height)[idle]
         land = box.root_xy + self.table.land[self.ref][:, None] * box.heading
+        if self.params.stop_at_landing:  # from the held box: a looser grip holds it off the reference's hands
+            ahead = self.table.land[self.ref] - self.table.ahead[self.ref, self.table.frames - 1]
+            land = namespace(land).where(self.carrying[:, None], box.pos[:, :2] + ahead[:, None] * box.heading, land)
         self.arrived = in_front(box.ahead, self.table.stance[self.ref], self.params) & ~box.lifted & ~held
         xp = namespace(land)
         self.at_goal = box.floor_goal & ~box.placed & (xp.linalg.vector_norm(land - box.goal_xy, axis=-1) < self.params.margin)
