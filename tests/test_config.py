@@ -131,7 +131,7 @@ def test_the_demo_fine_tunes_the_shipped_controller_under_the_settings_that_trai
     or the demo evaluates a different controller than the README reports."""
     demo, cpu = load_config("demo"), load_config("cpu")
     for section, key in (("sim", "amp_history"), ("sim", "gait"), ("sim", "grip"), ("sim", "pickup"),
-                         ("llc", "policy")):
+                         ("sim", "follow_dropped"), ("llc", "policy")):
         assert demo[section][key] == cpu[section][key], f"{section}.{key}"
     for stage in ("carry", "rearrange"):
         for key in ("reward_weights", "rsi_fetch_tail"):

@@ -13,7 +13,8 @@ sim:
   # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%);
   # it starts with the box within 0.07 m of straight ahead, turns back when the lift comes ungripped, and 0.6 of the
   # residual acts while carrying (with these four, the resume point fetched 49% of attempts against 34%: BENCHMARKS, thirteenth stint)
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6, let_go: true, release_raised: true, stop_at_landing: true}
+  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6}
+  follow_dropped: false  # as the demo: the fourteenth stint's set-down and guidance rules are off until a controller trained with them evaluates better (docs/BENCHMARKS.md)
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
   # and reads as fake to the discriminator within this budget (issue 11 measurements)

@@ -9,10 +9,10 @@ sim:
   gait: {speed: 0.8, steer: 1.0}   # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
   grip: {enabled: true, reach: 0.15}   # as in the cpu profile that trains it
   pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6}
-  # the fourteenth stint's set-down and guidance rules (let_go, release_raised, stop_at_landing,
-  # follow_dropped: on in the cpu profile, which trains) stay off: the shipped controller K is run under
-  # the rules it was measured with (with follow_dropped and let_go it fell 0.55 times per episode against
-  # 0.45); the demo's oracle placed 0-1 boxes in 186 episodes under them, 3 without (docs/BENCHMARKS.md)
+  # the fourteenth stint's set-down and guidance rules (sim.pickup let_go, release_raised, stop_at_landing;
+  # follow_dropped) stay off here and in the cpu profile: the shipped controller K is run under the rules it
+  # was measured with (with follow_dropped and let_go it fell 0.55 times per episode against 0.45); the
+  # demo's oracle placed 0-1 boxes in 186 episodes under them, 3 without (docs/BENCHMARKS.md)
   follow_dropped: false
 tasks:
   n_id: 62
