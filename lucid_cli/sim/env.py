@@ -887,10 +887,10 @@ class LlcEnv(VecEnv):
         hands = S["bpos"][:, list(H.HAND_IDX)]
         local, dist = GR.surface_distance(hands, S["obj_pos"], S["obj_mat"], half)
         held, start = GR.update(self._held & (self.task.active == self._held_obj), local, dist, half, self._grip)
-        placed = self.task.placed[i, self.task.active]  # set down: let go, and do not grip it again
+        let_go = self.task.placed[i, self.task.active]  # set down: let go, and do not grip it again
         if self.pickup is not None:
-            placed = placed | self.pickup.letting_go
-        held, start = held & ~placed, start & ~placed
+            let_go = let_go | self.pickup.letting_go
+        held, start = held & ~let_go, start & ~let_go
         if bool(xp.any(start)):
             back = GR.heading_frame(-S["yaw"][start])
             rel = S["obj_pos"][start] - xp.mean(hands[start], axis=1)

@@ -233,7 +233,7 @@ class PickupState:
     @property
     def standing(self) -> np.ndarray:
         """(n,) bool: where the gait prior should blend out: arrived at the box or, carrying, at its
-        goal, or a pick-up or set-down under way."""
+        goal or over its raised goal, or a pick-up or set-down under way."""
         return self.arrived | (self.carrying & self.at_goal) | self.over_raised | self.under_way
 
     def reference(self, gait_ref: np.ndarray, stand: np.ndarray) -> np.ndarray:
