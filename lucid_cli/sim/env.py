@@ -815,13 +815,10 @@ class LlcEnv(VecEnv):
         if L.n_boxes:  # a reference-state start beside or carrying its box picks up the guidance there
             obj = fresh["obj_pos"]
             npre, nlast = self._npre[dev_ids, 0], self._nlast[dev_ids, 0]
-            gap = xp.linalg.vector_norm(self._paths[dev_ids, 0] - obj[:, None, :2], axis=-1)  # (k, P) to each waypoint
-            j = xp.arange(gap.shape[1], device=self._device)
-            gap[(j < npre[:, None]) | (j > nlast[:, None])] = float("inf")  # post waypoints only
             self.task.wp_index[dev_ids] = TS.start_waypoint(
                 npre, nlast, obj[:, 2] - self.task.obj_start_z[dev_ids] > cfg.lift_threshold,
                 xp.linalg.vector_norm(obj[:, :2] - fresh["root_pos"][:, :2], axis=-1) < cfg.near_radius,
-                xp.argmin(gap, axis=1))
+                TS.nearest_post(self._paths[dev_ids, 0], npre, nlast, obj))
         if self.pickup is not None:
             self.pickup.reset(dev_ids, self._box_view(fresh, dev_ids), fresh["hinge_pos"])
         self.amp_hist[dev_ids] = self._amp_features(fresh)[:, None]

@@ -48,6 +48,15 @@ class TaskState:
         self.obj_start_z[ids] = rest_z
 
 
+def nearest_post(path: np.ndarray, npre: np.ndarray, nlast: np.ndarray, obj_xy: np.ndarray) -> np.ndarray:
+    """(n,) index of the `post` waypoint nearest each object: path (n, P, 2) one object's waypoints
+    per row, npre and nlast (n,) its `pre` count and last index, obj_xy (n, 2)."""
+    xp = namespace(path)
+    gap = xp.linalg.vector_norm(path - obj_xy[:, None, :2], axis=-1)   # (n, P)
+    j = xp.arange(path.shape[1], device=device(path))
+    return xp.argmin(xp.where((j < npre[:, None]) | (j > nlast[:, None]), float("inf"), gap), axis=1)
+
+
 def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near: np.ndarray,
                    nearest_post: np.ndarray) -> np.ndarray:
     """The waypoint a reset row starts on: when its object starts lifted (a reference-state start
@@ -127,10 +136,8 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     wp_index = task.wp_index + xp.astype(step, task.wp_index.dtype)
     dropped = xp.zeros_like(ok)
     if th.follow_dropped:
-        j = xp.arange(paths.shape[2], device=device(obj_pos))
-        gap = xp.linalg.vector_norm(paths[i, act] - obj_pos[:, None, :2], axis=-1)   # (n, P)
-        gap = xp.where((j < npre[i, act][:, None]) | (j > nlast[i, act][:, None]), float("inf"), gap)
-        wp_index = xp.where(step & at_last_pre, xp.astype(xp.argmin(gap, axis=1), wp_index.dtype), wp_index)
+        resume = xp.astype(nearest_post(paths[i, act], npre[i, act], nlast[i, act], obj_pos), wp_index.dtype)
+        wp_index = xp.where(step & at_last_pre, resume, wp_index)
         dropped = in_post & ~lifted & ~ok
         wp_index = xp.where(dropped, npre[i, act] - 1, wp_index)
     prev_pos, has_prev = xp.asarray(task.prev_pos, copy=True), task.has_prev | ok
