@@ -54,6 +54,21 @@ def test_a_grip_holds_until_a_hand_leaves_the_release_distance():
     assert grips([0.0, -0.3, 0.0], [0.0, 0.4, 0.0], held=True) == (False, False)
 
 
+def test_the_cpu_profiles_grip_holds_through_the_hand_motion_that_lets_a_release_at_reach_go():
+    # release = reach let 26 of 35 lifts slide out of the hands (docs/BENCHMARKS.md, fifteenth stint)
+    p = GR.GripParams(**load_config("cpu")["sim"]["grip"])
+    edge = ([0.0, -0.2 - 0.9 * p.reach, 0.0], [0.0, 0.2 + 0.9 * p.reach, 0.0])    # just inside reach: grips
+    out = ([0.0, -0.2 - 0.9 * p.reach, 0.0], [0.0, 0.2 + 1.3 * p.reach, 0.0])     # one hand 0.06 m farther
+    for hands, held, expect in ((edge, False, True), (out, True, True)):
+        local, dist = GR.surface_distance(hands_at(*hands), np.zeros((1, 3)), EYE, HALF)
+        assert bool(GR.update(np.array([held]), local, dist, HALF, p)[0][0]) is expect
+
+
+def test_a_release_below_reach_is_one_line_naming_both():
+    with pytest.raises(LucidError, match="sim.grip.release .* below sim.grip.reach"):
+        LlcEnv(env_config(num_envs=1, grip={**GRIP, "reach": 0.2, "release": 0.1}), [make_task()])
+
+
 def wrench(held=True, box_pos=(0.3, 0.0, 1.0), box_vel=(0.0, 0.0, 0.0), offset=(0.3, 0.0, 0.0),
            yaw=0.0, mass=2.0, p=P):
     hands = np.array([[[0.0, -0.2, 1.0], [0.0, 0.2, 1.0]]])

@@ -7,8 +7,9 @@ sim:
   # turning toward the waypoint (steer: carrying, the straight stride walked the box away from its goal)
   gait: {speed: 0.8, steer: 1.0}
   # the grip assist (sim/grip.py): no friction grasp was lifted in 12M samples; it clamps with the hands within
-  # 0.15 m of the faces (at 0.08, 22 of the resume point's 27 lift falls came with the box not gripped)
-  grip: {enabled: true, reach: 0.15}
+  # 0.15 m of the faces (at 0.08, 22 of the resume point's 27 lift falls came with the box not gripped) and lets
+  # go past 0.25 m (at 0.15, release = reach, 26 of 35 lifts slid out of the hands: BENCHMARKS, fifteenth stint)
+  grip: {enabled: true, reach: 0.15, release: 0.25}
   # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box; the policy sees
   # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%);
   # it starts with the box within 0.07 m of straight ahead, turns back when the lift comes ungripped, and 0.6 of the

@@ -187,6 +187,9 @@ class EnvConfig:
             raise LucidError("sim.pickup.enabled needs the gait prior, whose action is a residual on a reference: "
                              "set sim.gait.speed > 0 or sim.pickup.enabled false")
         self.grip = _typed(GR.GripParams, self.grip, "sim.grip")
+        if self.grip.enabled and self.grip.release < self.grip.reach:
+            raise LucidError(f"sim.grip.release ({self.grip.release}) is below sim.grip.reach ({self.grip.reach}): a grip "
+                             "would let go the step it starts; set release above reach (the cpu profile: 0.25 and 0.15)")
         self.rewards = _typed(R.RewardParams, self.rewards, "sim.rewards")
         self.assist = _typed(AssistParams, self.assist, "llc.<stage>.assist")
         self.start_jitter = _typed(StartJitter, self.start_jitter, "evaluate.start_jitter")
