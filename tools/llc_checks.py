@@ -23,8 +23,11 @@
                                                         action and FILE (the pickup prior on; what follows a fetch)
     python tools/llc_checks.py setdown [FILE] [--profile cpu]  the same from a release clip's first frame, placed where
                                                         its box ends on the task's goal (what follows a carry)
+    python tools/llc_checks.py follow FILE [--profile cpu] [--seconds 30]  evaluation episodes from the task's start:
+                                                        what follows each first lift (back down, fell, carried,
+                                                        brought near its goal, placed) and which way quick falls go
 
-stand, resets, amp, overlap, falls, reach, start, lift, carry and setdown read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown and follow read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -408,6 +411,53 @@ def carry(cfg, tasks, motion_dir, path: str | None, skill: str = "transport") ->
               f"{np.degrees(err_sum[1] / max(err_n[1], 1)):.0f} in the second half")
 
 
+def follow(cfg, tasks, path: str, seconds: float) -> None:
+    """The evaluation's episodes (the oracle driving, the policy's mean action, each task's start),
+    `seconds` long, each env's first episode only: of the first lifts (the box lift_threshold over
+    its rest height), how many had the box back down before the end, fell, spent most of the rest
+    in the carry posture, brought the box within 0.3 m (xy) of its goal and placed it; and for the
+    falls within 3 s of a lift, the pelvis's forward lean (sin of its pitch) then."""
+    from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+
+    llc, steps = cfg["llc"], int(round(seconds * 30))
+    ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                               reward_weights=dict(llc["rearrange"]["reward_weights"]), task_mode="fixed",
+                               rsi_fraction=0.0, episode_steps=steps)
+    env = LlcEnv(ec, tasks)
+    actor, tracked = frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
+    n, i, obs, carry_frame = env.num_envs, np.arange(len(tasks)), tracked.get_observations(), env.pickup.table.frames - 1
+    lift_t, end, fell = np.full(n, -1), np.full(n, steps), np.zeros(n, bool)
+    down_after, near, placed, carried, lean = (np.zeros(n, bool) for _ in range(5))
+    carry_steps, lean_at = np.zeros(n), np.zeros((steps, n))
+    for t in range(steps):
+        obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
+        d = dones.numpy().astype(bool)
+        fell |= (end == steps) & d & extras["terminated"].numpy().astype(bool)
+        end = np.where((end == steps) & d, t, end)
+        live = end == steps  # a reset env's state is its next episode's
+        S = env.state()
+        up = S["box_pos"][i, 0, 2] - env.task.obj_start_z > cfg["sim"]["lift_threshold"]
+        lift_t = np.where(live & up & (lift_t < 0), t, lift_t)
+        after = live & (lift_t >= 0)
+        down_after |= after & ~up & ~env.task.placed[:, 0]
+        carry_steps += after & (env.pickup.frame >= carry_frame)
+        near |= live & (np.linalg.norm(S["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1) < 0.3)
+        placed |= live & env.task.placed[:, 0]
+        pelvis_up = env._xmat[:, 1].reshape(-1, 3, 3)[:, :, 2]
+        yaw = K.heading(S["qpos"][:, 3:7])
+        lean_at[t] = pelvis_up[:, 0] * np.cos(yaw) + pelvis_up[:, 1] * np.sin(yaw)
+    lifted = lift_t >= 0
+    carried = lifted & (carry_steps > 0.5 * (end - lift_t))
+    print(f"{n} first episodes of {seconds:.0f} s: lifted {lifted.sum()}; of these back down {(down_after & lifted).sum()}, "
+          f"fell {(fell & lifted).sum()}, carried {carried.sum()}; box within 0.3 m of its goal {near.sum()}, placed {placed.sum()}")
+    quick = np.nonzero(lifted & fell & (end - lift_t < 90))[0]
+    for k in quick:
+        before = lean_at[max(end[k] - 9, lift_t[k]), k]
+        print(f"  env {k}: fell {(end[k] - lift_t[k]) / 30:.1f} s after its lift, forward lean {lean_at[min(lift_t[k] + 9, end[k] - 1), k]:+.2f} "
+              f"0.3 s after it, {before:+.2f} 0.3 s before the fall; box {np.round(env._box_size[k, 0], 2).tolist()} m")
+
+
 def overlap(cfg, tasks, motion_dir) -> None:
     """The training scene stepped with zero actions in this thread while another thread runs
     forward and backward passes of an actor-sized MLP on a minibatch, each also alone."""
@@ -470,13 +520,15 @@ def physics() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown", "overlap"])
-    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+    ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown",
+                                     "follow", "overlap"])
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
+    ap.add_argument("--seconds", type=float, default=30.0, help="follow: episode length (30 s: the demo's for two objects)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
@@ -496,10 +548,13 @@ def main() -> None:
         check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]
         check(*_setup(args.profile, args.overrides), args.file)
         return
-    if args.check in ("falls", "reach", "start"):
+    if args.check in ("falls", "reach", "start", "follow"):
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
+        if args.check == "follow":
+            follow(cfg, tasks, args.file, args.seconds)
+            return
         {"falls": falls, "reach": reach, "start": start}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile, args.overrides))
