@@ -100,3 +100,13 @@ def test_with_follow_dropped_a_box_dropped_on_its_way_sends_the_guidance_back_to
     assert not ev.dropped[0] and stays.wp_index[0] == 2
     placed, ev = go(task, (4.05, 0.0, 0.2), follow)               # set down on its goal: placed, not dropped
     assert ev.just_placed[0] and not ev.dropped[0]
+    one = {**tables, "n_move": np.array([1])}                    # the last object stays active once placed
+    last, ev = advance(task, **one, obj_pos=np.array([[4.05, 0.0, 0.2]]), obj_speed=np.zeros(1), feet_xy=np.array([[3.5, 0.0]]),
+                       box_z=np.array([[0.2, 0.3]]), offset=np.zeros((1, 2)), gate=np.array([True]), th=follow)
+    after, ev = advance(last, **one, obj_pos=np.array([[4.05, 0.0, 0.2]]), obj_speed=np.zeros(1), feet_xy=np.array([[3.5, 0.0]]),
+                        box_z=np.array([[0.2, 0.3]]), offset=np.zeros((1, 2)), gate=np.array([True]), th=follow)
+    assert last.placed[0, 0] and not ev.dropped[0] and after.wp_index[0] == last.wp_index[0]
+    lowering, ev = advance(task, **tables, obj_pos=np.array([[3.9, 0.0, 0.27]]), obj_speed=np.array([0.3]),
+                           feet_xy=np.array([[3.5, 0.0]]), box_z=np.array([[0.2, 0.3]]), offset=np.zeros((1, 2)),
+                           gate=np.array([True]), th=follow)       # a set-down lowering it: not at rest yet
+    assert not ev.dropped[0] and ev.in_post[0]

@@ -666,7 +666,7 @@ class LlcEnv(VecEnv):
             n_move=self._n_move, obj_pos=S["obj_pos"], obj_speed=xp.linalg.vector_norm(S["obj_lin"], axis=-1),
             feet_xy=xp.mean(S["bpos"][:, list(H.FOOT_IDX), :2], axis=1), box_z=box_z,
             offset=self.offset, gate=self.gate, th=self._task_th)
-        if bool(xp.any(events.dropped)):  # the guidance goes back to where the dropped box lies
+        if self._task_th.follow_dropped and bool(xp.any(events.dropped)):  # the guidance goes back to where the dropped box lies
             j = xp.nonzero(events.dropped)[0]
             act = self.task.active[j]
             self._paths[j, act, self._npre[j, act] - 1] = S["obj_pos"][j, :2]

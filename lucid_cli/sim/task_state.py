@@ -70,6 +70,9 @@ def start_waypoint(npre: np.ndarray, nlast: np.ndarray, lifted: np.ndarray, near
     return xp.clip(index, 0, nlast)
 
 
+REST_SPEED = 0.05  # m/s: a box slower than this has come to rest (a set-down lowers it at about 0.3 m/s)
+
+
 @dataclass(frozen=True)
 class Thresholds:
     """The env's task thresholds (EnvConfig's sim knobs of the same names; base.yaml explains them)."""
@@ -111,9 +114,9 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     `pre` waypoint (beside the object) is passed only once the object is lifted. A placement
     makes the next object of the move order active, at its first waypoint, with its current
     height as its resting height. With `follow_dropped`, an object on `post` that is no longer
-    lifted and not placed is `dropped`: the guidance goes back to the last `pre` waypoint, and a
-    lift there resumes `post` at the waypoint nearest the object (not the first, which may lie
-    behind where it was dropped). Without it the guidance stayed on `post` and walked the
+    lifted, not placed and at rest (REST_SPEED) is `dropped`: the guidance goes back to the last
+    `pre` waypoint, and a lift there resumes `post` at the waypoint nearest the object (not the
+    first, which may lie behind where it was dropped). Without it the guidance stayed on `post` and walked the
     humanoid on without its box (docs/BENCHMARKS.md, fourteenth stint).
     """
     xp = namespace(obj_pos)
@@ -138,7 +141,8 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     if th.follow_dropped:
         resume = xp.astype(nearest_post(paths[i, act], npre[i, act], nlast[i, act], obj_pos), wp_index.dtype)
         wp_index = xp.where(step & at_last_pre, resume, wp_index)
-        dropped = in_post & ~lifted & ~ok
+        # at rest and not placed (this step or before): a box lowered by a set-down is still moving
+        dropped = in_post & ~lifted & ~placed[i, act] & (obj_speed < REST_SPEED)
         wp_index = xp.where(dropped, npre[i, act] - 1, wp_index)
     prev_pos, has_prev = xp.asarray(task.prev_pos, copy=True), task.has_prev | ok
     prev_pos[ok] = obj_pos[ok]
