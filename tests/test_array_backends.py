@@ -170,7 +170,7 @@ def test_pickup_prior_agrees_on_numpy_and_torch():
     from lucid_cli.sim import pickup as PK
 
     params = PK.PickupParams(**{**base_config()["sim"]["pickup"], "enabled": True, "reverse_ungripped": True, "let_go": True,
-                                "release_raised": True})
+                                "release_raised": True, "stop_at_landing": True})
     n, dt = 32, 1 / 30
     state = PK.PickupState.idle(n, params, dt)
     state_t = PK.PickupState.idle(n, params, dt, like=torch.zeros(1, dtype=torch.float64))
@@ -188,7 +188,8 @@ def test_pickup_prior_agrees_on_numpy_and_torch():
         state.step(PK.BoxView(**view), held, still)
         state_t.step(PK.BoxView(**{k: torch.from_numpy(v) for k, v in view.items()}), torch.from_numpy(held),
                      torch.from_numpy(still))
-        for name in ("frame", "direction", "ref", "arrived", "at_goal", "over_raised", "dropping", "letting_go"):
+        for name in ("frame", "direction", "ref", "arrived", "at_goal", "over_raised", "to_floor", "dropping", "released",
+                     "letting_go"):
             np.testing.assert_array_equal(getattr(state, name), getattr(state_t, name).numpy(), err_msg=name)
         np.testing.assert_array_equal(state.observation(), state_t.observation().numpy())
         gait_ref = rng.normal(size=(n, 28))

@@ -221,6 +221,23 @@ def test_with_release_raised_a_box_carried_still_over_its_raised_goal_is_let_go(
         # rows: over it and still; not still yet; a floor goal (the set-down's); box below the top; 0.3 m off it; again
         assert state.letting_go.tolist() == want
         assert state.standing[0] == release                          # over it, the gait blends out
+    # the released box lies between the hands: no grip on it again until a new pick-up or a reset
+    state = PK.PickupState.idle(rows, replace(P, release_raised=True), DT)
+    state.frame[:] = state.table.frames - 1
+    state.step(view, np.ones(rows, bool), still)
+    dropped = replace(view, lifted=np.zeros(rows, bool), ahead=np.tile([5.0, 0.0], (rows, 1)))   # fell onto the top
+    state.step(dropped, np.zeros(rows, bool), still)
+    assert state.letting_go[0] and not state.dropping[0] and state.frame[0] == PK.IDLE
+    state.step(dropped, np.zeros(rows, bool), still)
+    assert state.letting_go[0]
+    ahead = replace(view, lifted=np.zeros(rows, bool), ahead=np.tile([state.table.stance[0], 0.0], (rows, 1)))
+    state.step(ahead, np.zeros(rows, bool), still)                   # in front of it again: a new pick-up
+    assert state.frame[0] == 0 and not state.letting_go[0]
+    state.released[1] = True
+    one = replace(view, **{k: getattr(view, k)[1:2] for k in ("width", "height", "ahead", "lifted", "root_xy", "heading",
+                                                               "goal_xy", "floor_goal", "pos", "goal_z", "placed")})
+    state.reset(np.array([1]), one, state.table.hinges[0, :1])
+    assert not state.letting_go[1]                                   # a reset starts with nothing let go
 
 
 def test_with_stop_at_landing_the_landing_is_predicted_from_the_held_box():

@@ -198,6 +198,7 @@ class PickupState:
     over_raised: np.ndarray  # (n,) carrying, the box over its raised goal (release_raised)
     to_floor: np.ndarray     # (n,) carrying with the box held toward a floor goal (where a set-down can land it)
     dropping: np.ndarray     # (n,) ... and standing still there: the grip lets go this step
+    released: np.ndarray     # (n,) let go over its raised goal: not gripped again before the next pick-up
 
     @classmethod
     def idle(cls, n: int, params: PickupParams, control_dt: float, like=None) -> "PickupState":
@@ -210,7 +211,7 @@ class PickupState:
             table = table.on(like, xp.zeros(1, dtype=xp.int64, device=dev))
         i64, flag = dict(dtype=xp.int64, device=dev), dict(dtype=xp.bool, device=dev)
         return cls(table, params, xp.full(n, IDLE, **i64), xp.ones(n, **i64), xp.zeros(n, **i64),
-                   xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag), xp.zeros(n, **flag))
+                   *(xp.zeros(n, **flag) for _ in range(6)))
 
     @property
     def under_way(self) -> np.ndarray:
@@ -226,9 +227,10 @@ class PickupState:
     def letting_go(self) -> np.ndarray:
         """(n,) bool: where the grip assist lets go and does not grip again: with `let_go`, a
         set-down played back past the contact frame, where the reference's hands open; with
-        `release_raised`, a box carried over its raised goal once the humanoid stands still."""
+        `release_raised`, a box carried over its raised goal once the humanoid stands still, and
+        from then until the next pick-up starts."""
         set_down = self.under_way & (self.direction < 0) & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
-        return set_down | self.dropping
+        return set_down | self.dropping | self.released
 
     @property
     def standing(self) -> np.ndarray:
@@ -268,8 +270,11 @@ class PickupState:
         lift_at = self.table.lift[self.ref] if self.params.reverse_ungripped else None
         # stopping at the landing, the set-down starts on it: a stride blending out drifts off it
         still_down = still | self.params.stop_at_landing
+        was_idle = self.frame == IDLE
         self.frame, self.direction = advance(self.frame, self.direction, self.table, self.arrived, self.at_goal, still, held,
                                              lift_at, still_down)
+        # the box dropped onto its raised goal lies between the hands: held off until a new pick-up
+        self.released = (self.released | self.dropping) & ~(was_idle & (self.frame == 0))
 
     def reset(self, ids: np.ndarray, box: "BoxView", hinges: np.ndarray) -> None:
         """Reset envs start idle, except a reference-state start inside a pick-up, which goes on
@@ -279,6 +284,8 @@ class PickupState:
         frame = frame_of(hinges, box.ahead, ref, self.table, self.params)
         self.frame[ids] = namespace(frame).where(box.lifted, self.table.frames - 1, frame)
         self.direction[ids] = 1
+        for flag in (self.arrived, self.at_goal, self.over_raised, self.to_floor, self.dropping, self.released):
+            flag[ids] = False  # read before the next step recomputes them (the grip reads letting_go first)
 
 
 @dataclass(frozen=True)
