@@ -38,7 +38,7 @@ from lucid_cli.errors import LucidError
 from lucid_cli.evaluation.fsm import SkillFSM, stage_distance
 from lucid_cli.evaluation.frames import FilmstripRecorder
 from lucid_cli.evaluation.metrics import EpisodeRecord, ape, completion_time, mean_std, per_seed, success_rate, summarize
-from lucid_cli.hlc.distribution import HLAction, offset_to_u
+from lucid_cli.hlc.distribution import HLAction
 from lucid_cli.sim.macro_state import episode_horizon
 
 
@@ -65,20 +65,14 @@ class Policy(Protocol):
     def act(self, s_c: torch.Tensor, s_f: torch.Tensor, oracle: torch.Tensor) -> HLAction: ...
 
 
-def _action(skill: torch.Tensor, offset_max: float, gate: float = 1.0) -> HLAction:
-    b = skill.shape[0]
-    offset = torch.zeros(b, 2)
-    return HLAction(skill.long(), offset_to_u(offset, offset_max), offset, torch.full((b,), float(gate)))
-
-
 class OraclePolicy:
     """psi drives the LLC: the geometric skill, no guidance offset, waypoint gate open."""
 
-    def __init__(self, env, tasks=None):
-        self.offset_max = env.offset_max
+    def __init__(self, env=None, tasks=None):  # the policy factories' signature: psi needs neither
+        pass
 
     def act(self, s_c, s_f, oracle):
-        return _action(oracle, self.offset_max)
+        return HLAction.of_skill(oracle)
 
 
 class HLCPolicy:
@@ -188,7 +182,7 @@ class FSMPolicy:
                               f[:, list(lay.subtask_flags)].sum(axis=1), self.fsm.obj, self.lift_threshold)
 
     def act(self, s_c, s_f, oracle):
-        return _action(torch.as_tensor(self.fsm.skill), self.env.offset_max)
+        return HLAction.of_skill(torch.as_tensor(self.fsm.skill))
 
     def observe(self, out) -> None:
         step = self.fsm.step(self.stage_distance(out.s_c_next, out.s_f_next), n_steps=self.k_steps)

@@ -96,11 +96,9 @@ def bc_loss(dist: ActionDist, oracle_skill: torch.Tensor, heads: str) -> torch.T
     "all", -log pi(psi(s), offset 0, gate open | s), the whole action the oracle plays in
     evaluation (a short HLC run whose reward is never seen otherwise keeps the untrained gate,
     which closes the waypoint advance: docs/DEVIATIONS.md)."""
-    skill = oracle_skill.long()
     if heads == "skill":
-        return -dist.skill.log_prob(skill).mean()
-    zero = torch.zeros(skill.shape[0], 2, device=skill.device)
-    parts = dist.log_prob_parts(HLAction(skill, zero, zero, torch.ones(skill.shape[0], device=skill.device)))
+        return -dist.skill.log_prob(oracle_skill.long()).mean()
+    parts = dist.log_prob_parts(HLAction.of_skill(oracle_skill))
     return -(parts["skill"] + parts["offset"] + parts["gate"]).mean()
 
 

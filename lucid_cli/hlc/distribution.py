@@ -31,6 +31,13 @@ class HLAction:
     def index(self, idx) -> "HLAction":
         return HLAction(self.skill[idx], self.u[idx], self.offset[idx], self.gate[idx])
 
+    @classmethod
+    def of_skill(cls, skill: torch.Tensor) -> "HLAction":
+        """The action psi plays: this skill, no guidance offset (u = 0), the waypoint gate open."""
+        skill = skill.long()
+        zero = torch.zeros(skill.shape[0], 2, device=skill.device)
+        return cls(skill, zero, zero, torch.ones(skill.shape[0], device=skill.device))
+
 
 def offset_to_u(offset: torch.Tensor, offset_max: float) -> torch.Tensor:
     """Inverse squash, for scoring a stored offset (clipped just inside the bound)."""
