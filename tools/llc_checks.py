@@ -426,9 +426,10 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
                                rsi_fraction=0.0, episode_steps=steps)
     env = LlcEnv(ec, tasks)
     actor, tracked = frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
-    n, i, obs, carry_frame = env.num_envs, np.arange(len(tasks)), tracked.get_observations(), env.pickup.table.frames - 1
+    n, obs, carry_frame = env.num_envs, tracked.get_observations(), env.pickup.table.frames - 1
+    i = np.arange(n)
     lift_t, end, fell = np.full(n, -1), np.full(n, steps), np.zeros(n, bool)
-    down_after, near, placed, carried, lean = (np.zeros(n, bool) for _ in range(5))
+    down_after, near, placed = (np.zeros(n, bool) for _ in range(3))
     carry_steps, lean_at = np.zeros(n), np.zeros((steps, n))
     for t in range(steps):
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
@@ -444,8 +445,7 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
         carry_steps += after & (env.pickup.frame >= carry_frame)
         near |= live & (np.linalg.norm(S["box_pos"][i, 0, :2] - env._goal_pos[i, 0, :2], axis=-1) < 0.3)
         placed |= live & env.task.placed[:, 0]
-        pelvis_up = env._xmat[:, 1].reshape(-1, 3, 3)[:, :, 2]
-        yaw = K.heading(S["qpos"][:, 3:7])
+        pelvis_up, yaw = env._S["bmat"][:, 0, :, 2], env._S["yaw"]   # the pelvis's z axis, world frame
         lean_at[t] = pelvis_up[:, 0] * np.cos(yaw) + pelvis_up[:, 1] * np.sin(yaw)
     lifted = lift_t >= 0
     carried = lifted & (carry_steps > 0.5 * (end - lift_t))
