@@ -183,6 +183,31 @@ def test_evaluation_shards_as_ray_tasks_write_what_one_process_writes(tmp_path):
         assert (tmp_path / "one" / f).read_bytes() == (tmp_path / "ray" / f).read_bytes(), f
 
 
+def test_ray_map_cancels_only_what_has_not_finished(monkeypatch):
+    """Cancelling a finished task can race its completion inside Ray and abort the driver
+    (ray_executor.cancel_unfinished): after every result is in, nothing is cancelled; after a
+    failure, only the tasks still running."""
+    import ray
+
+    from lucid_cli.pipeline.ray_executor import ray_map
+
+    RayExecutor()._connect()
+    cancelled, cancel = [], ray.cancel
+    monkeypatch.setattr(ray, "cancel", lambda ref, **kw: cancelled.append(ref))
+    assert list(ray_map(lambda x: 2 * x, [1, 2, 3])) == [2, 4, 6]
+    assert cancelled == []
+
+    def slow_or_failing(x):
+        if x == 0:
+            raise ValueError("shard 0 failed")
+        time.sleep(30)
+
+    with pytest.raises(Exception, match="shard 0 failed"):
+        list(ray_map(slow_or_failing, [0, 1]))
+    assert len(cancelled) == 1                   # the sleeping shard, not the failed one
+    cancel(cancelled[0])                         # for real: it would hold a worker for 30 s
+
+
 def test_a_node_that_cannot_read_the_stores_token_is_named(tmp_path):
     from lucid_cli.pipeline.ray_executor import blind_nodes
 

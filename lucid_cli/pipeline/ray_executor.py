@@ -83,12 +83,26 @@ def ray_map(fn, items):
 
     remote = ray.remote(num_cpus=1, max_retries=0)(fn)
     refs = [remote.remote(item) for item in items]
+    taken = 0
     try:
         for ref in refs:
             yield ray.get(ref)
-    finally:
-        for ref in refs:  # a failure or Ctrl-C: the rest is not needed any more
-            ray.cancel(ref)
+            taken += 1
+    finally:  # a failure or Ctrl-C: the rest is not needed any more
+        cancel_unfinished(ray, refs[taken:])
+
+
+def cancel_unfinished(ray, refs: list, force: bool = False) -> list:
+    """Cancel the tasks of `refs` that have not finished; returns those. A cancel that meets a
+    task's completion inside Ray can abort the driver (ray 2.61: "Check failed: it !=
+    submissible_tasks_.end() Tried to complete task that was not pending", seen in a full test
+    run after every shard had returned), so finished tasks are left alone."""
+    if not refs:
+        return []
+    _, running = ray.wait(list(refs), num_returns=len(refs), timeout=0)
+    for ref in running:
+        ray.cancel(ref, force=force)
+    return running
 
 
 def blind_nodes(root: Path, nodes: list[dict], reads) -> list[str]:
@@ -213,9 +227,7 @@ class RayExecutor:
         """Ctrl-C in each running task (its engine then removes the temp folder and keeps the
         checkpoints); wait a little for them to finish doing so. Ray raises it between bytecodes,
         so a body stuck in one long C call sees it only when that call returns."""
-        refs = list(flying)
-        for ref in refs:
-            ray.cancel(ref, force=False)
+        refs = cancel_unfinished(ray, list(flying))
         if refs:
             ray.wait(refs, num_returns=len(refs), timeout=CANCEL_WAIT_S)
         flying.clear()
