@@ -92,7 +92,7 @@ def ray_map(fn, items):
         cancel_unfinished(ray, refs[taken:])
 
 
-def cancel_unfinished(ray, refs: list, force: bool = False) -> list:
+def cancel_unfinished(ray, refs: list) -> list:
     """Cancel the tasks of `refs` that have not finished; returns those. A cancel that meets a
     task's completion inside Ray can abort the driver (ray 2.61: "Check failed: it !=
     submissible_tasks_.end() Tried to complete task that was not pending", seen in a full test
@@ -101,7 +101,7 @@ def cancel_unfinished(ray, refs: list, force: bool = False) -> list:
         return []
     _, running = ray.wait(list(refs), num_returns=len(refs), timeout=0)
     for ref in running:
-        ray.cancel(ref, force=force)
+        ray.cancel(ref, force=False)
     return running
 
 

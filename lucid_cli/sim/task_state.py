@@ -116,8 +116,8 @@ def advance(task: TaskState, *, paths: np.ndarray, npre: np.ndarray, nlast: np.n
     height as its resting height. With `follow_dropped`, an object on `post` that is no longer
     lifted, not placed and at rest (REST_SPEED) is `dropped`: the guidance goes back to the last
     `pre` waypoint, and a lift there resumes `post` at the waypoint nearest the object (not the
-    first, which may lie behind where it was dropped). Without it the guidance stayed on `post` and walked the
-    humanoid on without its box (docs/BENCHMARKS.md, fourteenth stint).
+    first, which may lie behind where it was dropped). Without it the guidance stayed on `post`
+    and walked the humanoid on without its box (docs/BENCHMARKS.md, fourteenth stint).
     """
     xp = namespace(obj_pos)
     i = xp.arange(task.active.shape[0], device=device(obj_pos))
