@@ -26,8 +26,11 @@
     python tools/llc_checks.py follow FILE [--profile cpu] [--seconds 30]  evaluation episodes from the task's start:
                                                         what follows each first lift (back down, fell, carried,
                                                         brought near its goal, placed) and which way quick falls go
+    python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30]  the same episodes: when each lifting one
+                                                        arrived, picked up, lifted, came within 2 / 1 / 0.5 m of
+                                                        its goal, set down and placed; the carry's pace
 
-stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown and follow read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown, follow and timeline read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -411,21 +414,27 @@ def carry(cfg, tasks, motion_dir, path: str | None, skill: str = "transport") ->
               f"{np.degrees(err_sum[1] / max(err_n[1], 1)):.0f} in the second half")
 
 
+def _episodes(cfg, tasks, path: str, steps: int):
+    """The evaluation's env (one per ID task, its own start, the oracle driving) and the frozen actor."""
+    from lucid_cli.llc.skill_env import SkillEnv
+    from lucid_cli.llc.skill_eval import frozen_actor
+
+    llc = cfg["llc"]
+    ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
+                               reward_weights=dict(llc["rearrange"]["reward_weights"]), task_mode="fixed",
+                               rsi_fraction=0.0, episode_steps=steps)
+    env = LlcEnv(ec, tasks)
+    return env, frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
+
+
 def follow(cfg, tasks, path: str, seconds: float) -> None:
     """The evaluation's episodes (the oracle driving, the policy's mean action, each task's start),
     `seconds` long, each env's first episode only: of the first lifts (the box lift_threshold over
     its rest height), how many had the box back down before the end, fell, spent most of the rest
     in the carry posture, brought the box within 0.3 m (xy) of its goal and placed it; and for the
     falls within 3 s of a lift, the pelvis's forward lean (sin of its pitch) then."""
-    from lucid_cli.llc.skill_env import SkillEnv
-    from lucid_cli.llc.skill_eval import frozen_actor
-
-    llc, steps = cfg["llc"], int(round(seconds * 30))
-    ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
-                               reward_weights=dict(llc["rearrange"]["reward_weights"]), task_mode="fixed",
-                               rsi_fraction=0.0, episode_steps=steps)
-    env = LlcEnv(ec, tasks)
-    actor, tracked = frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
+    steps = int(round(seconds * 30))
+    env, actor, tracked = _episodes(cfg, tasks, path, steps)
     n, obs, carry_frame = env.num_envs, tracked.get_observations(), env.pickup.table.frames - 1
     i = np.arange(n)
     lift_t, end, fell = np.full(n, -1), np.full(n, steps), np.zeros(n, bool)
@@ -456,6 +465,50 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
         before = lean_at[max(end[k] - 9, lift_t[k]), k]
         print(f"  env {k}: fell {(end[k] - lift_t[k]) / 30:.1f} s after its lift, forward lean {lean_at[min(lift_t[k] + 9, end[k] - 1), k]:+.2f} "
               f"0.3 s after it, {before:+.2f} 0.3 s before the fall; box {np.round(env._box_size[k, 0], 2).tolist()} m")
+
+
+MARKS = ("arrive", "pick", "lift", "2 m", "1 m", "0.5 m", "set-down", "placed")
+
+
+def timeline(cfg, tasks, path: str, seconds: float) -> None:
+    """The same episodes as `follow`: for each first episode that lifts its box, when (s) it
+    arrived in front of the box, the pick-up began, the box rose, the held box came within 2, 1
+    and 0.5 m of its goal, a set-down began there and the box was placed; then the median of each
+    mark and the carry's pace (metres from the lift to 0.5 m from the goal, over the time taken).
+    Where an episode's budget goes (the demo's is 15 s an object)."""
+    steps = int(round(seconds * 30))
+    env, actor, tracked = _episodes(cfg, tasks, path, steps)
+    n, obs, pk, i = env.num_envs, tracked.get_observations(), env.pickup, np.arange(env.num_envs)
+    at = {m: np.full(n, np.nan) for m in MARKS}
+    end, fell, start_gap = np.full(n, steps), np.zeros(n, bool), None
+    for t in range(steps):
+        obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
+        d = dones.numpy().astype(bool)
+        fell |= (end == steps) & d & extras["terminated"].numpy().astype(bool)
+        end = np.where((end == steps) & d, t, end)
+        live, S = end == steps, env.state()
+        box, goal = S["box_pos"][i, 0], env._goal_pos[i, 0]
+        gap = np.linalg.norm(box[:, :2] - goal[:, :2], axis=-1)
+        start_gap = gap if start_gap is None else start_gap
+        lifted = ~np.isnan(at["lift"])
+        carried = live & lifted & env._held
+        now = {"arrive": pk.arrived, "pick": pk.frame == 0, "lift": box[:, 2] - env.task.obj_start_z > cfg["sim"]["lift_threshold"],
+               "2 m": carried & (gap < 2.0), "1 m": carried & (gap < 1.0), "0.5 m": carried & (gap < 0.5),
+               "set-down": carried & (pk.direction < 0) & pk.under_way & (gap < 0.5), "placed": env.task.placed[:, 0]}
+        for m in MARKS:
+            at[m] = np.where(np.isnan(at[m]) & live & now[m], t / 30, at[m])
+    lifted = ~np.isnan(at["lift"])
+    print(f"{n} first episodes of {seconds:.0f} s, {lifted.sum()} lifting their box; box-goal at the start (m), then s:")
+    print("env  gap  " + " ".join(f"{m:>8}" for m in MARKS) + "   end")
+    for k in np.nonzero(lifted)[0]:
+        cells = " ".join("       -" if np.isnan(at[m][k]) else f"{at[m][k]:8.1f}" for m in MARKS)
+        print(f"{k:3d} {start_gap[k]:4.1f}  {cells} {end[k] / 30:5.1f}{' fell' if fell[k] else ''}")
+    print("median " + ", ".join(f"{m} {np.nanmedian(at[m]):.1f} s ({(~np.isnan(at[m])).sum()})" for m in MARKS
+                                if (~np.isnan(at[m])).any()))
+    reached = lifted & ~np.isnan(at["0.5 m"])
+    pace = (start_gap - 0.5)[reached] / (at["0.5 m"] - at["lift"])[reached]
+    print(f"lifted and fell {(lifted & fell).sum()}; carry pace, lift to 0.5 m from the goal: "
+          + (f"median {np.median(pace):.2f} m/s over {reached.sum()} carries" if reached.any() else "no carry got there"))
 
 
 def overlap(cfg, tasks, motion_dir) -> None:
@@ -521,14 +574,14 @@ def physics() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown",
-                                     "follow", "overlap"])
-    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+                                     "follow", "timeline", "overlap"])
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow, timeline: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
-    ap.add_argument("--seconds", type=float, default=30.0, help="follow: episode length (30 s: the demo's for two objects)")
+    ap.add_argument("--seconds", type=float, default=30.0, help="follow, timeline: episode length (30 s: the demo's for two objects)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
@@ -548,12 +601,12 @@ def main() -> None:
         check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]
         check(*_setup(args.profile, args.overrides), args.file)
         return
-    if args.check in ("falls", "reach", "start", "follow"):
+    if args.check in ("falls", "reach", "start", "follow", "timeline"):
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
-        if args.check == "follow":
-            follow(cfg, tasks, args.file, args.seconds)
+        if args.check in ("follow", "timeline"):
+            {"follow": follow, "timeline": timeline}[args.check](cfg, tasks, args.file, args.seconds)
             return
         {"falls": falls, "reach": reach, "start": start}[args.check](cfg, tasks, args.file)
         return
