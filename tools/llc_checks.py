@@ -4,6 +4,8 @@
     python tools/llc_checks.py resets [--profile cpu]   box speed after reference-state resets, sizes matched or not
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
     python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
+    python tools/llc_checks.py balance                  the pick-up reference's centre of mass (box included) ahead
+                                                        of the feet along the clip, per grid box
     python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
     python tools/llc_checks.py overlap [--profile cpu]  env steps/s and update passes/s alone and side by side in two
                                                         threads, at 2 and 1 physics threads (what overlapping
@@ -511,6 +513,38 @@ def timeline(cfg, tasks, path: str, seconds: float) -> None:
           + (f"median {np.median(pace):.2f} m/s over {reached.sum()} carries" if reached.any() else "no carry got there"))
 
 
+def balance() -> None:
+    """The pickup prior's reference (motion/procedural.py `pickup_clip`) for each grid box: the
+    kinematic centre of mass, the box's mass included once the hands hold it, ahead of the ankles
+    (the foot bodies' mean position) every 0.2 s of the clip; the soles end 0.134 m ahead of the
+    ankles (procedural.SUPPORT_X keeps postures 2 cm inside that). A reference that passes over the toes while it lifts
+    must be held back by the policy's residual."""
+    import mujoco
+
+    from lucid_cli.motion import procedural as P
+    from lucid_cli.sim.pickup import GRID
+
+    sk = P.skeleton()
+    model, data = sk.model, mujoco.MjData(sk.model)
+    feet = [model.body(f"{side}_foot").id for side in ("right", "left")]
+    body_mass = float(model.body_mass.sum())
+    every = 6  # frames at 30 Hz
+    print(f"com ahead of the ankles (m), every {every / 30:.1f} s of the pick-up; the soles end at {P.SUPPORT_X[1] + 0.02:.3f}")
+    for w in GRID:
+        for h in GRID:
+            clip = P.pickup_clip(30.0, (float(w), float(w), float(h)))
+            mass, first_held = P.BOX_DENSITY * w * w * h, int(np.argmax(clip.held))
+            ahead = []
+            for f in range(0, len(clip.qpos), every):
+                data.qpos[:] = clip.qpos[f]
+                mujoco.mj_kinematics(model, data)
+                mujoco.mj_comPos(model, data)
+                com, box = data.subtree_com[1], mass if f >= first_held else 0.0
+                com = (body_mass * com + box * clip.box_pos[f, :3]) / (body_mass + box)
+                ahead.append(com[0] - data.xpos[feet, 0].mean())
+            print(f"  box {w:.1f} x {h:.1f} m, {mass:4.1f} kg: peak {max(ahead):.2f}: " + " ".join(f"{a:.2f}" for a in ahead))
+
+
 def overlap(cfg, tasks, motion_dir) -> None:
     """The training scene stepped with zero actions in this thread while another thread runs
     forward and backward passes of an actor-sized MLP on a minibatch, each also alone."""
@@ -574,7 +608,7 @@ def physics() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown",
-                                     "follow", "timeline", "overlap"])
+                                     "follow", "timeline", "overlap", "balance"])
     ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow, timeline: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
@@ -594,8 +628,8 @@ def main() -> None:
             history = torch.load(args.file, weights_only=False, map_location="cpu")["infos"]["history"]
             plot_learning_curve(history, Path(args.png), title=f"{Path(args.file).name}: {history[-1]['samples']:,} samples")
         return
-    if args.check == "physics":
-        physics()
+    if args.check in ("physics", "balance"):
+        {"physics": physics, "balance": balance}[args.check]()
         return
     if args.check in ("lift", "carry", "setdown"):
         check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]
