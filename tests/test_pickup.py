@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False, release_raised=False, stop_at_landing=False)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False, release_raised=False, stop_at_landing=False, balance=0.0)
 LEGS = G.LEG_SLICE
 
 
@@ -314,3 +314,25 @@ def test_an_exact_resume_carries_the_pickup_state():
         o1, _, _, _ = env.step(torch.zeros(1, H.NUM_HINGES))
         o2, _, _, _ = other.step(torch.zeros(1, H.NUM_HINGES))
         assert torch.equal(o1["critic"], o2["critic"]) and other.pickup.frame[0] == env.pickup.frame[0]
+
+
+def test_with_balance_the_rise_leans_back_about_the_ankles_where_its_centre_of_mass_runs_ahead():
+    """sim.pickup.balance: the heaviest grid box's rise carries the centre of mass, box included,
+    0.13 m ahead of the ankles (the soles end at 0.134); leaning back about both ankles keeps it
+    within 0.10 m and over the heels. A light box that stays over the feet gets no lean, nothing
+    leans before the hands hold the box, and no other hinge moves."""
+    from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip
+
+    off, on = PK.pickup_table(DT), PK.pickup_table(DT, 0.07)
+    tilt = on.hinges - off.hinges
+    ankles = PK.ANKLES_Y
+    others = np.setdiff1d(np.arange(H.NUM_HINGES), ankles)
+    assert np.all(tilt[..., others] == 0.0) and np.allclose(tilt[..., ankles[0]], tilt[..., ankles[1]])
+    heavy = int(np.nonzero((off.sizes == [0.5, 0.5]).all(axis=1))[0][0])
+    light = int(np.nonzero((off.sizes == [0.2, 0.3]).all(axis=1))[0][0])
+    assert np.all(tilt[light] == 0.0)
+    assert np.all(tilt[:, :int(off.contact[heavy]), ankles] < 1e-3)
+    clip, mass = pickup_clip(1.0 / DT, (0.5, 0.5, 0.5)), BOX_DENSITY * 0.5 ** 3
+    before = PK.com_ahead(clip, mass)[0]
+    after = PK.com_ahead(clip, mass, tilt[heavy, :, ankles[0]])[0]
+    assert before.max() > 0.12 and after.max() < 0.105 and after.min() > -0.04

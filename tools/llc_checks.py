@@ -4,8 +4,9 @@
     python tools/llc_checks.py resets [--profile cpu]   box speed after reference-state resets, sizes matched or not
     python tools/llc_checks.py amp    [--profile cpu]   AMP features with no variance in the demo windows
     python tools/llc_checks.py curve FILE [--window 1000000]  a checkpoint's training history as a table
-    python tools/llc_checks.py balance                  the pick-up reference's centre of mass (box included) ahead
-                                                        of the feet along the clip, per grid box
+    python tools/llc_checks.py balance [--limit 0.08]   the pick-up reference's centre of mass (box included) ahead
+                                                        of the ankles along the clip, per grid box (and with
+                                                        sim.pickup.balance at --limit)
     python tools/llc_checks.py physics                  raw mujoco.batch control steps/s of the scene, standing
     python tools/llc_checks.py overlap [--profile cpu]  env steps/s and update passes/s alone and side by side in two
                                                         threads, at 2 and 1 physics threads (what overlapping
@@ -513,36 +514,28 @@ def timeline(cfg, tasks, path: str, seconds: float) -> None:
           + (f"median {np.median(pace):.2f} m/s over {reached.sum()} carries" if reached.any() else "no carry got there"))
 
 
-def balance() -> None:
+def balance(limit: float = 0.0) -> None:
     """The pickup prior's reference (motion/procedural.py `pickup_clip`) for each grid box: the
     kinematic centre of mass, the box's mass included once the hands hold it, ahead of the ankles
-    (the foot bodies' mean position) every 0.2 s of the clip; the soles end 0.134 m ahead of the
-    ankles (procedural.SUPPORT_X keeps postures 2 cm inside that). A reference that passes over the toes while it lifts
-    must be held back by the policy's residual."""
-    import mujoco
-
+    along the soles every 0.2 s of the clip (pickup.com_ahead); the soles end 0.134 m ahead of the
+    ankles (procedural.SUPPORT_X keeps postures 2 cm inside that). With `limit` > 0, also with the
+    ankle lean of `sim.pickup.balance` at that value. A reference that passes over the toes while
+    it lifts must be held back by the policy's residual."""
     from lucid_cli.motion import procedural as P
-    from lucid_cli.sim.pickup import GRID
+    from lucid_cli.sim import pickup as PK
 
-    sk = P.skeleton()
-    model, data = sk.model, mujoco.MjData(sk.model)
-    feet = [model.body(f"{side}_foot").id for side in ("right", "left")]
-    body_mass = float(model.body_mass.sum())
     every = 6  # frames at 30 Hz
     print(f"com ahead of the ankles (m), every {every / 30:.1f} s of the pick-up; the soles end at {P.SUPPORT_X[1] + 0.02:.3f}")
-    for w in GRID:
-        for h in GRID:
-            clip = P.pickup_clip(30.0, (float(w), float(w), float(h)))
-            mass, first_held = P.BOX_DENSITY * w * w * h, int(np.argmax(clip.held))
-            ahead = []
-            for f in range(0, len(clip.qpos), every):
-                data.qpos[:] = clip.qpos[f]
-                mujoco.mj_kinematics(model, data)
-                mujoco.mj_comPos(model, data)
-                com, box = data.subtree_com[1], mass if f >= first_held else 0.0
-                com = (body_mass * com + box * clip.box_pos[f, :3]) / (body_mass + box)
-                ahead.append(com[0] - data.xpos[feet, 0].mean())
-            print(f"  box {w:.1f} x {h:.1f} m, {mass:4.1f} kg: peak {max(ahead):.2f}: " + " ".join(f"{a:.2f}" for a in ahead))
+    for w in PK.GRID:
+        for h in PK.GRID:
+            clip, mass = P.pickup_clip(30.0, (float(w), float(w), float(h))), P.BOX_DENSITY * w * w * h
+            ahead, height = PK.com_ahead(clip, mass)
+            rows = [("", ahead)]
+            if limit > 0:
+                tilt = PK.lean_back(ahead, height, limit)
+                rows.append((f" leaning back up to {tilt.max():.3f} rad", PK.com_ahead(clip, mass, tilt)[0]))
+            for label, a in rows:
+                print(f"  box {w:.1f} x {h:.1f} m, {mass:4.1f} kg{label}: peak {a.max():.2f}: " + " ".join(f"{v:.2f}" for v in a[::every]))
 
 
 def overlap(cfg, tasks, motion_dir) -> None:
@@ -615,6 +608,7 @@ def main() -> None:
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
     ap.add_argument("--window", type=int, default=1_000_000, help="curve: samples per row")
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
+    ap.add_argument("--limit", type=float, default=0.0, help="balance: also with sim.pickup.balance at this value (m)")
     ap.add_argument("--seconds", type=float, default=30.0, help="follow, timeline: episode length (30 s: the demo's for two objects)")
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -628,8 +622,11 @@ def main() -> None:
             history = torch.load(args.file, weights_only=False, map_location="cpu")["infos"]["history"]
             plot_learning_curve(history, Path(args.png), title=f"{Path(args.file).name}: {history[-1]['samples']:,} samples")
         return
-    if args.check in ("physics", "balance"):
-        {"physics": physics, "balance": balance}[args.check]()
+    if args.check == "physics":
+        physics()
+        return
+    if args.check == "balance":
+        balance(args.limit)
         return
     if args.check in ("lift", "carry", "setdown"):
         check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]

@@ -35,6 +35,7 @@ import numpy as np
 from lucid_cli.arrays import device, namespace
 
 from lucid_cli.sim import gait as G
+from lucid_cli.sim import humanoid as H
 from lucid_cli.sim import rewards as R
 
 # the reference grid: box width (across the hands) x height, m; a real box takes the nearest
@@ -58,6 +59,7 @@ class PickupParams:
     let_go: bool  # a set-down's grip lets go once its reference's hands leave the box (the contact frame)
     release_raised: bool  # a box carried over its raised goal (on furniture) is let go there
     stop_at_landing: bool  # carrying to a floor goal, the stride stops where the set-down lands the box
+    balance: float  # m: the reference leans back about the ankles where its centre of mass would lie farther ahead (0 = off)
 
 
 @dataclass(frozen=True)
@@ -94,16 +96,66 @@ class PickupTable:
         return namespace(d).argmin(d, axis=1)
 
 
+ANKLES_Y = [H.HINGE_NAMES.index(f"{side}_ankle_y") for side in ("right", "left")]
+SMOOTH = 15  # control steps (0.5 s at 30 Hz) over which the lean of `balance` comes and goes
+
+
+def com_ahead(clip, mass: float, ankle_tilt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) each, for a pick-up clip: the kinematic centre of mass, the box's `mass` included from
+    the frame its hands hold it, ahead of the ankles along the soles, and its height above them (m).
+    With `ankle_tilt` ((F,) rad added to both ankle_y hinges) the soles turn with it, as a body
+    leaning back about its planted feet would."""
+    import mujoco
+
+    from lucid_cli.motion.procedural import skeleton
+
+    model = skeleton().model
+    data, body_mass = mujoco.MjData(model), float(model.body_mass.sum())
+    feet = [model.body(f"{side}_foot").id for side in ("right", "left")]
+    first_held = int(np.argmax(clip.held))
+    ahead, height = np.zeros(len(clip.qpos)), np.zeros(len(clip.qpos))
+    for f, q in enumerate(clip.qpos):
+        data.qpos[:] = q
+        if ankle_tilt is not None:
+            data.qpos[7 + np.array(ANKLES_Y)] += ankle_tilt[f]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        box = mass if f >= first_held else 0.0
+        com = (body_mass * data.subtree_com[1] + box * clip.box_pos[f, :3]) / (body_mass + box)
+        axes = data.xmat[feet].reshape(-1, 3, 3).mean(axis=0)   # columns: the soles' forward, left, up
+        rel = com - data.xpos[feet].mean(axis=0)
+        ahead[f], height[f] = rel @ axes[:, 0], rel @ axes[:, 2]
+    return ahead, height
+
+
+def lean_back(ahead: np.ndarray, height: np.ndarray, limit: float) -> np.ndarray:
+    """(F,) rad of ankle tilt that brings a centre of mass `ahead` of the ankles (at `height` above
+    them) back toward `limit`: the tilt needed, held for SMOOTH steps after it is last needed and
+    eased in over SMOOTH steps, never ahead of the need (leaning back before the hands take the
+    box's weight would tip the crouch over its heels; the weight arrives within a frame, which
+    would be a step in the ankles' targets)."""
+    need = np.maximum(ahead - limit, 0.0) / np.maximum(height, 0.3)
+    past = np.lib.stride_tricks.sliding_window_view(np.pad(need, (SMOOTH, 0)), SMOOTH + 1)
+    held = past.max(axis=1)                              # the tilt of the last SMOOTH steps
+    eased = np.convolve(np.pad(held, (SMOOTH - 1, 0)), np.ones(SMOOTH) / SMOOTH, mode="valid")
+    return eased
+
+
 @functools.cache
-def pickup_table(control_dt: float) -> PickupTable:
-    """The pick-up reference of each grid box, sampled every control_dt s (built once per process)."""
-    from lucid_cli.motion.procedural import pickup_clip  # the IK builder is heavy: only when used
+def pickup_table(control_dt: float, balance: float = 0.0) -> PickupTable:
+    """The pick-up reference of each grid box, sampled every control_dt s (built once per process).
+    With `balance` > 0 (m) its ankles lean the body back wherever the clip's centre of mass, box
+    included, would lie farther than that ahead of the ankles (`lean_back`)."""
+    from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip  # the IK builder is heavy: only when used
 
     hinges, ahead, land, contact, lift, sizes = [], [], [], [], [], []
     for w in GRID:
         for h in GRID:
             clip = pickup_clip(1.0 / control_dt, (float(w), float(w), float(h)))
-            hinges.append(clip.qpos[:, 7:])
+            q = clip.qpos[:, 7:].copy()
+            if balance > 0:
+                q[:, ANKLES_Y] += lean_back(*com_ahead(clip, BOX_DENSITY * w * w * h), balance)[:, None]
+            hinges.append(q)
             ahead.append(clip.box_pos[:, 0] - clip.qpos[:, 0])
             land.append(float(clip.box_pos[0, 0] - clip.qpos[-1, 0]))
             contact.append(int(np.argmax(clip.held)))
@@ -203,7 +255,7 @@ class PickupState:
     @classmethod
     def idle(cls, n: int, params: PickupParams, control_dt: float, like=None) -> "PickupState":
         """Every env idle; NumPy arrays, or arrays of `like`'s namespace and device (float dtype: like's)."""
-        table = pickup_table(control_dt)
+        table = pickup_table(control_dt, params.balance)
         if like is None:
             xp, dev = np, None
         else:
