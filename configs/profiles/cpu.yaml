@@ -13,8 +13,11 @@ sim:
   # the pickup prior (sim/pickup.py): in 19.8M samples the hands never went below 0.8 m at a box; the policy sees
   # its phase, and a quarter of its residual acts while it plays (with the whole, the residual held the crouch back: fetch 0%);
   # it starts with the box within 0.07 m of straight ahead, turns back when the lift comes ungripped, and 0.6 of the
-  # residual acts while carrying (with these four, the resume point fetched 49% of attempts against 34%: BENCHMARKS, thirteenth stint)
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6}
+  # residual acts while carrying (with these four, the resume point fetched 49% of attempts against 34%: BENCHMARKS, thirteenth stint);
+  # its rise leans back over the ankles past 0.07 m (the heavy boxes' rise reached the soles' edge; trained with it, the shipped
+  # controller placed 6 of 62 boxes in the 30 s trace against 1: BENCHMARKS, sixteenth stint)
+  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6,
+           balance: 0.07}
   follow_dropped: false  # as the demo: the fourteenth stint's set-down and guidance rules are off until a controller trained with them evaluates better (docs/BENCHMARKS.md)
 llc:
   # small exploration noise and learning rate: at std 0.055 the jitter alone topples the humanoid
