@@ -17,6 +17,8 @@ Carrying, once stopped where the box would land on its goal (a floor goal), the 
 backward: the set-down, which lowers the box onto the floor, lets go and stands up. With
 `sim.pickup.let_go` the grip assist lets go where the reference's hands leave the box (without it
 a hand still within the grip's `release` of a face lifted the box again as the humanoid stood up).
+With `sim.pickup.balance` the reference's ankles lean the body back wherever its centre of mass,
+box included, would run too far ahead of them (the rise of a heavy box reached the soles' edge).
 
 Why: measured on this machine (docs/BENCHMARKS.md, "Pickup prior"): 19.8M samples of the gait-prior
 LLC never brought its hands below 0.8 m at a box whose centre was at 0.17 m, and from the clips'
@@ -137,8 +139,7 @@ def lean_back(ahead: np.ndarray, height: np.ndarray, limit: float) -> np.ndarray
     need = np.maximum(ahead - limit, 0.0) / np.maximum(height, 0.3)
     past = np.lib.stride_tricks.sliding_window_view(np.pad(need, (SMOOTH, 0)), SMOOTH + 1)
     held = past.max(axis=1)                              # the tilt of the last SMOOTH steps
-    eased = np.convolve(np.pad(held, (SMOOTH - 1, 0)), np.ones(SMOOTH) / SMOOTH, mode="valid")
-    return eased
+    return np.convolve(np.pad(held, (SMOOTH - 1, 0)), np.ones(SMOOTH) / SMOOTH, mode="valid")
 
 
 @functools.cache
