@@ -636,10 +636,8 @@ def main() -> None:
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
-        if args.check in ("follow", "timeline"):
-            {"follow": follow, "timeline": timeline}[args.check](cfg, tasks, args.file, args.seconds)
-            return
-        {"falls": falls, "reach": reach, "start": start}[args.check](cfg, tasks, args.file)
+        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds)}
+        {"falls": falls, "reach": reach, "start": start, **over}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile, args.overrides))
 
