@@ -417,15 +417,18 @@ def carry(cfg, tasks, motion_dir, path: str | None, skill: str = "transport") ->
               f"{np.degrees(err_sum[1] / max(err_n[1], 1)):.0f} in the second half")
 
 
-def _episodes(cfg, tasks, path: str, steps: int):
-    """The evaluation's env (one per ID task, its own start, the oracle driving) and the frozen actor."""
+def _episodes(cfg, tasks, path: str, steps: int, seed: int = 0):
+    """The evaluation's env (one per ID task, the oracle driving) and the frozen actor. Seed 0
+    starts from each task's own poses; seed k > 0 moves them by evaluate.start_jitter, as the
+    evaluate stage's seeds do, so more seeds give more (different) episodes of the same tasks."""
     from lucid_cli.llc.skill_env import SkillEnv
     from lucid_cli.llc.skill_eval import frozen_actor
 
     llc = cfg["llc"]
     ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
                                reward_weights=dict(llc["rearrange"]["reward_weights"]), task_mode="fixed",
-                               rsi_fraction=0.0, episode_steps=steps)
+                               rsi_fraction=0.0, episode_steps=steps, seed=seed,
+                               start_jitter=cfg["evaluate"]["start_jitter"] if seed else None)
     env = LlcEnv(ec, tasks)
     return env, frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
 
@@ -473,14 +476,10 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
 MARKS = ("arrive", "pick", "lift", "2 m", "1 m", "0.5 m", "set-down", "placed")
 
 
-def timeline(cfg, tasks, path: str, seconds: float) -> None:
-    """The same episodes as `follow`: for each first episode that lifts its box, when (s) it
-    arrived in front of the box, the pick-up began, the box rose, the held box came within 2, 1
-    and 0.5 m of its goal, a set-down began there and the box was placed; then the median of each
-    mark and the carry's pace (metres from the lift to 0.5 m from the goal, over the time taken).
-    Where an episode's budget goes (the demo's is 15 s an object)."""
-    steps = int(round(seconds * 30))
-    env, actor, tracked = _episodes(cfg, tasks, path, steps)
+def _marks(cfg, tasks, path: str, steps: int, seed: int):
+    """One seed's first episodes: the time (s, NaN = never) of each of MARKS per env, the end
+    step, whether it fell, and the box's start distance to its goal."""
+    env, actor, tracked = _episodes(cfg, tasks, path, steps, seed)
     n, obs, pk, i = env.num_envs, tracked.get_observations(), env.pickup, np.arange(env.num_envs)
     at = {m: np.full(n, np.nan) for m in MARKS}
     end, fell, start_gap = np.full(n, steps), np.zeros(n, bool), None
@@ -500,12 +499,32 @@ def timeline(cfg, tasks, path: str, seconds: float) -> None:
                "set-down": carried & (pk.direction < 0) & pk.under_way & (gap < 0.5), "placed": env.task.placed[:, 0]}
         for m in MARKS:
             at[m] = np.where(np.isnan(at[m]) & live & now[m], t / 30, at[m])
+    return at, end, fell, start_gap
+
+
+def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1) -> None:
+    """The same episodes as `follow`: for each first episode that lifts its box, when (s) it
+    arrived in front of the box, the pick-up began, the box rose, the held box came within 2, 1
+    and 0.5 m of its goal, a set-down began there and the box was placed; then the median of each
+    mark and the carry's pace (metres from the lift to 0.5 m from the goal, over the time taken).
+    Where an episode's budget goes (the demo's is 15 s an object). With `seeds` > 1 the jittered
+    seeds' episodes are pooled into the summary (the table lists seed 0's): a count over 62
+    episodes moves by a few from a small change in the policy, so compare pooled counts."""
+    steps = int(round(seconds * 30))
+    runs = [_marks(cfg, tasks, path, steps, seed) for seed in range(seeds)]
+    at, end, fell, start_gap = runs[0]
     lifted = ~np.isnan(at["lift"])
-    print(f"{n} first episodes of {seconds:.0f} s, {lifted.sum()} lifting their box; box-goal at the start (m), then s:")
+    print(f"{len(end)} first episodes of {seconds:.0f} s, {lifted.sum()} lifting their box; box-goal at the start (m), then s:")
     print("env  gap  " + " ".join(f"{m:>8}" for m in MARKS) + "   end")
     for k in np.nonzero(lifted)[0]:
         cells = " ".join("       -" if np.isnan(at[m][k]) else f"{at[m][k]:8.1f}" for m in MARKS)
         print(f"{k:3d} {start_gap[k]:4.1f}  {cells} {end[k] / 30:5.1f}{' fell' if fell[k] else ''}")
+    if seeds > 1:
+        at = {m: np.concatenate([r[0][m] for r in runs]) for m in MARKS}
+        end, fell, start_gap = (np.concatenate([r[i] for r in runs]) for i in (1, 2, 3))
+        lifted = ~np.isnan(at["lift"])
+        print(f"pooled over {seeds} seeds (seed 0 the tasks' own starts, the others jittered by evaluate.start_jitter): "
+              f"{len(end)} first episodes, {lifted.sum()} lifting their box")
     print("median " + ", ".join(f"{m} {np.nanmedian(at[m]):.1f} s ({(~np.isnan(at[m])).sum()})" for m in MARKS
                                 if (~np.isnan(at[m])).any()))
     reached = lifted & ~np.isnan(at["0.5 m"])
@@ -610,6 +629,7 @@ def main() -> None:
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
     ap.add_argument("--limit", type=float, default=0.0, help="balance: also with sim.pickup.balance at this value (m)")
     ap.add_argument("--seconds", type=float, default=30.0, help="follow, timeline: episode length (30 s: the demo's for two objects)")
+    ap.add_argument("--seeds", type=int, default=1, help="timeline: seeds pooled (seed 0 the tasks' own starts, the others jittered)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
@@ -636,7 +656,7 @@ def main() -> None:
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
-        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds)}
+        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds, args.seeds)}
         {"falls": falls, "reach": reach, "start": start, **over}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile, args.overrides))
