@@ -391,10 +391,12 @@ def checkpoint_eval(
     profile: str = ProfileOpt,
     set_: Optional[List[str]] = SetOpt,
     seed: Optional[int] = SeedOpt,
+    seeds: int = typer.Option(1, "--seeds", min=1, help="seeds pooled: the first from the tasks' own starts, the others jittered "
+                                                    "by evaluate.start_jitter (one seed's 62 episodes are too few to rank checkpoints)"),
     as_json: bool = typer.Option(False, "--json"),
 ):
     """The oracle driving this LLC on the ID split: per-skill success, falls, SR_k (evaluation episodes)."""
-    from lucid_cli.llc.skill_eval import evaluate_skills
+    from lucid_cli.llc.skill_eval import evaluate_seeds
     from lucid_cli.llc.stages import load_training_tasks
     from lucid_cli.llc.train import STAGE_KEYS
 
@@ -404,18 +406,24 @@ def checkpoint_eval(
         eng = _engine(profile, set_, seed, quiet=True)
         objects = int(eng.cfg["llc"][STAGE_KEYS[stage]]["objects_per_episode"])
         tasks = load_training_tasks(eng.artifact("tasks").path, objects)
-        res = evaluate_skills(file, eng.cfg, stage, tasks, seed=int(eng.cfg.get("seed", 0)))
+        res = evaluate_seeds(file, eng.cfg, stage, tasks, seeds, seed=int(eng.cfg.get("seed", 0)))
     except LucidError as e:
         _fail(e)
     if as_json:
         print(json.dumps(res, indent=2))
         return
     rows = [{"skill": k, "success": v, "segments": res["skill_segments"][k]} for k, v in res["skill_success"].items()]
-    _print_bench(f"{file.name}: {res['episodes']} ID tasks, {res['horizon_s']} s each", rows, False)
-    console.print(f"falls per episode {res['falls_per_episode']}, first episode fell {res['first_fell']}, "
-                  + ", ".join(f"SR{k} {v}" for k, v in res["sr"].items()))
-    console.print("per attempt: " + ", ".join(f"{k} {v['succeeded']} of {v['attempts']} ({v['share']})"
-                                              for k, v in res["per_attempt"].items()))
+    n = res["episodes"]
+    _print_bench(f"{file.name}: {n} episodes of the ID tasks ({seeds} seed(s)), {res['horizon_s']} s each", rows, False)
+    console.print(f"falls per episode {res['falls_per_episode']}, first episode fell {res['first_fell']} ± {_se(res['first_fell'], n)}, "
+                  + ", ".join(f"SR{k} {v} ± {_se(v, n)}" for k, v in res["sr"].items()))
+    console.print("per attempt (± one binomial standard error): " + ", ".join(
+        f"{k} {v['succeeded']} of {v['attempts']} ({v['share']} ± {_se(v['share'], v['attempts'])})" for k, v in res["per_attempt"].items()))
+
+
+def _se(p: float | None, n: int) -> str:
+    """One binomial standard error of a share p of n, as text (what a difference must exceed)."""
+    return "-" if p is None or n == 0 else f"{(p * (1 - p) / n) ** 0.5:.3f}"
 
 
 @app.command()

@@ -1,5 +1,6 @@
 """Per-skill success and fall rate from the oracle's segments."""
 
+import pytest
 import numpy as np
 import torch
 
@@ -68,3 +69,28 @@ def test_attempts_count_one_per_arrival_and_a_lift_only_after_arriving():
     see([True, True, False], [True, True, False])     # counted once each
     assert f.summary() == {"attempts": 3, "succeeded": 2, "share": 0.6667}
     assert Attempts(2).summary() == {"attempts": 0, "succeeded": 0, "share": None}
+
+
+def _run(episodes, falls, first_fell, walk_ok, walk_tries, sr1, loco, segs):
+    return {"episodes": episodes, "horizon_s": 20.0, "objects": 1, "falls_per_episode": falls, "first_fell": first_fell,
+            "skill_success": {"locomotion": loco, "transit": None}, "skill_segments": {"locomotion": segs, "transit": 0},
+            "sr": {"1": sr1}, "approach_m": {"start": 3.5, "closest": 1.0},
+            "per_attempt": {"locomotion": {"attempts": walk_tries, "succeeded": walk_ok, "share": walk_ok / walk_tries}}}
+
+
+def test_pooled_seeds_count_every_episode_and_attempt_once():
+    """`lucid checkpoint eval --seeds N`: the seeds' episodes pool into one evaluation, rates
+    weighted by episodes or segments, per-attempt shares from the summed counts."""
+    from lucid_cli.llc.skill_eval import pool
+
+    one = _run(62, 0.5, 0.25, 30, 40, 0.0, 0.5, 100)
+    assert pool([one]) is one  # one seed: the evaluation itself, no `seeds` field
+    both = pool([one, _run(124, 0.2, 0.1, 10, 60, 0.1, 0.2, 50)])
+    assert both["episodes"] == 186 and both["seeds"] == 2
+    assert both["falls_per_episode"] == pytest.approx((62 * 0.5 + 124 * 0.2) / 186, abs=1e-4)
+    assert both["first_fell"] == pytest.approx((62 * 0.25 + 124 * 0.1) / 186, abs=1e-4)
+    assert both["sr"]["1"] == pytest.approx(124 * 0.1 / 186, abs=1e-4)
+    assert both["per_attempt"]["locomotion"] == {"attempts": 100, "succeeded": 40, "share": 0.4}
+    assert both["skill_segments"] == {"locomotion": 150, "transit": 0}
+    assert both["skill_success"]["locomotion"] == pytest.approx((0.5 * 100 + 0.2 * 50) / 150, abs=1e-4)
+    assert both["skill_success"]["transit"] is None

@@ -21,6 +21,11 @@ same time.
                     radius of the resting object, succeeded once the object rises past the lift
                     threshold. An attempt fails when its episode ends or moves on to the next
                     object first (one still open at the horizon counts as failed).
+
+`evaluate_seeds` pools several seeds: seed 0 from the tasks' own starts, the others with the
+start and the objects moved by evaluate.start_jitter (as the evaluate stage's seeds). One seed's
+62 episodes move by several successes under a negligible change of the policy
+(docs/BENCHMARKS.md, seventeenth stint), so comparisons between checkpoints want several.
 """
 
 from __future__ import annotations
@@ -55,8 +60,10 @@ def frozen_actor(policy_path: Path, cfg: dict, stage_name: str, env, seed: int =
         return load_llc(Path(tmp) / "export", env_layout=layout)
 
 
-def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seed: int = 0) -> dict:
-    """Evaluation-episode skill metrics of a stage checkpoint (policy.pt or a resume point)."""
+def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seed: int = 0,
+                    start_jitter: dict | None = None) -> dict:
+    """Evaluation-episode skill metrics of a stage checkpoint (policy.pt or a resume point);
+    start_jitter (evaluate.start_jitter) moves each start by seed, None = the tasks' own."""
     from lucid_cli.sim.env import EnvConfig, LlcEnv
 
     llc = cfg["llc"]
@@ -67,7 +74,7 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     env_cfg = EnvConfig.from_config(
         cfg["sim"], num_envs=len(tasks), threads=int(cfg["run"]["threads"]),
         latent_dim=int(llc["latent"]["dim"]), reward_weights=dict(stage_cfg["reward_weights"]),
-        seed=seed, task_mode="fixed", rsi_fraction=0.0, episode_steps=horizon)
+        seed=seed, task_mode="fixed", rsi_fraction=0.0, episode_steps=horizon, start_jitter=start_jitter)
     env = LlcEnv(env_cfg, tasks)
     actor = frozen_actor(policy_path, cfg, stage_name, env, seed=seed)
 
@@ -113,6 +120,46 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
         "approach_m": {"start": round(float(start_dist.mean()), 3), "closest": round(float(closest.mean()), 3)},
         "per_attempt": {"locomotion": walks.summary(), "fetch": fetches.summary()},
+    }
+
+
+def evaluate_seeds(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seeds: int, seed: int = 0) -> dict:
+    """evaluate_skills over seeds seed, seed + 1, ...: the first from the tasks' own starts, the
+    others jittered by evaluate.start_jitter; pooled (one seed: evaluate_skills' result)."""
+    jitter = cfg["evaluate"]["start_jitter"]
+    return pool([evaluate_skills(policy_path, cfg, stage_name, tasks, seed=seed + k, start_jitter=jitter if k else None)
+                 for k in range(seeds)])
+
+
+def pool(runs: list[dict]) -> dict:
+    """evaluate_skills results of several seeds as one over all their episodes: counts add up,
+    rates are weighted by episodes (falls, first_fell, sr, approach) or by segments (skill_success),
+    per-attempt shares are recomputed from the summed attempts; `seeds` says how many."""
+    if len(runs) == 1:
+        return runs[0]
+    eps = [r["episodes"] for r in runs]
+    n = sum(eps)
+
+    def by_episode(get) -> float:
+        return sum(get(r) * e for r, e in zip(runs, eps)) / n
+
+    segments = {k: sum(r["skill_segments"][k] for r in runs) for k in runs[0]["skill_segments"]}
+    success = {}
+    for k, total in segments.items():
+        met = [(r["skill_success"][k] or 0.0) * r["skill_segments"][k] for r in runs if r["skill_success"][k] is not None]
+        success[k] = round(sum(met) / total, 4) if met and total else None
+    attempts = {}
+    for k in runs[0]["per_attempt"]:
+        tried, met = (sum(r["per_attempt"][k][f] for r in runs) for f in ("attempts", "succeeded"))
+        attempts[k] = {"attempts": tried, "succeeded": met, "share": round(met / tried, 4) if tried else None}
+    return {
+        "episodes": n, "seeds": len(runs), "horizon_s": runs[0]["horizon_s"], "objects": runs[0]["objects"],
+        "falls_per_episode": round(by_episode(lambda r: r["falls_per_episode"]), 4),
+        "first_fell": round(by_episode(lambda r: r["first_fell"]), 4),
+        "skill_success": success, "skill_segments": segments,
+        "sr": {k: round(by_episode(lambda r: r["sr"][k]), 4) for k in runs[0]["sr"]},
+        "approach_m": {k: round(by_episode(lambda r: r["approach_m"][k]), 3) for k in runs[0]["approach_m"]},
+        "per_attempt": attempts,
     }
 
 
