@@ -36,6 +36,17 @@ def test_smoke_curriculum_and_export(tmp_path):
         assert 0 <= ev["approach_m"]["closest"] <= ev["approach_m"]["start"]
         assert all(0 <= a["succeeded"] <= a["attempts"] for a in ev["per_attempt"].values())
 
+    # `lucid checkpoint eval --seeds 2`: seed 0 from the tasks' own starts, seed 1 jittered, pooled
+    from lucid_cli.llc.skill_eval import evaluate_seeds, evaluate_skills, pool
+    from lucid_cli.llc.stages import load_training_tasks
+
+    chain_tasks, policy = load_training_tasks(done["tasks"].path, 2), done["llc_chain"].file("policy.pt")
+    pooled = evaluate_seeds(policy, cfg, "llc_chain", chain_tasks, seeds=2)
+    own = evaluate_skills(policy, cfg, "llc_chain", chain_tasks, seed=0)
+    moved = evaluate_skills(policy, cfg, "llc_chain", chain_tasks, seed=1, start_jitter=cfg["evaluate"]["start_jitter"])
+    assert pooled == pool([own, moved]) and pooled["episodes"] == 2 * cfg["tasks"]["n_id"]
+    assert moved["approach_m"]["start"] != own["approach_m"]["start"]  # the second seed starts elsewhere
+
     export = done["llc_export"]
     assert export.manifest["metrics"]["max_abs_diff_onnx"] < 1e-5
     interface = json.loads(export.file("interface.json").read_text())
