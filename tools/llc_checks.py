@@ -524,7 +524,8 @@ def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1) -> None:
         end, fell, start_gap = (np.concatenate([r[i] for r in runs]) for i in (1, 2, 3))
         lifted = ~np.isnan(at["lift"])
         print(f"pooled over {seeds} seeds (seed 0 the tasks' own starts, the others jittered by evaluate.start_jitter): "
-              f"{len(end)} first episodes, {lifted.sum()} lifting their box")
+              f"{len(end)} first episodes, {lifted.sum()} lifting their box; placed per seed "
+              + ", ".join(str(int((~np.isnan(r[0]["placed"])).sum())) for r in runs))
     print("median " + ", ".join(f"{m} {np.nanmedian(at[m]):.1f} s ({(~np.isnan(at[m])).sum()})" for m in MARKS
                                 if (~np.isnan(at[m])).any()))
     reached = lifted & ~np.isnan(at["0.5 m"])
