@@ -29,9 +29,10 @@
     python tools/llc_checks.py follow FILE [--profile cpu] [--seconds 30]  evaluation episodes from the task's start:
                                                         what follows each first lift (back down, fell, carried,
                                                         brought near its goal, placed) and which way quick falls go
-    python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30]  the same episodes: when each lifting one
-                                                        arrived, picked up, lifted, came within 2 / 1 / 0.5 m of
-                                                        its goal, set down and placed; the carry's pace
+    python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30] [--seeds 1]  the same episodes: when each
+                                                        lifting one arrived, picked up, lifted, came within 2 / 1 /
+                                                        0.5 m of its goal, set down and placed; the carry's pace;
+                                                        --seeds N pools N seeds (10 to compare placements)
 
 stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown, follow and timeline read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
@@ -422,13 +423,12 @@ def _episodes(cfg, tasks, path: str, steps: int, seed: int = 0):
     starts from each task's own poses; seed k > 0 moves them by evaluate.start_jitter, as the
     evaluate stage's seeds do, so more seeds give more (different) episodes of the same tasks."""
     from lucid_cli.llc.skill_env import SkillEnv
-    from lucid_cli.llc.skill_eval import frozen_actor
+    from lucid_cli.llc.skill_eval import frozen_actor, seed_jitter
 
     llc = cfg["llc"]
     ec = EnvConfig.from_config(cfg["sim"], num_envs=len(tasks), threads=1, latent_dim=int(llc["latent"]["dim"]),
                                reward_weights=dict(llc["rearrange"]["reward_weights"]), task_mode="fixed",
-                               rsi_fraction=0.0, episode_steps=steps, seed=seed,
-                               start_jitter=cfg["evaluate"]["start_jitter"] if seed else None)
+                               rsi_fraction=0.0, episode_steps=steps, seed=seed, start_jitter=seed_jitter(cfg, seed))
     env = LlcEnv(ec, tasks)
     return env, frozen_actor(Path(path), cfg, "llc_rearrange", env), SkillEnv(env, llc["latent"], seed=0)
 

@@ -123,11 +123,16 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     }
 
 
+def seed_jitter(cfg: dict, k: int) -> dict | None:
+    """The start perturbation of the k-th pooled seed: none for the first (the tasks' own starts),
+    evaluate.start_jitter for the others."""
+    return cfg["evaluate"]["start_jitter"] if k else None
+
+
 def evaluate_seeds(policy_path: Path, cfg: dict, stage_name: str, tasks: list[dict], seeds: int, seed: int = 0) -> dict:
-    """evaluate_skills over seeds seed, seed + 1, ...: the first from the tasks' own starts, the
-    others jittered by evaluate.start_jitter; pooled (one seed: evaluate_skills' result)."""
-    jitter = cfg["evaluate"]["start_jitter"]
-    return pool([evaluate_skills(policy_path, cfg, stage_name, tasks, seed=seed + k, start_jitter=jitter if k else None)
+    """evaluate_skills over seeds seed, seed + 1, ... (starts as `seed_jitter`), pooled (one seed:
+    evaluate_skills' result)."""
+    return pool([evaluate_skills(policy_path, cfg, stage_name, tasks, seed=seed + k, start_jitter=seed_jitter(cfg, k))
                  for k in range(seeds)])
 
 
