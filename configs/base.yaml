@@ -102,6 +102,7 @@ tasks:
   waypoint_spacing: 0.8       # m; largest gap between consecutive A* waypoints after string-pulling
   reach: 1.0                  # m; a goal on a furniture top is served from a free cell within this distance
   snap: 1.0                   # m; a blocked start (beside a just-placed box) moves to the nearest free cell within this
+  approach_behind: 0.0        # m; > 0: the walk to a box comes round to this far behind it, on the side away from its carry path, then turns in, so the box is lifted facing the way it is carried (where that point is blocked, the direct walk); 0 = off: arrive from wherever the path comes (71% of the cpu profile's ID tasks then turn over 90 deg with the box)
 
 motion:
   fps: 30                     # clip frame rate (the LLC's control rate)

@@ -73,6 +73,30 @@ def test_chain_plans_treat_waiting_and_placed_boxes_as_obstacles():
     assert np.linalg.norm(np.array(plans["box_b"]["pre"][0]) - (2.0, 0.0)) <= CFG.snap + 0.2
 
 
+def test_approach_behind_lifts_the_box_facing_its_carry():
+    """The walk comes round to the box's far side from its goal, so the carry sets off straight ahead."""
+    box = MoveSpec("box_a", Footprint(0.0, 0.0, 0.2, 0.2), Footprint(3.0, 0.0, 0.2, 0.2))
+    start = (2.0, 0.5)  # on the goal's side: the direct walk arrives facing away from the goal
+    direct = plan_moves(start, [], [box], CFG)["box_a"]
+    behind = plan_moves(start, [], [box], planner_config(approach_behind=1.0))["box_a"]
+    assert behind["post"] == direct["post"]
+    assert behind["pre"][-1] == [0.0, 0.0]
+    assert np.allclose(behind["pre"][-2], (-1.0, 0.0), atol=1e-6)  # 1 m behind, away from the carry
+    assert _clear_of(behind["pre"][:-1], start, [box.init])  # around the box, not through it
+    arrive = np.subtract(behind["pre"][-1], behind["pre"][-2])
+    carry = np.subtract(behind["post"][0], [0.0, 0.0])
+    assert np.dot(arrive, carry) > 0.9 * np.linalg.norm(arrive) * np.linalg.norm(carry)
+    direct_in = np.subtract(direct["pre"][-1], [start, *direct["pre"]][-2])
+    assert np.dot(direct_in, carry) < 0  # without it, the humanoid turns round with the box
+
+
+def test_approach_behind_a_wall_keeps_the_direct_walk():
+    box = MoveSpec("box_a", Footprint(0.0, 0.0, 0.2, 0.2), Footprint(3.0, 0.0, 0.2, 0.2))
+    wall = Footprint(-0.8, 0.0, 0.1, 3.0)  # covers the point 1 m behind the box
+    plans = plan_moves((2.0, 0.5), [wall], [box], planner_config(approach_behind=1.0))
+    assert plans == plan_moves((2.0, 0.5), [wall], [box], CFG)
+
+
 def test_footprint_gap_and_overlap():
     a = Footprint(0.0, 0.0, 0.5, 0.5)
     assert a.overlap(Footprint(0.9, 0.0, 0.5, 0.5)) == pytest.approx(0.1)

@@ -87,6 +87,7 @@ class PlannerConfig:
     waypoint_spacing: float  # m, largest gap between consecutive waypoints
     reach: float             # m, how far an approach cell may lie from a blocked target
     snap: float              # m, how far a blocked start may be moved to the nearest free cell
+    approach_behind: float   # m, how far behind an object (away from its carry path) `pre` turns in to it; 0 = off
 
     @classmethod
     def from_config(cls, tasks: dict) -> "PlannerConfig":
@@ -298,6 +299,22 @@ class MoveSpec:
     goal: Footprint
 
 
+def _from_behind(pre: list[list[float]], here, obj: np.ndarray, post: list[list[float]], grid: "OccupancyGrid",
+                 behind: float) -> list[list[float]]:
+    """`pre` led instead to the point `behind` m from the object on the far side from its carry
+    path's first waypoint, then to the object: the humanoid arrives facing the way it will carry
+    it. Where that point is blocked or cut off (the object itself an obstacle), `pre` unchanged."""
+    out = np.asarray(post[0], dtype=float) - obj
+    if np.linalg.norm(out) < 1e-6:
+        return pre
+    point = obj - behind * out / np.linalg.norm(out)
+    try:
+        detour = grid.plan(here, point)
+    except PlanningError:
+        return pre
+    return detour + [[round(float(obj[0]), 4), round(float(obj[1]), 4)]]
+
+
 def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], cfg: PlannerConfig,
                still: Sequence[Footprint] = ()) -> dict[str, dict[str, list[list[float]]]]:
     """`pre` and `post` waypoints for each object, moved one after another in the given order.
@@ -306,7 +323,8 @@ def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], 
     (at their initial footprints), the objects already placed (at their goals) and `still`
     (objects that never move). `pre` starts where the humanoid stands (its initial position,
     then where it put the previous object down) and leads to the object; `post` carries it to
-    its goal. Raises PlanningError naming the object when a leg has no path.
+    its goal. With `cfg.approach_behind` > 0, `pre` comes round to the object's far side from its
+    carry path first (`_from_behind`). Raises PlanningError naming the object when a leg has no path.
     """
     plans: dict[str, dict[str, list[list[float]]]] = {}
     here = np.asarray(robot_xy, dtype=float)[:2]
@@ -316,13 +334,15 @@ def plan_moves(robot_xy, fixed: Sequence[Footprint], moves: Sequence[MoveSpec], 
         obj = np.array([mv.init.x, mv.init.y])
         goal = np.array([mv.goal.x, mv.goal.y])
         try:
-            pre = grid.plan(here, obj, reach=cfg.reach)
-        except PlanningError as e:
-            raise PlanningError(f"{mv.name} at {_fmt(obj)} cannot be reached from {_fmt(here)}: {e.why}", e.why) from None
-        try:
             post = grid.plan(obj, goal, reach=cfg.reach)
         except PlanningError as e:
             raise PlanningError(f"goal of {mv.name} at {_fmt(goal)} is unreachable from its start {_fmt(obj)}: {e.why}", e.why) from None
+        try:
+            pre = grid.plan(here, obj, reach=cfg.reach)
+        except PlanningError as e:
+            raise PlanningError(f"{mv.name} at {_fmt(obj)} cannot be reached from {_fmt(here)}: {e.why}", e.why) from None
+        if cfg.approach_behind > 0:
+            pre = _from_behind(pre, here, obj, post, OccupancyGrid([*fixed, *still, *others, mv.init], cfg), cfg.approach_behind)
         plans[mv.name] = {"pre": pre, "post": post}
         here = goal  # the humanoid ends beside the placed object (snapped free next time)
     return plans
