@@ -38,6 +38,7 @@ sim:
     stop_radius: 0.45         # m; the stride blends out while the guidance waypoint is this close
     blend_seconds: 0.5        # s to blend between standing (0) and the stride (1)
     steer: 0.0                # rad/m; > 0: the legs also blend toward a stride turning at this curvature, by the heading error to the waypoint (full at 45 deg); 0 = straight only
+    stop_on_route: true       # the stride also blends out within stop_radius of a waypoint on the way (not its leg's last); off: it stops only at the box and at the goal (on, a carry whose box passed a waypoint wide stood still there: the waypoint moves on when the box, not the root, comes within waypoint_radius)
   pickup:                     # pickup prior (sim/pickup.py): at its box the reference becomes the fetch clip's crouch, grasp and lift; needs the gait prior; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off: the paper's action space at the box
     margin: 0.15              # m; a pickup starts once the box is ahead closer than the reference's stance plus this

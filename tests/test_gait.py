@@ -116,6 +116,19 @@ def test_gait_blends_out_within_stop_radius_and_is_off_by_default():
     assert np.allclose(plain.backend.bind("ctrl")[:, :H.NUM_HINGES], H.action_to_target(a.numpy()))
 
 
+def test_with_stop_on_route_off_the_stride_blends_out_only_at_the_end_of_a_leg():
+    """A waypoint on the way moves on when its tracker passes it; standing still there (a carried
+    box passing it wide of waypoint_radius) never moved on."""
+    env = LlcEnv(small_cfg(num_envs=1, gait={"speed": 0.8, "stop_radius": 5.0, "stop_on_route": False}), [make_task()])
+    env._gait_w[:] = 1.0
+    env.step(torch.zeros(1, 28))
+    assert int(env.task.wp_index[0]) == 0          # the first of pre's two waypoints, within stop_radius
+    assert np.allclose(env._gait_w, 1.0)
+    env.task.wp_index[:] = 1                       # pre's last: the box itself
+    env.step(torch.zeros(1, 28))
+    assert np.allclose(env._gait_w, 1.0 - DT / 0.5)
+
+
 def test_training_wheels_fade_linearly_over_decay_samples():
     env = LlcEnv(small_cfg(num_envs=1, assist={"fraction": 1.0, "decay_samples": 1000}), [make_task()])
     xfrc = env.backend.bind("xfrc_applied")[:, H.ROOT_BODY_ID]

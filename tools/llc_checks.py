@@ -29,12 +29,15 @@
     python tools/llc_checks.py follow FILE [--profile cpu] [--seconds 30]  evaluation episodes from the task's start:
                                                         what follows each first lift (back down, fell, carried,
                                                         brought near its goal, placed) and which way quick falls go
+    python tools/llc_checks.py lifts FILE [--profile cpu] [--seeds 5]  the same episodes: the falls after a first lift by
+                                                        the prior's phase, sideways lean and heading error, and
+                                                        the lifts that fall within 1.5 s by the box's height
     python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30] [--seeds 1]  the same episodes: when each
                                                         lifting one arrived, picked up, lifted, came within 2 / 1 /
                                                         0.5 m of its goal, set down and placed; the carry's pace;
                                                         --seeds N pools N seeds (10 to compare placements)
 
-stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown, follow and timeline read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
+stand, resets, amp, overlap, falls, reach, start, lift, carry, setdown, follow, timeline and lifts read the profile's `tasks` and `motion` artifacts from the store (LUCID_STORE, default
 artifacts/): run `lucid run --stage motion --profile cpu` (and tasks) first.
 """
 
@@ -473,6 +476,42 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
               f"0.3 s after it, {before:+.2f} 0.3 s before the fall; box {np.round(env._box_size[k, 0], 2).tolist()} m")
 
 
+def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
+    """The `timeline` episodes, pooled over `seeds`: each first episode's fall after its box first
+    rose (lift_threshold), by the pickup prior's phase a step before it, with how many leaned
+    sideways (the pelvis's z axis over 0.3 to the side of the heading) and faced more than 45 deg
+    off the waypoint; and the share of first lifts that fell within 1.5 s, by box height."""
+    from collections import Counter
+
+    steps, falls, quick = int(round(seconds * 30)), [], []  # falls: (phase, sideways, turned); quick: (height, fell)
+    for seed in range(seeds):
+        env, actor, tracked = _episodes(cfg, tasks, path, steps, seed)
+        n, obs, i = env.num_envs, tracked.get_observations(), np.arange(env.num_envs)
+        end, lift_t = np.full(n, steps), np.full(n, -1)
+        for t in range(steps):
+            S, E = env.state(), env._S
+            tilt = -E["bmat"][:, 0, 0, 2] * np.sin(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.cos(E["yaw"])
+            off = np.abs(G.heading_error(E["root_pos"][:, :2], E["yaw"], env._waypoint())) > np.pi / 4
+            phase = _pickup_phase(env)
+            obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
+            ended = (end == steps) & dones.numpy().astype(bool)
+            fell = ended & extras["terminated"].numpy().astype(bool) & (lift_t >= 0)
+            falls += [(phase[k], abs(tilt[k]) > 0.3, off[k]) for k in np.flatnonzero(fell)]
+            quick += [(env._box_size[k, 0, 2], bool(fell[k]) and t - lift_t[k] < 45) for k in np.flatnonzero(ended & (lift_t >= 0))]
+            end = np.where(ended, t, end)
+            up = env.state()["box_pos"][i, 0, 2] - env.task.obj_start_z > cfg["sim"]["lift_threshold"]
+            lift_t = np.where((end == steps) & up & (lift_t < 0), t, lift_t)
+        quick += [(env._box_size[k, 0, 2], False) for k in np.flatnonzero((end == steps) & (lift_t >= 0))]
+    print(f"{seeds * len(tasks)} first episodes of {seconds:.0f} s, {len(quick)} lifting their box, {len(falls)} of these then fell")
+    for ph, c in sorted(Counter(f[0] for f in falls).items(), key=lambda kv: -kv[1]):
+        rows = [f for f in falls if f[0] == ph]
+        print(f"  in {ph}: {c}, sideways {sum(f[1] for f in rows)}, facing over 45 deg off the waypoint {sum(f[2] for f in rows)}")
+    h, q = np.array([r[0] for r in quick]), np.array([r[1] for r in quick])
+    for lo, hi in ((0.0, 0.3), (0.3, 0.4), (0.4, 1.0)):
+        band = (h >= lo) & (h < hi)
+        print(f"  boxes {lo:.1f}-{min(hi, 0.5):.1f} m tall: {q[band].sum()} of {band.sum()} lifts fell within 1.5 s")
+
+
 MARKS = ("arrive", "pick", "lift", "2 m", "1 m", "0.5 m", "set-down", "placed")
 
 
@@ -621,8 +660,8 @@ def physics() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("check", choices=["stand", "resets", "amp", "curve", "physics", "falls", "reach", "start", "lift", "carry", "setdown",
-                                     "follow", "timeline", "overlap", "balance"])
-    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow, timeline: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
+                                     "follow", "timeline", "lifts", "overlap", "balance"])
+    ap.add_argument("file", nargs="?", help="curve, falls, reach, start, lift, carry, setdown, follow, timeline, lifts: a stage checkpoint (pretrained/*.pt, a policy.pt or a resume point)")
     ap.add_argument("--profile", default="cpu")
     ap.add_argument("--set", action="append", dest="overrides", metavar="KEY=VALUE",
                     help="config override, as lucid's --set (e.g. sim.pickup.observe=true for a checkpoint trained with it)")
@@ -630,7 +669,7 @@ def main() -> None:
     ap.add_argument("--png", help="curve: also draw the stage's learning-curve figure to this file")
     ap.add_argument("--limit", type=float, default=0.0, help="balance: also with sim.pickup.balance at this value (m)")
     ap.add_argument("--seconds", type=float, default=30.0, help="follow, timeline: episode length (30 s: the demo's for two objects)")
-    ap.add_argument("--seeds", type=int, default=1, help="timeline: seeds pooled (seed 0 the tasks' own starts, the others jittered)")
+    ap.add_argument("--seeds", type=int, default=1, help="timeline, lifts: seeds pooled (seed 0 the tasks' own starts, the others jittered)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
@@ -653,11 +692,12 @@ def main() -> None:
         check = {"lift": lift, "carry": carry, "setdown": lambda *a: carry(*a, skill="release")}[args.check]
         check(*_setup(args.profile, args.overrides), args.file)
         return
-    if args.check in ("falls", "reach", "start", "follow", "timeline"):
+    if args.check in ("falls", "reach", "start", "follow", "timeline", "lifts"):
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
-        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds, args.seeds)}
+        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds, args.seeds),
+                "lifts": lambda *a: lifts(*a, args.seconds, args.seeds)}
         {"falls": falls, "reach": reach, "start": start, **over}[args.check](cfg, tasks, args.file)
         return
     {"stand": stand, "resets": resets, "amp": amp, "overlap": overlap}[args.check](*_setup(args.profile, args.overrides))

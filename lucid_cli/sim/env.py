@@ -940,6 +940,11 @@ class LlcEnv(VecEnv):
         xp = self.xp
         self._phase = (self._phase + 1.0 / self._gait.frames) % 1.0
         far = xp.linalg.vector_norm(self._waypoint() - S["root_pos"][:, :2], axis=-1) > self._gait_stop
+        if not self.cfg.gait.stop_on_route:  # a waypoint on the way moves on from the tracker, never stops the stride
+            act = self.task.active
+            on_post = self.task.wp_index >= self._npre[self._rows, act]
+            leg_end = xp.where(on_post, self._nlast[self._rows, act], self._npre[self._rows, act] - 1)
+            far |= self.task.wp_index != leg_end
         if self.pickup is not None:  # arrived at the box or its goal, or picking up or setting down: stand still
             if self.cfg.pickup.stop_at_landing:  # on the last waypoint, walk on until the set-down would land on the goal
                 last = self.task.wp_index == self._nlast[self._rows, self.task.active]

@@ -42,6 +42,7 @@ class GaitParams:
     stop_radius: float    # m
     blend_seconds: float  # s
     steer: float          # rad/m, curvature of the turning strides; 0 = straight only
+    stop_on_route: bool   # the stride also blends out near a waypoint that is not its leg's last
 
 
 @dataclass(frozen=True)
