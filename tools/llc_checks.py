@@ -32,7 +32,7 @@
     python tools/llc_checks.py lifts FILE [--profile cpu] [--seeds 5]  the same episodes: the falls after a first lift by
                                                         the prior's phase, sideways lean and heading error, and
                                                         the lifts that fall within 1.5 s by the box's height
-    python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30] [--seeds 1]  the same episodes: when each
+    python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30] [--seeds 1] [--first-seed 0]  the same episodes: when each
                                                         lifting one arrived, picked up, lifted, came within 2 / 1 /
                                                         0.5 m of its goal, set down and placed; the carry's pace;
                                                         --seeds N pools N seeds (10 to compare placements)
@@ -541,7 +541,7 @@ def _marks(cfg, tasks, path: str, steps: int, seed: int):
     return at, end, fell, start_gap
 
 
-def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1) -> None:
+def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1, first: int = 0) -> None:
     """The same episodes as `follow`: for each first episode that lifts its box, when (s) it
     arrived in front of the box, the pick-up began, the box rose, the held box came within 2, 1
     and 0.5 m of its goal, a set-down began there and the box was placed; then the median of each
@@ -550,7 +550,7 @@ def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1) -> None:
     seeds' episodes are pooled into the summary (the table lists seed 0's): a count over 62
     episodes moves by a few from a small change in the policy, so compare pooled counts."""
     steps = int(round(seconds * 30))
-    runs = [_marks(cfg, tasks, path, steps, seed) for seed in range(seeds)]
+    runs = [_marks(cfg, tasks, path, steps, seed) for seed in range(first, first + seeds)]
     at, end, fell, start_gap = runs[0]
     lifted = ~np.isnan(at["lift"])
     print(f"{len(end)} first episodes of {seconds:.0f} s, {lifted.sum()} lifting their box; box-goal at the start (m), then s:")
@@ -562,7 +562,7 @@ def timeline(cfg, tasks, path: str, seconds: float, seeds: int = 1) -> None:
         at = {m: np.concatenate([r[0][m] for r in runs]) for m in MARKS}
         end, fell, start_gap = (np.concatenate([r[i] for r in runs]) for i in (1, 2, 3))
         lifted = ~np.isnan(at["lift"])
-        print(f"pooled over {seeds} seeds (seed 0 the tasks' own starts, the others jittered by evaluate.start_jitter): "
+        print(f"pooled over seeds {first}-{first + seeds - 1} (seed 0 the tasks' own starts, the others jittered by evaluate.start_jitter): "
               f"{len(end)} first episodes, {lifted.sum()} lifting their box; placed per seed "
               + ", ".join(str(int((~np.isnan(r[0]["placed"])).sum())) for r in runs))
     print("median " + ", ".join(f"{m} {np.nanmedian(at[m]):.1f} s ({(~np.isnan(at[m])).sum()})" for m in MARKS
@@ -670,6 +670,7 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=0.0, help="balance: also with sim.pickup.balance at this value (m)")
     ap.add_argument("--seconds", type=float, default=30.0, help="follow, timeline: episode length (30 s: the demo's for two objects)")
     ap.add_argument("--seeds", type=int, default=1, help="timeline, lifts: seeds pooled (seed 0 the tasks' own starts, the others jittered)")
+    ap.add_argument("--first-seed", type=int, default=0, help="timeline: the first of the seeds (a fresh draw of episodes: 10 after --seeds 10)")
     args = ap.parse_args()
     torch.set_num_threads(1)
     if args.check == "curve":
@@ -696,7 +697,7 @@ def main() -> None:
         if not args.file:
             ap.error(f"{args.check} needs a checkpoint file")
         cfg, tasks, _ = _setup(args.profile, args.overrides)
-        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds, args.seeds),
+        over = {"follow": lambda *a: follow(*a, args.seconds), "timeline": lambda *a: timeline(*a, args.seconds, args.seeds, args.first_seed),
                 "lifts": lambda *a: lifts(*a, args.seconds, args.seeds)}
         {"falls": falls, "reach": reach, "start": start, **over}[args.check](cfg, tasks, args.file)
         return
