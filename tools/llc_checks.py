@@ -489,7 +489,7 @@ def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
         n, obs, i = env.num_envs, tracked.get_observations(), np.arange(env.num_envs)
         end, lift_t = np.full(n, steps), np.full(n, -1)
         for t in range(steps):
-            S, E = env.state(), env._S
+            E = env._S  # this step's state, before the action
             tilt = -E["bmat"][:, 0, 0, 2] * np.sin(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.cos(E["yaw"])
             off = np.abs(G.heading_error(E["root_pos"][:, :2], E["yaw"], env._waypoint())) > np.pi / 4
             phase = _pickup_phase(env)
