@@ -188,7 +188,9 @@ def test_with_let_go_a_set_down_lets_go_at_the_contact_frame(let_go):
     contact = int(table.contact[k])
     while not env._held[0] and env.pickup.frame[0] < table.frames - 1:   # the pick-up's hands close on the box
         env.step(torch.zeros(1, H.NUM_HINGES))
-    assert env._held[0] and contact <= env.pickup.frame[0] < contact + 5
+    assert env._held[0] and contact - 3 <= env.pickup.frame[0] < contact + 5
+    while env.pickup.frame[0] < contact:                             # (the grip may close a frame or two early)
+        env.step(torch.zeros(1, H.NUM_HINGES))
     env.pickup.direction[0] = -1                                     # ... and it turns into a set-down there
     while env.pickup.frame[0] > contact:
         env.step(torch.zeros(1, H.NUM_HINGES))
@@ -318,8 +320,8 @@ def test_an_exact_resume_carries_the_pickup_state():
 
 def test_with_balance_the_rise_leans_back_about_the_ankles_where_its_centre_of_mass_runs_ahead():
     """sim.pickup.balance: the heaviest grid box's rise carries the centre of mass, box included,
-    0.13 m ahead of the ankles (the soles end at 0.134); leaning back about both ankles keeps it
-    within 0.10 m and over the heels. A light box that stays over the feet gets no lean, nothing
+    0.14 m ahead of the ankles (the soles end at 0.134); leaning back about both ankles keeps it
+    within 0.115 m and over the heels. A light box that stays over the feet gets no lean, nothing
     leans before the hands hold the box, and no other hinge moves."""
     from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip
 
@@ -329,10 +331,22 @@ def test_with_balance_the_rise_leans_back_about_the_ankles_where_its_centre_of_m
     others = np.setdiff1d(np.arange(H.NUM_HINGES), ankles)
     assert np.all(tilt[..., others] == 0.0) and np.allclose(tilt[..., ankles[0]], tilt[..., ankles[1]])
     heavy = int(np.nonzero((off.sizes == [0.5, 0.5]).all(axis=1))[0][0])
-    light = int(np.nonzero((off.sizes == [0.2, 0.3]).all(axis=1))[0][0])
+    light = int(np.nonzero((off.sizes == [0.2, 0.5]).all(axis=1))[0][0])
     assert np.all(tilt[light] == 0.0)
     assert np.all(tilt[:, :int(off.contact[heavy]), ankles] < 1e-3)
     clip, mass = pickup_clip(1.0 / DT, (0.5, 0.5, 0.5)), BOX_DENSITY * 0.5 ** 3
     before = PK.com_ahead(clip, mass)[0]
     after = PK.com_ahead(clip, mass, tilt[heavy, :, ankles[0]])[0]
-    assert before.max() > 0.12 and after.max() < 0.105 and after.min() > -0.04
+    assert before.max() > 0.12 and after.max() < min(0.115, before.max() - 0.025) and after.min() > -0.04
+
+
+def test_a_tall_boxs_crouch_keeps_its_centre_of_mass_ahead_of_the_ankles():
+    """Bent knees cannot step back: the crouch that reaches a tall box (0.4 x 0.5 m) holds its
+    centre of mass, without the box and with it, at least 3 cm ahead of the ankles
+    (procedural.CROUCH_X). Crouches 2 cm inside the heel let 38 of 87 tall boxes' lifts fall."""
+    from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip
+
+    clip = pickup_clip(1.0 / DT, (0.4, 0.4, 0.5))
+    held = int(np.argmax(clip.held))
+    bare, loaded = PK.com_ahead(clip, 0.0)[0], PK.com_ahead(clip, BOX_DENSITY * 0.4 * 0.4 * 0.5)[0]
+    assert bare[held - 1] > 0.025 and loaded[held] > 0.025  # (the ankles lie a few mm off the stance origin)

@@ -640,7 +640,7 @@ def _placement_search(sk: Skeleton, size: np.ndarray, surface: float):
             continue
         box7 = _box7(np.array([x_near + 0.5 * size[0], 0.0, surface + 0.5 * size[2]]), 0.0)
         post = _pick_posture(sk, cands, probe, box7, mass)
-        out = max(max(SUPPORT_X[0] - cx, 0.0, cx - SUPPORT_X[1])
+        out = max(max(CROUCH_X[0] - cx, 0.0, cx - CROUCH_X[1])
                   for cx in (stance_com_x(sk, probe, post, box7, m_) for m_ in (0.0, mass)))
         cost = (round(out, 3), abs(post[3]) + 1.5 * abs(post[2]) + 0.5 * (STAND_Z - post[1]))
         if best is None or cost < best[0]:
@@ -654,6 +654,10 @@ def _placement_search(sk: Skeleton, size: np.ndarray, surface: float):
 # support polygon of the planted feet in the stance frame (x forward from the ankles): heel to
 # toe of the foot box, less a margin, is where the centre of mass may lie when standing still
 SUPPORT_X = (-0.0435 + 0.02, 0.1335 - 0.02)
+# where a crouch's centre of mass may lie: bent knees cannot step back, so it keeps 3 cm ahead of
+# the ankles; with SUPPORT_X's heel bound the tall boxes' crouches sat 2 cm inside the heel and 38
+# of 87 of their lifts fell backward (docs/BENCHMARKS.md, nineteenth stint)
+CROUCH_X = (0.03, SUPPORT_X[1])
 
 
 def stance_com_x(sk: Skeleton, script: Script, posture, box7=None, box_mass: float = 0.0) -> float:
@@ -711,7 +715,7 @@ def _pick_posture(sk, cands, script: Script, box7, box_mass: float = 0.0):
             out = 0.0
             for mass in {0.0, box_mass}:
                 cx = stance_com_x(sk, script, post, box7, mass)
-                out = max(out, SUPPORT_X[0] - cx, cx - SUPPORT_X[1])
+                out = max(out, CROUCH_X[0] - cx, cx - CROUCH_X[1])
             if out == 0.0:
                 return post
             if out < best_out:
