@@ -34,11 +34,11 @@ SIZES = [0.3, 0.5, 0.3, 0.5]  # box side per world: worlds 0/2 and 1/3 share a s
 N_BOXES, N_FURNITURE = 2, 2   # the env tests' small scene, so the env test reuses the kernels
 
 
-def box_task(side: float, tid: str = "t") -> dict:
-    """One box dropped 5 cm onto the floor in front of the humanoid, a table beside it."""
+def box_task(side: float, tid: str = "t", ahead: float = 0.8) -> dict:
+    """One box dropped 5 cm onto the floor `ahead` m in front of the humanoid, a table beside it."""
     return {"id": tid, "robot": {"init_pos": [0.0, 0.0, 0.0]},
             "objects": {"a": {"shape": "box", "size": [side] * 3,
-                              "init_pos": [0.8, 0.0, side / 2 + 0.05],
+                              "init_pos": [ahead, 0.0, side / 2 + 0.05],
                               "goal_pos": [2.0, 0.0, side / 2]},
                         "table": {"shape": "box", "size": [0.8, 0.8, 0.5], "fixed": True,
                                   "init_pos": [-1.0, 1.0, 0.25]}},
@@ -228,12 +228,12 @@ ENV_REWARD_TOL = 1e-3  # measured 1.0e-4
 LOCKSTEP_TOL = 5e-3    # one control step from the same state: observations and AMP, measured 5.5e-4 (rewards 2.8e-6)
 
 
-def env_pair(**kw):
+def env_pair(ahead: float = 0.8, **kw):
     """The same LLC env on the cpu backend and the warp backend (warp's CPU device)."""
     from lucid_cli.sim.env import LlcEnv
     from helpers import env_config
 
-    tasks = [box_task(0.3, "a"), box_task(0.5, "b")]
+    tasks = [box_task(0.3, "a", ahead), box_task(0.5, "b", ahead + 0.1)]
     return [LlcEnv(env_config(num_envs=N_WORLDS, backend=kind, threads=1, max_boxes=N_BOXES,
                               max_furniture=N_FURNITURE, task_mode="fixed", latent_dim=8,
                               episode_steps=ENV_EPISODE, **kw), tasks) for kind in ("cpu", "warp")]
@@ -261,7 +261,8 @@ def test_whole_env_matches_cpu_backend_through_resets(runs, priors, lockstep):
     reset; with the gait, pickup and grip priors the crouch's contacts make it chaotic within a
     second (measured: 0.05 m, 1 rad/s after 30 steps), so there the warp env's physics is set to
     the cpu env's after every step (lockstep) and each step's outputs are compared."""
-    envs = env_pair(**priors)
+    # with the priors, the boxes within a short walk of the pickup prior's reach, so pick-ups play
+    envs = env_pair(0.6, **priors) if priors else env_pair()
     assert isinstance(envs[1].backend, WarpBackend)
     # the warp env computes on torch tensors (the warp arrays themselves), the cpu env on NumPy
     assert isinstance(envs[1]._qpos, torch.Tensor) and isinstance(envs[0]._qpos, np.ndarray)
