@@ -479,11 +479,12 @@ def follow(cfg, tasks, path: str, seconds: float) -> None:
 def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
     """The `timeline` episodes, pooled over `seeds`: each first episode's fall after its box first
     rose (lift_threshold), by the pickup prior's phase a step before it, with how many leaned
-    sideways (the pelvis's z axis over 0.3 to the side of the heading) and faced more than 45 deg
-    off the waypoint; and the share of first lifts that fell within 1.5 s, by box height."""
+    sideways or back (the pelvis's z axis over 0.3 to the side of the heading, or behind it) and
+    faced more than 45 deg off the waypoint; and the share of first lifts that fell within 1.5 s,
+    by box height."""
     from collections import Counter
 
-    steps, falls, quick = int(round(seconds * 30)), [], []  # falls: (phase, sideways, turned); quick: (height, fell)
+    steps, falls, quick = int(round(seconds * 30)), [], []  # falls: (phase, sideways, turned, back); quick: (height, fell)
     for seed in range(seeds):
         env, actor, tracked = _episodes(cfg, tasks, path, steps, seed)
         n, obs, i = env.num_envs, tracked.get_observations(), np.arange(env.num_envs)
@@ -491,12 +492,13 @@ def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
         for t in range(steps):
             E = env._S  # this step's state, before the action
             tilt = -E["bmat"][:, 0, 0, 2] * np.sin(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.cos(E["yaw"])
+            lean = E["bmat"][:, 0, 0, 2] * np.cos(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.sin(E["yaw"])
             off = np.abs(G.heading_error(E["root_pos"][:, :2], E["yaw"], env._waypoint())) > np.pi / 4
             phase = _pickup_phase(env)
             obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
             ended = (end == steps) & dones.numpy().astype(bool)
             fell = ended & extras["terminated"].numpy().astype(bool) & (lift_t >= 0)
-            falls += [(phase[k], abs(tilt[k]) > 0.3, off[k]) for k in np.flatnonzero(fell)]
+            falls += [(phase[k], abs(tilt[k]) > 0.3, off[k], lean[k] < -0.3) for k in np.flatnonzero(fell)]
             quick += [(env._box_size[k, 0, 2], bool(fell[k]) and t - lift_t[k] < 45) for k in np.flatnonzero(ended & (lift_t >= 0))]
             end = np.where(ended, t, end)
             up = env.state()["box_pos"][i, 0, 2] - env.task.obj_start_z > cfg["sim"]["lift_threshold"]
@@ -505,7 +507,8 @@ def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
     print(f"{seeds * len(tasks)} first episodes of {seconds:.0f} s, {len(quick)} lifting their box, {len(falls)} of these then fell")
     for ph, c in sorted(Counter(f[0] for f in falls).items(), key=lambda kv: -kv[1]):
         rows = [f for f in falls if f[0] == ph]
-        print(f"  in {ph}: {c}, sideways {sum(f[1] for f in rows)}, facing over 45 deg off the waypoint {sum(f[2] for f in rows)}")
+        print(f"  in {ph}: {c}, sideways {sum(f[1] for f in rows)}, back {sum(f[3] for f in rows)}, "
+              f"facing over 45 deg off the waypoint {sum(f[2] for f in rows)}")
     h, q = np.array([r[0] for r in quick]), np.array([r[1] for r in quick])
     for lo, hi in ((0.0, 0.3), (0.3, 0.4), (0.4, 1.0)):
         band = (h >= lo) & (h < hi)
