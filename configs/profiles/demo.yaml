@@ -25,7 +25,9 @@ llc:
   init_from: pretrained/rearrange/llc_rearrange-cpu.pt
   policy: {actor_hidden: [256, 256], critic_hidden: [256, 256], disc_hidden: [256, 128], latent_embed_hidden: [128, 128],
            action_std: 0.025}
-  ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 5.0e-5, save_interval: 5}
+  # a gentle fine-tune: at 5e-5 the fine-tune of the shipped controller placed 18 of 620 first boxes in the
+  # 30 s trace against its start's 44, at 1e-5 33 (docs/BENCHMARKS.md, nineteenth stint)
+  ppo: {num_envs: 32, num_steps_per_env: 32, num_mini_batches: 2, num_learning_epochs: 3, learning_rate: 1.0e-5, save_interval: 5}
   amp: {replay_size: 20000, demo_batch: 256}
   carry: {iterations: 20, reward_weights: {walk: 0.55, hands: 0.1, grasp: 0.15, lift: 0.2}, rsi_fetch_tail: 3.7}
   rearrange: {iterations: 40, rsi_fetch_tail: 3.7,
