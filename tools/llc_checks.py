@@ -30,7 +30,7 @@
                                                         what follows each first lift (back down, fell, carried,
                                                         brought near its goal, placed) and which way quick falls go
     python tools/llc_checks.py lifts FILE [--profile cpu] [--seeds 5]  the same episodes: the falls after a first lift by
-                                                        the prior's phase, sideways lean and heading error, and
+                                                        the prior's phase, sideways or back lean, heading error, and
                                                         the lifts that fall within 1.5 s by the box's height
     python tools/llc_checks.py timeline FILE [--profile cpu] [--seconds 30] [--seeds 1] [--first-seed 0]  the same episodes: when each
                                                         lifting one arrived, picked up, lifted, came within 2 / 1 /
@@ -491,8 +491,8 @@ def lifts(cfg, tasks, path: str, seconds: float, seeds: int) -> None:
         end, lift_t = np.full(n, steps), np.full(n, -1)
         for t in range(steps):
             E = env._S  # this step's state, before the action
-            tilt = -E["bmat"][:, 0, 0, 2] * np.sin(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.cos(E["yaw"])
-            lean = E["bmat"][:, 0, 0, 2] * np.cos(E["yaw"]) + E["bmat"][:, 0, 1, 2] * np.sin(E["yaw"])
+            up_x, up_y, c, s = E["bmat"][:, 0, 0, 2], E["bmat"][:, 0, 1, 2], np.cos(E["yaw"]), np.sin(E["yaw"])
+            tilt, lean = -up_x * s + up_y * c, up_x * c + up_y * s  # the pelvis's z axis: to the left, ahead
             off = np.abs(G.heading_error(E["root_pos"][:, :2], E["yaw"], env._waypoint())) > np.pi / 4
             phase = _pickup_phase(env)
             obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
