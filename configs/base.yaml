@@ -44,7 +44,8 @@ sim:
     margin: 0.15              # m; a pickup starts once the box is ahead closer than the reference's stance plus this
     lateral: 0.15             # m; ... and at most this far to the side of the heading
     observe: false            # the policy also sees the pick-up's progress, direction and carry (3 fields after the gait's); a checkpoint without them is widened at its warm start, its actions unchanged
-    residual: 1.0             # scale of the policy's residual while a pick-up or set-down plays: below 1 the crouch follows the reference more closely (1 = the whole residual)
+    residual: 1.0             # scale of the policy's residual while a pick-up plays: below 1 the crouch follows the reference more closely (1 = the whole residual)
+    setdown_residual: 1.0     # the same scale while a pick-up plays backward (a set-down, or a lift turned back with the box not gripped): the crouch played backward with no residual fell in 48 of 61 plays (docs/BENCHMARKS.md, twentieth stint)
     carry_residual: 1.0       # the same scale while the box is carried after a pick-up (1 = the whole residual)
     reverse_ungripped: false  # a pick-up that reaches its lift with the box not gripped plays back to the stand and may start again (off: it lifts empty-handed, and the carry posture's lean topples it backward)
     release_raised: false     # a box carried over its raised goal (a furniture top: the set-down lowers to the floor only) is let go once the humanoid stands still with it within `margin` of the goal, drops onto the surface and is not gripped again before the next pick-up (off: it is never put down there)

@@ -17,7 +17,7 @@ from lucid_cli.sim.env import LlcEnv  # noqa: E402
 from tests.test_env import make_task, small_cfg  # noqa: E402
 
 DT = 4 / 120.0
-P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False, release_raised=False, stop_at_landing=False, balance=0.0)
+P = PK.PickupParams(enabled=True, margin=0.15, lateral=0.15, observe=False, residual=1.0, setdown_residual=1.0, carry_residual=1.0, reverse_ungripped=False, let_go=False, release_raised=False, stop_at_landing=False, balance=0.0)
 LEGS = G.LEG_SLICE
 
 
@@ -115,15 +115,26 @@ def test_the_pickup_needs_the_gait_prior():
         small_cfg(pickup={"enabled": True})
 
 
-def _at_the_box(box, seed=0, observe=False, residual=1.0, let_go=False, release_raised=False, stop_at_landing=False, **kw):
+def _at_the_box(box, seed=0, observe=False, residual=1.0, let_go=False, release_raised=False, stop_at_landing=False,
+                setdown_residual=1.0, **kw):
     table = PK.pickup_table(DT)
     k = int(table.index(np.array([box]), np.array([box]))[0])
     grip = {**base_config()["sim"]["grip"], "enabled": True}
     cfg = small_cfg(num_envs=1, gait={"speed": 0.8}, grip=grip,
-                    pickup={"enabled": True, "observe": observe, "residual": residual, "let_go": let_go,
+                    pickup={"enabled": True, "observe": observe, "residual": residual, "setdown_residual": setdown_residual, "let_go": let_go,
                             "release_raised": release_raised, "stop_at_landing": stop_at_landing},
                     rsi_fraction=0.0, episode_steps=300, seed=seed, **kw)
     return LlcEnv(cfg, [make_task(box=box, robot=(1.5 - table.stance[k], 0.5))]), table, k
+
+
+def test_a_pickup_played_backward_scales_the_residual_by_sim_pickup_setdown_residual():
+    env, table, k = _at_the_box(0.5, residual=0.25, setdown_residual=0.5)
+    action = torch.full((1, H.NUM_HINGES), 0.5)
+    for direction, scale in ((1, 0.25), (-1, 0.5)):  # the crouch on the way down, then played back up
+        env.pickup.frame[0], env.pickup.direction[0] = 30, direction
+        env.step(action)
+        ctrl = env.backend.bind("ctrl")[0, :H.NUM_HINGES]
+        assert np.allclose(ctrl, np.clip(table.hinges[k, 30] + env._scale_pd * scale * 0.5, *env._limits))
 
 
 def test_zero_action_in_front_of_a_box_plays_the_pickup_standing_still():

@@ -16,7 +16,7 @@ sim:
   # residual acts while carrying (with these four, the resume point fetched 49% of attempts against 34%: BENCHMARKS, thirteenth stint);
   # its rise leans back over the ankles past 0.07 m (the heavy boxes' rise reached the soles' edge; trained with it, the shipped
   # controller placed 6 of 62 boxes in the 30 s trace against 1: BENCHMARKS, sixteenth stint)
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6,
+  pickup: {enabled: true, observe: true, residual: 0.25, setdown_residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6,
            balance: 0.07}
   follow_dropped: false  # as the demo: the fourteenth stint's set-down and guidance rules are off until a controller trained with them evaluates better (docs/BENCHMARKS.md)
 llc:

@@ -8,7 +8,7 @@ sim:
   amp_history: 2
   gait: {speed: 0.8, steer: 1.0}   # the shipped controller is a residual on this stride (docs/DEVIATIONS.md)
   grip: {enabled: true, reach: 0.15, release: 0.25}   # as in the cpu profile that trains it
-  pickup: {enabled: true, observe: true, residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6,
+  pickup: {enabled: true, observe: true, residual: 0.25, setdown_residual: 0.25, lateral: 0.07, reverse_ungripped: true, carry_residual: 0.6,
            balance: 0.07}
   # the fourteenth stint's set-down and guidance rules (sim.pickup let_go, release_raised, stop_at_landing;
   # follow_dropped) stay off here and in the cpu profile: the shipped controller K is run under the rules it

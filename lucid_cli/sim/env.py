@@ -337,7 +337,9 @@ class LlcEnv(VecEnv):
             if self.pickup is not None:
                 ref = self.pickup.reference(ref, self._gait.stand)
                 if self.cfg.pickup.residual != 1.0:
-                    a[self.pickup.under_way] *= self.cfg.pickup.residual
+                    a[self.pickup.under_way & ~self.pickup.backward] *= self.cfg.pickup.residual
+                if self.cfg.pickup.setdown_residual != 1.0:
+                    a[self.pickup.backward] *= self.cfg.pickup.setdown_residual
                 if self.cfg.pickup.carry_residual != 1.0:
                     a[self.pickup.carrying] *= self.cfg.pickup.carry_residual
             self._hinge_ctrl[:] = xp.clip(ref + self._scale_pd * a, *self._limits)

@@ -5,9 +5,10 @@ reference), an env whose humanoid stands in front of its active box, not holding
 pickup: for the next `frames` control steps the PD reference of every hinge is the procedural
 pick-up (motion/procedural.py `pickup_clip`: crouch 1.3 s, press the hands on the side faces,
 lift to the carry posture) for the grid box nearest the real one, played at the control rate;
-the policy's action stays a residual on it, scaled by `sim.pickup.residual` while a pick-up or
-set-down plays (the whole residual held the crouch back: docs/BENCHMARKS.md) and by
-`sim.pickup.carry_residual` while the box is carried. A pickup that ends with the box in the grip
+the policy's action stays a residual on it, scaled by `sim.pickup.residual` while a pick-up plays
+(the whole residual held the crouch back: docs/BENCHMARKS.md), by `sim.pickup.setdown_residual`
+while one plays backward (a set-down, or a lift turned back; the crouch played backward topples
+the humanoid without the policy's help) and by `sim.pickup.carry_residual` while the box is carried. A pickup that ends with the box in the grip
 assist's hold keeps the carry posture as the reference, its legs moved by the gait prior's stride,
 until the grip lets go; one that ends without a hold returns to the stand and may start again
 (with `sim.pickup.reverse_ungripped`, one whose lift comes ungripped turns back there). With
@@ -55,7 +56,8 @@ class PickupParams:
     margin: float    # m
     lateral: float   # m
     observe: bool
-    residual: float  # scale of the policy's residual while a pick-up or set-down plays (1 = whole)
+    residual: float  # scale of the policy's residual while a pick-up plays (1 = whole)
+    setdown_residual: float  # the same while a pick-up plays backward: a set-down, or a lift turned back
     carry_residual: float  # the same while the box is carried (the pick-up ended in the grip)
     reverse_ungripped: bool  # a pick-up whose lift comes with the box not gripped plays back to the stand
     let_go: bool  # a set-down's grip lets go once its reference's hands leave the box (the contact frame)
@@ -270,6 +272,11 @@ class PickupState:
     def under_way(self) -> np.ndarray:
         """(n,) bool: a pick-up or set-down is playing."""
         return (self.frame != IDLE) & (self.frame < self.table.frames - 1)
+
+    @property
+    def backward(self) -> np.ndarray:
+        """(n,) bool: a pick-up is playing backward (a set-down, or a lift turned back ungripped)."""
+        return self.under_way & (self.direction < 0)
 
     @property
     def carrying(self) -> np.ndarray:
