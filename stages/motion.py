@@ -1,7 +1,7 @@
 """The reference motion library: per-skill clips on the 28-DoF humanoid and AMP windows."""
 
 NAME = "motion"
-VERSION = 5  # 2: balanced lifts with the box mass, body-box clearance; 3: natural sway in the flat channels; 4: one quaternion home (sim.kinematics; last-bit changes); 5: crouches keep the centre of mass 3 cm ahead of the ankles (procedural.CROUCH_X)
+VERSION = 6  # 2: balanced lifts with the box mass, body-box clearance; 3: natural sway in the flat channels; 4: one quaternion home (sim.kinematics; last-bit changes); 5: crouches keep the centre of mass 3 cm ahead of the ankles (procedural.CROUCH_X); 6: crouches keep it 4 cm ahead (procedural.CROUCH_X)
 DEPENDS: list[str] = []
 CONFIG = ["motion", "sim.timestep", "sim.substeps", "sim.amp_history"]
 SEEDED = False

@@ -194,8 +194,10 @@ def test_with_let_go_a_set_down_lets_go_at_the_contact_frame(let_go):
     """sim.pickup.let_go: a set-down that plays back past the contact frame (where the reference's
     hands open) lets go of its box and does not grip it again in that set-down; without it the
     grip holds while the hands stay within `release` of the faces (the thirteenth stint's set-downs
-    that held on and lifted the box again as the humanoid stood). Placement is made unreachable."""
-    env, table, k = _at_the_box(0.5, let_go=let_go, place_xy=1e-4)
+    that held on and lifted the box again as the humanoid stood). Placement is made unreachable.
+    (A 0.4 m box: open loop, the 0.5 m box's hands close on it 11 frames after the contact frame
+    since its crouch keeps 4 cm ahead of the ankles.)"""
+    env, table, k = _at_the_box(0.4, let_go=let_go, place_xy=1e-4)
     contact = int(table.contact[k])
     while not env._held[0] and env.pickup.frame[0] < table.frames - 1:   # the pick-up's hands close on the box
         env.step(torch.zeros(1, H.NUM_HINGES))
@@ -331,8 +333,8 @@ def test_an_exact_resume_carries_the_pickup_state():
 
 def test_with_balance_the_rise_leans_back_about_the_ankles_where_its_centre_of_mass_runs_ahead():
     """sim.pickup.balance: the heaviest grid box's rise carries the centre of mass, box included,
-    0.14 m ahead of the ankles (the soles end at 0.134); leaning back about both ankles keeps it
-    within 0.115 m and over the heels. A light box that stays over the feet gets no lean, nothing
+    0.145 m ahead of the ankles (the soles end at 0.134); leaning back about both ankles keeps it
+    within 0.12 m and over the heels. A light box that stays over the feet gets no lean, nothing
     leans before the hands hold the box, and no other hinge moves."""
     from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip
 
@@ -342,22 +344,23 @@ def test_with_balance_the_rise_leans_back_about_the_ankles_where_its_centre_of_m
     others = np.setdiff1d(np.arange(H.NUM_HINGES), ankles)
     assert np.all(tilt[..., others] == 0.0) and np.allclose(tilt[..., ankles[0]], tilt[..., ankles[1]])
     heavy = int(np.nonzero((off.sizes == [0.5, 0.5]).all(axis=1))[0][0])
-    light = int(np.nonzero((off.sizes == [0.2, 0.5]).all(axis=1))[0][0])
+    light = int(np.nonzero((off.sizes == [0.2, 0.4]).all(axis=1))[0][0])  # 1.6 kg, its rise within 0.07 m
     assert np.all(tilt[light] == 0.0)
     assert np.all(tilt[:, :int(off.contact[heavy]), ankles] < 1e-3)
     clip, mass = pickup_clip(1.0 / DT, (0.5, 0.5, 0.5)), BOX_DENSITY * 0.5 ** 3
     before = PK.com_ahead(clip, mass)[0]
     after = PK.com_ahead(clip, mass, tilt[heavy, :, ankles[0]])[0]
-    assert before.max() > 0.12 and after.max() < min(0.115, before.max() - 0.025) and after.min() > -0.04
+    assert before.max() > 0.12 and after.max() < min(0.12, before.max() - 0.025) and after.min() > -0.04
 
 
 def test_a_tall_boxs_crouch_keeps_its_centre_of_mass_ahead_of_the_ankles():
     """Bent knees cannot step back: the crouch that reaches a tall box (0.4 x 0.5 m) holds its
-    centre of mass, without the box and with it, at least 3 cm ahead of the ankles
-    (procedural.CROUCH_X). Crouches 2 cm inside the heel let 38 of 87 tall boxes' lifts fall."""
+    centre of mass, without the box and with it, at least 4 cm ahead of the ankles
+    (procedural.CROUCH_X). Crouches 2 cm inside the heel let 38 of 87 tall boxes' lifts fall;
+    at 3 cm (0.027 m here) the shipped controller placed a fifth fewer boxes than at 4."""
     from lucid_cli.motion.procedural import BOX_DENSITY, pickup_clip
 
     clip = pickup_clip(1.0 / DT, (0.4, 0.4, 0.5))
     held = int(np.argmax(clip.held))
     bare, loaded = PK.com_ahead(clip, 0.0)[0], PK.com_ahead(clip, BOX_DENSITY * 0.4 * 0.4 * 0.5)[0]
-    assert bare[held - 1] > 0.025 and loaded[held] > 0.025  # (the ankles lie a few mm off the stance origin)
+    assert bare[held - 1] > 0.033 and loaded[held] > 0.033  # (the ankles lie a few mm off the stance origin)

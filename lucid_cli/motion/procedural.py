@@ -654,10 +654,11 @@ def _placement_search(sk: Skeleton, size: np.ndarray, surface: float):
 # support polygon of the planted feet in the stance frame (x forward from the ankles): heel to
 # toe of the foot box, less a margin, is where the centre of mass may lie when standing still
 SUPPORT_X = (-0.0435 + 0.02, 0.1335 - 0.02)
-# where a crouch's centre of mass may lie: bent knees cannot step back, so it keeps 3 cm ahead of
+# where a crouch's centre of mass may lie: bent knees cannot step back, so it keeps 4 cm ahead of
 # the ankles; with SUPPORT_X's heel bound the tall boxes' crouches sat 2 cm inside the heel and 38
-# of 87 of their lifts fell backward (docs/BENCHMARKS.md, nineteenth stint)
-CROUCH_X = (0.03, SUPPORT_X[1])
+# of 87 of their lifts fell backward; at 3 cm the shipped controller placed 128 of 1860 first boxes,
+# at 4 cm 159 (docs/BENCHMARKS.md, nineteenth and twentieth stints)
+CROUCH_X = (0.04, SUPPORT_X[1])
 
 
 def stance_com_x(sk: Skeleton, script: Script, posture, box7=None, box_mass: float = 0.0) -> float:
