@@ -8,7 +8,8 @@ lift to the carry posture) for the grid box nearest the real one, played at the 
 the policy's action stays a residual on it, scaled by `sim.pickup.residual` while a pick-up plays
 (the whole residual held the crouch back: docs/BENCHMARKS.md), by `sim.pickup.setdown_residual`
 while one plays backward (a set-down, or a lift turned back; the crouch played backward topples
-the humanoid without the policy's help) and by `sim.pickup.carry_residual` while the box is carried. A pickup that ends with the box in the grip
+the humanoid without the policy's help) and by `sim.pickup.carry_residual` while the box is
+carried. A pickup that ends with the box in the grip
 assist's hold keeps the carry posture as the reference, its legs moved by the gait prior's stride,
 until the grip lets go; one that ends without a hold returns to the stand and may start again
 (with `sim.pickup.reverse_ungripped`, one whose lift comes ungripped turns back there). With
