@@ -290,7 +290,7 @@ class PickupState:
         set-down played back past the contact frame, where the reference's hands open; with
         `release_raised`, a box carried over its raised goal once the humanoid stands still, and
         from then until the next pick-up starts."""
-        set_down = self.under_way & (self.direction < 0) & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
+        set_down = self.backward & (self.frame <= self.table.contact[self.ref]) & self.params.let_go
         return set_down | self.dropping | self.released
 
     @property
