@@ -130,8 +130,8 @@ def gait_cycle(speed: float, control_dt: float, steer: float = 0.0) -> GaitCycle
     `steer` > 0 also those of walks turning left and right at that curvature (rad/m)."""
     if not 0.3 <= speed <= 1.4:
         raise LucidError(f"sim.gait.speed {speed}: use 0 (off) or a walk speed in [0.3, 1.4] m/s, the clips' range")
-    if not 0.0 <= steer <= 1.5:
-        raise LucidError(f"sim.gait.steer {steer}: use 0 (straight only) or a curvature in (0, 1.5] rad/m")
+    if not 0.0 <= steer <= 3.0:
+        raise LucidError(f"sim.gait.steer {steer}: use 0 (straight only) or a curvature in (0, 3] rad/m")
     q = _walk_hinges(speed, control_dt, 0.0)
     mid, span = len(q) // 2, int(round(0.5 / control_dt))
     lags = np.arange(int(0.6 / control_dt), int(1.6 / control_dt))  # a stride is two steps of 0.4-0.6 s
