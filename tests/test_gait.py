@@ -35,6 +35,12 @@ def test_a_walk_speed_outside_the_clips_is_refused_by_name():
         G.gait_cycle(3.0, DT)
 
 
+def test_turning_curvatures_up_to_three_rad_per_m_build_and_past_it_are_refused_by_name():
+    assert G.gait_cycle(0.8, DT, 2.0).left is not None  # the sweep's 2.0 (docs/BENCHMARKS.md, twenty-first stint)
+    with pytest.raises(LucidError, match=r"sim.gait.steer 3.5: .* \(0, 3\] rad/m"):
+        G.gait_cycle(0.8, DT, 3.5)
+
+
 def test_reference_blends_only_the_legs_from_the_stand_pose_to_the_stride():
     cyc = G.gait_cycle(0.8, DT)
     phase = np.array([0.0, 0.0, 0.25, 0.25])
