@@ -37,7 +37,7 @@ sim:
     speed: 0.0                # m/s of the procedural walk whose stride is looped; 0 = off (the paper's action space)
     stop_radius: 0.45         # m; the stride blends out while the guidance waypoint is this close
     blend_seconds: 0.5        # s to blend between standing (0) and the stride (1)
-    steer: 0.0                # rad/m, at most 3; > 0: the legs also blend toward a stride turning at this curvature, by the heading error to the waypoint (full at 45 deg); 0 = straight only (the profiles' 1.0 against 2.0: 159 against 256 of 1860 boxes placed, 18% against 37% of episodes falling: docs/BENCHMARKS.md)
+    steer: 0.0                # rad/m, at most 3; > 0: the legs also blend toward a stride turning at this curvature, by the heading error to the waypoint (full at 45 deg); 0 = straight only (the shipped controller at the profiles' 1.0 against 2.0: 159 against 256 of 1860 first boxes placed in 30 s traces, 18% against 37% of 20 s episodes falling: docs/BENCHMARKS.md)
     stop_on_route: true       # the stride also blends out within stop_radius of a waypoint on the way (not its leg's last); off: it stops only at the box and at the goal (on, a carry whose box passed a waypoint wide stood still there: the waypoint moves on when the box, not the root, comes within waypoint_radius)
   pickup:                     # pickup prior (sim/pickup.py): at its box the reference becomes the fetch clip's crouch, grasp and lift; needs the gait prior; a deviation (docs/DEVIATIONS.md)
     enabled: false            # off: the paper's action space at the box
