@@ -32,6 +32,7 @@ from lucid_cli.sim import humanoid as H
 LEG_SLICE = slice(H.HINGE_NAMES.index("right_hip_x"), H.NUM_HINGES)  # hips, knees, ankles (14)
 OBS_DIM = 3  # sin phase, cos phase, blend weight
 STEER_FULL = np.pi / 4  # rad of heading error at which the turning stride is fully blended in (ours)
+MAX_STEER = 3.0  # rad/m; the sharpest turning stride measured (docs/BENCHMARKS.md, twenty-first stint)
 
 
 @dataclass(frozen=True)
@@ -130,8 +131,8 @@ def gait_cycle(speed: float, control_dt: float, steer: float = 0.0) -> GaitCycle
     `steer` > 0 also those of walks turning left and right at that curvature (rad/m)."""
     if not 0.3 <= speed <= 1.4:
         raise LucidError(f"sim.gait.speed {speed}: use 0 (off) or a walk speed in [0.3, 1.4] m/s, the clips' range")
-    if not 0.0 <= steer <= 3.0:
-        raise LucidError(f"sim.gait.steer {steer}: use 0 (straight only) or a curvature in (0, 3] rad/m")
+    if not 0.0 <= steer <= MAX_STEER:
+        raise LucidError(f"sim.gait.steer {steer}: use 0 (straight only) or a curvature in (0, {MAX_STEER:g}] rad/m")
     q = _walk_hinges(speed, control_dt, 0.0)
     mid, span = len(q) // 2, int(round(0.5 / control_dt))
     lags = np.arange(int(0.6 / control_dt), int(1.6 / control_dt))  # a stride is two steps of 0.4-0.6 s
