@@ -74,7 +74,7 @@ def test_transport_pulls_the_lifted_object_to_its_goal_from_any_distance_at_a_wa
     assert transport(placed=True, lifted=False) == 1.0
 
 
-def test_lift_pays_for_height_and_lowering_the_box_at_its_goal_costs_nothing():
+def test_lift_pays_for_height_until_the_box_counts_as_placed():
     def lift(rise, gap=2.0, placed=False):
         st = state(dist=0.5)
         st.obj_pos = st.obj_init_pos + [[0.0, 0.0, rise]]
@@ -83,8 +83,9 @@ def test_lift_pays_for_height_and_lowering_the_box_at_its_goal_costs_nothing():
         return float(R.lift(st, P)[0])
 
     assert lift(0.0) == 0.0 and lift(0.15) == pytest.approx(0.5) and lift(0.6) == 1.0   # gain over lift_height, clipped
-    assert lift(0.0, gap=0.3) == 1.0          # set down within near_object of the goal: the phase is done
-    assert lift(0.0, gap=0.6) == 0.0          # just beyond it, height still pays
+    # lowering the box at its goal costs the term until it counts as placed: exempting the goal's
+    # 0.5 m lost the demo's fine-tune placements (docs/BENCHMARKS.md, twenty-second stint)
+    assert lift(0.0, gap=0.3) == 0.0
     assert lift(0.0, placed=True) == 1.0
 
 

@@ -150,15 +150,10 @@ def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
 
 
 def lift(s: RewardState, p: RewardParams) -> np.ndarray:
-    """Object height gain over lift_height, clipped to [0, 1]; 1 within near_object of the goal
-    (its phase is done there, as in `transport`) or once placed. Why: paying for height at the
-    goal made the set-down cost until the box counted as placed; a task-reward fine-tune of the
-    shipped controller then began set-downs in 34% of its carries near the goal, against 63%
-    with this (docs/BENCHMARKS.md, twenty-second stint). Goals lie 1.5 m or more from the start."""
+    """Object height gain over lift_height, clipped to [0, 1]."""
     xp = namespace(s.root_pos)
     gain = xp.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
-    at_goal = _xy_norm(s.goal_pos - s.obj_pos) < p.near_object
-    return xp.where(s.placed | at_goal, 1.0, gain)
+    return xp.where(s.placed, 1.0, gain)
 
 
 def carry(s: RewardState, p: RewardParams) -> np.ndarray:
