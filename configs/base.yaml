@@ -76,7 +76,7 @@ sim:
     hands_radius: 0.7         # m; hands reward only this close (root-object xy)
     lift_height: 0.3          # m; centre gain for the full lift reward
     carry_speed: 1.5          # m/s target object speed toward the waypoint
-    place_xy: 0.1             # m; put-down reward xy tolerance
+    place_xy: 0.1             # m; put-down reward xy tolerance; over the goal within it, `lift` is full (lowering costs nothing)
     place_z: 0.01             # m; put-down reward height tolerance ("a few mm")
     retreat_distance: 1.0     # m; retreat reward saturates beyond this from the placed object
     object_speed_max: 2.5     # m/s; the object_speed penalty starts above this

@@ -74,7 +74,7 @@ def test_transport_pulls_the_lifted_object_to_its_goal_from_any_distance_at_a_wa
     assert transport(placed=True, lifted=False) == 1.0
 
 
-def test_lift_pays_for_height_until_the_box_counts_as_placed():
+def test_lift_pays_for_height_and_lowering_the_box_onto_its_goal_costs_nothing():
     def lift(rise, gap=2.0, placed=False):
         st = state(dist=0.5)
         st.obj_pos = st.obj_init_pos + [[0.0, 0.0, rise]]
@@ -83,8 +83,9 @@ def test_lift_pays_for_height_until_the_box_counts_as_placed():
         return float(R.lift(st, P)[0])
 
     assert lift(0.0) == 0.0 and lift(0.15) == pytest.approx(0.5) and lift(0.6) == 1.0   # gain over lift_height, clipped
-    # lowering the box at its goal costs the term until it counts as placed: exempting the goal's
-    # 0.5 m lost the demo's fine-tune placements (docs/BENCHMARKS.md, twenty-second stint)
+    assert lift(0.0, gap=0.05) == 1.0         # set down over the goal (within place_xy): the phase is done
+    # short of it, height still pays: exempting all of near_object (0.5 m) lost the demo's
+    # fine-tuned placements (docs/BENCHMARKS.md, twenty-second stint)
     assert lift(0.0, gap=0.3) == 0.0
     assert lift(0.0, placed=True) == 1.0
 

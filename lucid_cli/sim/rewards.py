@@ -150,10 +150,14 @@ def grasp(s: RewardState, p: RewardParams) -> np.ndarray:
 
 
 def lift(s: RewardState, p: RewardParams) -> np.ndarray:
-    """Object height gain over lift_height, clipped to [0, 1]."""
+    """Object height gain over lift_height, clipped to [0, 1]; 1 once placed or while the object is
+    within place_xy of its goal, so lowering it onto the goal costs nothing (paying for height
+    there, fine-tunes of the shipped controller began fewer set-downs; exempting all of
+    near_object let boxes drop short of the goal for free: docs/BENCHMARKS.md, twenty-second stint)."""
     xp = namespace(s.root_pos)
     gain = xp.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
-    return xp.where(s.placed, 1.0, gain)
+    over_goal = _xy_norm(s.goal_pos - s.obj_pos) < p.place_xy
+    return xp.where(s.placed | over_goal, 1.0, gain)
 
 
 def carry(s: RewardState, p: RewardParams) -> np.ndarray:
