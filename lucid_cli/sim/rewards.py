@@ -62,6 +62,11 @@ def _xy_norm(v: np.ndarray) -> np.ndarray:
     return xp.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
 
 
+def _over_goal(s: RewardState, p: RewardParams) -> np.ndarray:
+    """(n,) bool: the active object's centre within place_xy of its goal, in xy."""
+    return _xy_norm(s.goal_pos - s.obj_pos) < p.place_xy
+
+
 def _speed_toward(vel: np.ndarray, frm: np.ndarray, to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(speed of vel along the xy direction frm -> to, xy distance)."""
     xp = namespace(vel)
@@ -156,8 +161,7 @@ def lift(s: RewardState, p: RewardParams) -> np.ndarray:
     near_object let boxes drop short of the goal for free: docs/BENCHMARKS.md, twenty-second stint)."""
     xp = namespace(s.root_pos)
     gain = xp.clip((s.obj_pos[:, 2] - s.obj_init_pos[:, 2]) / p.lift_height, 0.0, 1.0)
-    over_goal = _xy_norm(s.goal_pos - s.obj_pos) < p.place_xy
-    return xp.where(s.placed | over_goal, 1.0, gain)
+    return xp.where(s.placed | _over_goal(s, p), 1.0, gain)
 
 
 def carry(s: RewardState, p: RewardParams) -> np.ndarray:
@@ -210,8 +214,7 @@ def carry_facing(s: RewardState, p: RewardParams) -> np.ndarray:
 def place(s: RewardState, p: RewardParams) -> np.ndarray:
     """1 when the object rests at its goal: height within place_z and xy within place_xy."""
     xp = namespace(s.root_pos)
-    ok = (xp.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & \
-         (_xy_norm(s.obj_pos - s.goal_pos) < p.place_xy)
+    ok = (xp.abs(s.obj_pos[:, 2] - s.goal_pos[:, 2]) < p.place_z) & _over_goal(s, p)
     return xp.where(s.placed | ok, 1.0, 0.0)
 
 
