@@ -111,3 +111,19 @@ def test_amp_ppo_with_amp_off_matches_upstream_ppo(use_clipped_value_loss, norma
         assert ours.keys() == theirs.keys()
         for key in ours:
             assert _close(ours[key], theirs[key]), f"{model}.{key}"
+
+
+def test_critic_warmup_holds_the_actor_while_the_critic_trains_as_upstream_then_lets_it_learn():
+    amp, ppo = _algorithms(critic_warmup=1)
+    start = {k: v.detach().clone() for k, v in amp.actor.named_parameters()}
+    for alg in (amp, ppo):
+        _rollout(alg)
+        torch.manual_seed(456)
+        alg.update()
+    for key, value in amp.actor.named_parameters():
+        assert torch.equal(value, start[key]), f"actor.{key} moved during the warm-up"
+    for key, value in amp.critic.state_dict().items():  # the value loss alone moves the critic
+        assert _close(value, ppo.critic.state_dict()[key]), f"critic.{key}"
+    _rollout(amp)
+    amp.update()
+    assert any(not torch.equal(v, start[k]) for k, v in amp.actor.named_parameters()), "the actor never learns after the warm-up"

@@ -10,7 +10,9 @@ Added here:
   action bound loss (ASE: weight 10 on means outside [-1, 1]) and, for the unstructured latent,
   ASE's diversity loss; the discriminator (and ASE encoder) trained on the same minibatch
   schedule against demo windows and a replay of older policy windows;
-- save/load of the discriminator and its optimiser with every checkpoint.
+- save/load of the discriminator and its optimiser with every checkpoint;
+- a warm-up (`critic_warmup` iterations at a stage's start) that trains the critic and the
+  discriminator while the actor is held.
 Learning-rate schedule constant (ASE) or rsl-rl's adaptive KL rule (`llc.ppo.schedule`).
 Data-parallel ranks (llc/distributed.py) average the actor, critic and discriminator gradients,
 the KL of the adaptive rule and the advantage statistics; RND and symmetry are not used.
@@ -77,6 +79,7 @@ class AMPPPO(PPO):
         demo_batch: int = 4096,
         disc_learning_rate: float | None = None,
         bound_loss_coef: float = 10.0,
+        critic_warmup: int = 0,
         latent_kind: str = "structured",
         encoder_loss_weight: float = 5.0,
         encoder_reward_weight: float = 0.5,
@@ -92,6 +95,7 @@ class AMPPPO(PPO):
         self.style_weight, self.task_weight, self.reward_scale = style_weight, task_weight, reward_scale
         self.grad_penalty, self.logit_reg, self.weight_decay = grad_penalty, logit_reg, weight_decay
         self.demo_batch, self.bound_loss_coef = int(demo_batch), bound_loss_coef
+        self.critic_warmup = int(critic_warmup)
         self.encoder_loss_weight, self.encoder_reward_weight = encoder_loss_weight, encoder_reward_weight
         self.diversity_weight = diversity_weight
         latent_dim = getattr(actor, "latent_dim", 0)
@@ -192,7 +196,7 @@ class AMPPPO(PPO):
         for the unstructured latent, ASE's diversity term)."""
         self.actor(batch.observations, stochastic_output=True)
         log_prob = self.actor.get_output_log_prob(batch.actions)
-        if self.schedule == "adaptive" and self.desired_kl is not None:
+        if self.schedule == "adaptive" and self.desired_kl is not None and self.iteration >= self.critic_warmup:
             self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
         mu = self.actor.output_mean
         entropy = self.actor.output_entropy
@@ -257,6 +261,9 @@ class AMPPPO(PPO):
             self.reduce_parameters()
         nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        if self.iteration < self.critic_warmup:  # the actor is held: Adam leaves a parameter without a gradient as it is
+            for param in self.actor.parameters():
+                param.grad = None
         self.optimizer.step()
         self.disc_optimizer.zero_grad()
         disc_loss.backward()

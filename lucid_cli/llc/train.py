@@ -58,7 +58,8 @@ def latent_embed_hidden(llc: dict) -> list[int] | None:
 # --- config -> rsl-rl train_cfg -------------------------------------------------------------
 # the llc.ppo and llc.amp knobs that reach AMPPPO under their own names (loaded, so typed already)
 PPO_KNOBS = ("num_learning_epochs", "num_mini_batches", "clip_param", "gamma", "lam", "value_loss_coef", "entropy_coef",
-             "learning_rate", "max_grad_norm", "schedule", "desired_kl", "bound_loss_coef")
+             "learning_rate", "max_grad_norm", "schedule", "desired_kl", "bound_loss_coef",
+             "critic_warmup")
 AMP_KNOBS = ("style_weight", "task_weight", "reward_scale", "grad_penalty", "logit_reg", "weight_decay", "replay_size",
              "demo_batch", "encoder_reward_weight", "encoder_loss_weight", "diversity_weight")
 
