@@ -157,10 +157,9 @@ llc:
     value_loss_coef: 5.0      # value loss weight, no value clipping (ASE)
     entropy_coef: 0.0         # fixed action std, so no entropy bonus (ASE)
     bound_loss_coef: 10.0     # penalty on action means outside [-1, 1] (ASE)
-    # ours: the first this many iterations of each stage train the critic and discriminator only, the actor held
-    # (a warm start's were fitted to another stage's rewards and states); 150-iteration fine-tunes of the shipped
-    # controller placed 167 of 1240 first boxes with 75 held, 110 without (docs/BENCHMARKS.md, twenty-third stint)
-    critic_warmup: 0
+    # ours: a warm start's critic and discriminator were fitted to another stage's rewards and states; 150-iteration
+    # fine-tunes of the shipped controller placed 167 of 1240 first boxes with 75 held, 110 without (docs/BENCHMARKS.md)
+    critic_warmup: 0          # iterations at each stage's start that train only the critic and discriminator, the actor held
     max_grad_norm: 1.0e+6     # effectively no clipping (ASE); rsl-rl needs a float
     save_interval: 10         # iterations between checkpoints in the stage's work dir (resume points)
   amp:
