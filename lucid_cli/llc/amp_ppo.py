@@ -259,11 +259,11 @@ class AMPPPO(PPO):
         loss.backward()
         if self.is_multi_gpu:  # data-parallel ranks: average the gradients before clipping
             self.reduce_parameters()
-        nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
-        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         if self.iteration < self.critic_warmup:  # the actor is held: Adam leaves a parameter without a gradient as it is
-            for param in self.actor.parameters():
-                param.grad = None
+            self.actor.zero_grad(set_to_none=True)
+        else:
+            nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         self.optimizer.step()
         self.disc_optimizer.zero_grad()
         disc_loss.backward()
