@@ -130,6 +130,11 @@ class AMPPPO(PPO):
         if not torch.isfinite(value).all():
             raise NonFiniteError(term, self.iteration)
 
+    @property
+    def _actor_held(self) -> bool:
+        """In the stage's first `critic_warmup` iterations only the critic and discriminator learn."""
+        return self.iteration < self.critic_warmup
+
     def _reset_step_stats(self) -> None:
         self._step_stats = {"task": 0.0, "style": 0.0, "encoder": 0.0, "steps": 0}
 
@@ -196,7 +201,7 @@ class AMPPPO(PPO):
         for the unstructured latent, ASE's diversity term)."""
         self.actor(batch.observations, stochastic_output=True)
         log_prob = self.actor.get_output_log_prob(batch.actions)
-        if self.schedule == "adaptive" and self.desired_kl is not None and self.iteration >= self.critic_warmup:
+        if self.schedule == "adaptive" and self.desired_kl is not None and not self._actor_held:
             self._adapt_learning_rate(batch.old_distribution_params, self.actor.output_distribution_params)
         mu = self.actor.output_mean
         entropy = self.actor.output_entropy
@@ -259,7 +264,7 @@ class AMPPPO(PPO):
         loss.backward()
         if self.is_multi_gpu:  # data-parallel ranks: average the gradients before clipping
             self.reduce_parameters()
-        if self.iteration < self.critic_warmup:  # the actor is held: Adam leaves a parameter without a gradient as it is
+        if self._actor_held:  # Adam leaves a parameter without a gradient as it is
             self.actor.zero_grad(set_to_none=True)
         else:
             nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
