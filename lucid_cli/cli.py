@@ -418,7 +418,8 @@ def checkpoint_eval(
     console.print(f"falls per episode {res['falls_per_episode']}, first episode fell {res['first_fell']} ± {_se(res['first_fell'], n)}, "
                   + ", ".join(f"SR{k} {v} ± {_se(v, n)}" for k, v in res["sr"].items()))
     console.print("per attempt (± one binomial standard error): " + ", ".join(
-        f"{k} {v['succeeded']} of {v['attempts']} ({v['share']} ± {_se(v['share'], v['attempts'])})" for k, v in res["per_attempt"].items()))
+        f"{k} {v['succeeded']} of {v['attempts']} ({v['share']} ± {_se(v['share'], v['attempts'])}; {v['fell']} fell)"
+        for k, v in res["per_attempt"].items()))
 
 
 def _se(p: float | None, n: int) -> str:

@@ -67,15 +67,37 @@ def test_attempts_count_one_per_arrival_and_a_lift_only_after_arriving():
     f.end(np.array([False, True, False]))              # row 1 falls
     see([True, True, False], [True, False, False])    # row 0 lifts; row 1 arrives again
     see([True, True, False], [True, True, False])     # counted once each
-    assert f.summary() == {"attempts": 3, "succeeded": 2, "share": 0.6667}
-    assert Attempts(2).summary() == {"attempts": 0, "succeeded": 0, "share": None}
+    assert f.summary() == {"attempts": 3, "succeeded": 2, "fell": 0, "share": 0.6667}
+    assert Attempts(2).summary() == {"attempts": 0, "succeeded": 0, "fell": 0, "share": None}
+
+
+def test_attempts_charge_a_fall_to_the_skill_under_way_and_a_placement_to_the_step_that_made_it():
+    """`checkpoint eval`'s per-attempt falls: an attempt still open when its episode ends in a
+    fall counts as fallen, one that ended by a time-out or the next object does not, and one
+    already met is no longer open; a carry's placement is seen on the step itself, even where
+    that step moves on to the next object (which would otherwise close it as failed)."""
+    from lucid_cli.llc.skill_eval import Attempts
+
+    no = np.zeros(4, dtype=bool)
+    w = Attempts(4)
+    w.observe(start=np.ones(4, dtype=bool), success=np.array([True, False, False, False]))  # row 0 met at once: none
+    w.observe(start=no, success=np.array([False, True, False, False]))                        # row 1 arrives
+    w.end(rows=np.array([True, True, True, True]), fell=np.array([True, True, True, False]))  # rows 1-3 end, 2 falls
+    assert w.summary() == {"attempts": 3, "succeeded": 1, "fell": 1, "share": 0.3333}
+
+    c = Attempts(2)
+    c.observe(start=np.array([True, True]), success=no[:2])                   # both lifted
+    c.end(rows=np.array([True, False]), fell=no[:2], met=np.array([True, False]))  # row 0 placed, moves on
+    c.end(rows=np.array([False, True]), fell=np.array([True, True]))          # row 1 falls with its box
+    assert c.summary() == {"attempts": 2, "succeeded": 1, "fell": 1, "share": 0.5}
 
 
 def _run(episodes, falls, first_fell, walk_ok, walk_tries, sr1, loco, segs):
     return {"episodes": episodes, "horizon_s": 20.0, "objects": 1, "falls_per_episode": falls, "first_fell": first_fell,
             "skill_success": {"locomotion": loco, "transit": None}, "skill_segments": {"locomotion": segs, "transit": 0},
             "sr": {"1": sr1}, "approach_m": {"start": 3.5, "closest": 1.0},
-            "per_attempt": {"locomotion": {"attempts": walk_tries, "succeeded": walk_ok, "share": walk_ok / walk_tries}}}
+            "per_attempt": {"locomotion": {"attempts": walk_tries, "succeeded": walk_ok, "fell": walk_tries - walk_ok - 5,
+                                           "share": walk_ok / walk_tries}}}
 
 
 def test_pooled_seeds_count_every_episode_and_attempt_once():
@@ -90,7 +112,7 @@ def test_pooled_seeds_count_every_episode_and_attempt_once():
     assert both["falls_per_episode"] == pytest.approx((62 * 0.5 + 124 * 0.2) / 186, abs=1e-4)
     assert both["first_fell"] == pytest.approx((62 * 0.25 + 124 * 0.1) / 186, abs=1e-4)
     assert both["sr"]["1"] == pytest.approx(124 * 0.1 / 186, abs=1e-4)
-    assert both["per_attempt"]["locomotion"] == {"attempts": 100, "succeeded": 40, "share": 0.4}
+    assert both["per_attempt"]["locomotion"] == {"attempts": 100, "succeeded": 40, "fell": 50, "share": 0.4}
     assert both["skill_segments"] == {"locomotion": 150, "transit": 0}
     assert both["skill_success"]["locomotion"] == pytest.approx((0.5 * 100 + 0.2 * 50) / 150, abs=1e-4)
     assert both["skill_success"]["transit"] is None

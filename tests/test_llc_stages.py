@@ -34,7 +34,10 @@ def test_smoke_curriculum_and_export(tmp_path):
         assert set(ev["sr"]) == {str(k) for k in range(1, objects + 1)} and 0 <= ev["first_fell"] <= 1
         assert sum(ev["skill_segments"].values()) >= ev["episodes"]
         assert 0 <= ev["approach_m"]["closest"] <= ev["approach_m"]["start"]
-        assert all(0 <= a["succeeded"] <= a["attempts"] for a in ev["per_attempt"].values())
+        assert set(ev["per_attempt"]) == {"locomotion", "fetch", "carry"}
+        assert all(0 <= a["succeeded"] + a["fell"] <= a["attempts"] for a in ev["per_attempt"].values())
+        # each fall is charged to at most one skill: the attempts follow one another
+        assert sum(a["fell"] for a in ev["per_attempt"].values()) <= round(ev["falls_per_episode"] * ev["episodes"])
 
     # `lucid checkpoint eval --seeds 2`: seed 0 from the tasks' own starts, seed 1 jittered, pooled
     from lucid_cli.llc.skill_eval import evaluate_seeds, evaluate_skills, pool

@@ -19,8 +19,12 @@ same time.
                     resting object is one attempt, succeeded once the root comes within the
                     locomotion radius; fetch: each (episode, object) whose root came within that
                     radius of the resting object, succeeded once the object rises past the lift
-                    threshold. An attempt fails when its episode ends or moves on to the next
-                    object first (one still open at the horizon counts as failed).
+                    threshold; carry: each (episode, object) from that lift on (a drop and a
+                    pick-up again included), succeeded once it is placed. The three follow one
+                    another, so at most one is open. An attempt fails when its episode ends or
+                    moves on to the next object first (one still open at the horizon counts as
+                    failed); `fell` counts the failed ones whose episode ended in a fall: each fall
+                    charged to the skill under way (a placed object opens no attempt).
 
 `evaluate_seeds` pools several seeds: seed 0 from the tasks' own starts, the others with the
 start and the objects moved by evaluate.start_jitter (as the evaluate stage's seeds). One seed's
@@ -86,20 +90,25 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
     start_dist = _root_object_distance(env)
     closest = start_dist.copy()
     obs = tracked.get_observations()
-    radii, walks, fetches = tracked.tracker.radii, Attempts(n), Attempts(n)
+    radii, walks, fetches, carries = tracked.tracker.radii, Attempts(n), Attempts(n), Attempts(n)
     fresh = np.ones(n, dtype=bool)  # an episode's or an object's first step
     for _ in range(horizon):
         st = skill_inputs(env)
         dist = _np((st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1))
         near, up = dist < radii.reach, _np(st["object_pos"][:, 2] - st["object_rest_z"]) > radii.lift
-        walks.observe(start=fresh & ~up & (APPROACH_M[0] <= dist) & (dist <= APPROACH_M[1]), success=near)
-        fetches.observe(start=near & ~up, success=up)
-        active = _np(env.task.active).copy()
+        resting = ~up & ~_np(st["placed"])
+        walks.observe(start=fresh & resting & (APPROACH_M[0] <= dist) & (dist <= APPROACH_M[1]), success=near)
+        fetches.observe(start=near & resting & ~carries.open, success=up)  # a re-pick after a drop is the carry's
+        carries.observe(start=up & ~_np(st["placed"]), success=np.zeros(n, dtype=bool))
+        active, placed_before = _np(env.task.active).copy(), _np(env.task.placed).sum(axis=1)
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
         done = dones.bool().cpu()
+        fell = _np(done & extras["terminated"].bool().cpu())
         fresh = _np(done) | (_np(env.task.active) != active)
-        walks.end(fresh)
-        fetches.end(fresh)
+        set_down = ~_np(done) & (_np(env.task.placed).sum(axis=1) > placed_before)
+        walks.end(fresh, fell)
+        fetches.end(fresh, fell)
+        carries.end(fresh, fell, met=set_down)
         # envs still in their first episode: the placed count before any reset this step
         still = ~first_done & ~done
         placed = torch.where(still, torch.as_tensor(_np(env.task.placed).sum(axis=1)), placed)
@@ -119,7 +128,7 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         "skill_segments": summary["skill_segments"],
         "sr": {str(k): round(float((placed >= k).float().mean()), 4) for k in range(1, objects + 1)},
         "approach_m": {"start": round(float(start_dist.mean()), 3), "closest": round(float(closest.mean()), 3)},
-        "per_attempt": {"locomotion": walks.summary(), "fetch": fetches.summary()},
+        "per_attempt": {"locomotion": walks.summary(), "fetch": fetches.summary(), "carry": carries.summary()},
     }
 
 
@@ -155,8 +164,8 @@ def pool(runs: list[dict]) -> dict:
         success[k] = round(sum(met) / total, 4) if met and total else None
     attempts = {}
     for k in runs[0]["per_attempt"]:
-        tried, met = (sum(r["per_attempt"][k][f] for r in runs) for f in ("attempts", "succeeded"))
-        attempts[k] = {"attempts": tried, "succeeded": met, "share": round(met / tried, 4) if tried else None}
+        tried, met, fell = (sum(r["per_attempt"][k][f] for r in runs) for f in ("attempts", "succeeded", "fell"))
+        attempts[k] = {"attempts": tried, "succeeded": met, "fell": fell, "share": round(met / tried, 4) if tried else None}
     return {
         "episodes": n, "seeds": len(runs), "horizon_s": runs[0]["horizon_s"], "objects": runs[0]["objects"],
         "falls_per_episode": round(by_episode(lambda r: r["falls_per_episode"]), 4),
@@ -173,7 +182,7 @@ class Attempts:
 
     def __init__(self, n: int) -> None:
         self.open = np.zeros(n, dtype=bool)  # begun, not yet succeeded
-        self.attempts = self.succeeded = 0
+        self.attempts = self.succeeded = self.fell = 0
 
     def observe(self, start: np.ndarray, success: np.ndarray) -> None:
         """One step's state: where an attempt begins (if none is open and it has not already
@@ -183,13 +192,20 @@ class Attempts:
         self.attempts += int(begun.sum())
         self.open = (self.open | begun) & ~success
 
-    def end(self, rows: np.ndarray) -> None:
-        """The episode ended or moved on to the next object: an open attempt there failed."""
+    def end(self, rows: np.ndarray, fell: np.ndarray | None = None, met: np.ndarray | None = None) -> None:
+        """A step's outcome: an open attempt where `met` succeeded (a goal only the step itself
+        shows, as a placement that moves on to the next object); then one still open where the
+        episode ended or moved on (`rows`) failed, and counts as fallen where `fell`."""
+        if met is not None:
+            self.succeeded += int((self.open & met).sum())
+            self.open &= ~met
+        if fell is not None:
+            self.fell += int((self.open & rows & fell).sum())
         self.open &= ~rows
 
     def summary(self) -> dict:
         share = round(self.succeeded / self.attempts, 4) if self.attempts else None
-        return {"attempts": self.attempts, "succeeded": self.succeeded, "share": share}
+        return {"attempts": self.attempts, "succeeded": self.succeeded, "fell": self.fell, "share": share}
 
 
 def _root_object_distance(env) -> np.ndarray:
