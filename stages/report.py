@@ -1,8 +1,8 @@
 """The report/ folder: the paper's tables and figures from this run's artifacts."""
 
 NAME = "report"
-VERSION = 2  # 2: the HLC budget figure (extra_hlc_budget.png)
-DEPENDS = ["evaluate", "wm_pretrain"]
+VERSION = 3  # 2: the HLC budget figure (extra_hlc_budget.png); 3: the frozen LLC's per-attempt skills (llc_chain eval.json)
+DEPENDS = ["evaluate", "wm_pretrain", "llc_chain"]
 CONFIG = ["report"]
 SEEDED = False
 

@@ -20,6 +20,7 @@ def fixture_inputs(drop=()):
     arts = {
         "evaluate": _ref("evaluate_main", key="e" * 64),
         "wm_pretrain": _ref("wm_pretrain", stage="wm_pretrain", key="a" * 64),
+        "llc_chain": _ref("llc_chain", stage="llc_chain", key="c" * 64),
         "wm/mf_sparse": _ref("evaluate_mf_sparse", ablations=["mf_sparse"]),
         "wm/mf_dense": _ref("evaluate_mf_dense", ablations=["mf_dense"]),
         "wm/wm_sparse": _ref("evaluate_main", ablations=["wm_sparse"], key="e" * 64),
@@ -116,6 +117,29 @@ def test_missing_inputs_are_listed_with_the_command_and_the_rest_is_written(tmp_
     dense = [l for l in t3.splitlines() if l.startswith("| LUCID-dense")]
     assert "reported in the paper" in dense[0] and "90.8 ± 0.7" in dense[0]
     assert "missing" in dense[1] and "n/a" in dense[1]
+
+
+def test_the_frozen_llc_under_the_measured_rows_is_reported_per_skill_with_its_falls(tmp_path):
+    """Why the measured rows are what they are: the LLC they all drive, per attempt (llc_chain's
+    eval.json), each count as the artifact has it and cited; without the artifact the section is
+    left out and the command that makes it is named."""
+    out = _build(tmp_path, "r")
+    readme = (out / "README.md").read_text()
+    ev = json.loads((FIX / "llc_chain" / "eval.json").read_text())
+    section = readme.split("**The frozen LLC under every measured row.**")[1].split("## ")[0]
+    assert f"on {ev['episodes']} ID tasks" in section and f"{ev['horizon_s']} s" in section and "9.7% of first episodes fall" in section
+    rows = {l.split(" | ")[0].strip("| "): l for l in section.splitlines() if l.startswith("| ") and "---" not in l}
+    for skill in ("locomotion", "fetch", "carry"):
+        a = ev["per_attempt"][skill]
+        assert f"| {a['attempts']} | {a['succeeded']} ({a['share']:.1%}) | {a['fell']} |" in rows[skill], skill
+    prov = json.loads((out / "provenance.json").read_text())
+    assert {"stage": "llc_chain", "key": "c" * 64} .items() <= next(
+        p for p in prov["numbers"] if p["item"].startswith("The frozen LLC")).items()
+
+    gone = _build(tmp_path, "g", drop=("llc_chain",))
+    readme = (gone / "README.md").read_text()
+    assert "The frozen LLC under every measured row" not in readme
+    assert "`lucid run --stage llc_chain --profile smoke`" in readme.split("## Missing inputs")[1]
 
 
 def test_missing_command_defaults_when_role_has_none(tmp_path):

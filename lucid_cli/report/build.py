@@ -42,6 +42,11 @@ evaluate/<key>/frames.json (Fig. 2, only where offscreen rendering worked)::
 
     {"frames": {ROOM: [["frames/<task>/<k>.png", skill, t_s], ...]}}
 
+llc_chain/<key>/eval.json (the frozen LLC under every measured row; lucid_cli/llc/skill_eval.py)::
+
+    {"episodes": int, "horizon_s": float, "first_fell": share, "sr": {"1": share, ...},
+     "per_attempt": {"locomotion" | "fetch" | "carry": {"attempts", "succeeded", "fell", "share"}}}
+
 wm_pretrain/<key>/wm_eval.json (Fig. 5; eval.json in lucid_cli/wm/eval.py's form is read too)::
 
     {"one_step": {"dims": [name], "rmse": [float], "se": [float], "persistence": [float]},
@@ -50,7 +55,7 @@ wm_pretrain/<key>/wm_eval.json (Fig. 5; eval.json in lucid_cli/wm/eval.py's form
 
 Outputs (in out_dir)
 --------------------
-README.md (every table, figure links, missing inputs, provenance), table1|table2|table3 .md and
+README.md (every table, the frozen LLC's skills, figure links, missing inputs, provenance), table1|table2|table3 .md and
 .tex, fig3_extension.png, fig4_wm_rmse.png, fig5_wm_rollout.png, fig5_wm_horizon.png,
 fig6_latent.png, fig2_filmstrip_<room>.png (only with frames), provenance.json. No timestamps or
 absolute paths go into any of them: the same inputs give byte-identical files.
@@ -69,7 +74,7 @@ from lucid_cli.report.tables import MEASURED, PAPER, Row, Table, to_latex, to_ma
 
 WM_VARIANTS = ("mf_sparse", "mf_dense", "wm_sparse", "wm_dense", "mf_sparse_budget")
 LATENT_VARIANTS = ("structured", "unstructured")
-ROLES = ("evaluate", "wm_pretrain") + tuple(f"wm/{v}" for v in WM_VARIANTS) + tuple(f"latent/{v}" for v in LATENT_VARIANTS)
+ROLES = ("evaluate", "wm_pretrain", "llc_chain") + tuple(f"wm/{v}" for v in WM_VARIANTS) + tuple(f"latent/{v}" for v in LATENT_VARIANTS)
 METHOD_ORDER = ("lucid", "mf", "fsm", "oracle")
 METHOD_LABELS = {"mf": "MF-HLC (ours)", "fsm": "TokenHSI-style FSM (ours)", "oracle": "Oracle ψ + LLC (ours)"}
 # Compact-state dimensions the paper's Fig. 5 calls task-critical, matched by name fragment.
@@ -361,6 +366,30 @@ def filmstrips(frames: dict, out: Path, per_strip: int) -> list[Path]:
     return written
 
 
+LLC_SKILLS = {"locomotion": "walk to the box (from 2-6 m)", "fetch": "lift it after arriving",
+              "carry": "place it after lifting"}
+
+
+def llc_skills(c: _Collector) -> list[str]:
+    """Markdown lines: what the frozen LLC under every measured row does with the oracle psi
+    driving it (llc_chain's eval.json), per attempt, each fall charged to the skill under way:
+    where those rows' successes and failures come from."""
+    ev = c.json("llc_chain", "eval.json", "the frozen LLC's skills")
+    if ev is None or not ev.get("per_attempt"):
+        return []
+    c.cite("The frozen LLC · per-attempt skills", "llc_chain", "eval.json per_attempt, first_fell, sr")
+    lines = [f"**The frozen LLC under every measured row.** The oracle ψ driving it on {ev['episodes']} ID tasks, "
+             f"{ev['horizon_s']} s each (the stage's training episode, `sim.episode_steps`; the policy's mean action, "
+             f"no reference-state starts): {ev['first_fell']:.1%} of first episodes fall, SR1 {ev['sr'].get('1', 0.0):.1%}.", "",
+             "| Skill | Attempt | Attempts | Succeeded | Fell |", "|---|---|---|---|---|"]
+    for k, what in LLC_SKILLS.items():
+        a = ev["per_attempt"].get(k)
+        if a:
+            share = "n/a" if a["share"] is None else f"{a['share']:.1%}"
+            lines.append(f"| {k} | {what} | {a['attempts']} | {a['succeeded']} ({share}) | {a.get('fell', 'n/a')} |")
+    return lines + [""]
+
+
 def build_report(inputs: dict, out_dir: Path, console: Console | None = None) -> list[Path]:
     """Write every table and figure the inputs allow into out_dir; return the files written."""
     out = Path(out_dir)
@@ -387,6 +416,7 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
     if fb is not None:
         figs.append(("Extra (not in the paper): HLC success in real training episodes against the real macro transitions it learned from", fb))
     f6, probe_lines = fig6(c, out)
+    llc_lines = llc_skills(c)
     if f6:
         figs.append(("Fig. 6: latent controllability", f6))
     frames = inputs.get("frames") or _evaluate_frames(c)
@@ -413,6 +443,7 @@ def build_report(inputs: dict, out_dir: Path, console: Console | None = None) ->
             md += ["Not evaluated in this run: " + "; ".join(proto["skipped"]) + ".", ""]
     for t in tables:
         md += [to_markdown(t), ""]
+    md += llc_lines
     if probe_lines:
         md += ["**Fig. 6 probe.** Five-fold random-forest balanced accuracy of command decoding, and how many commands lift the object more than 0.4 of the time.", ""] + probe_lines + [""]
     if figs:

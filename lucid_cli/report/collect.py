@@ -18,7 +18,7 @@ from lucid_cli.report.build import build_report, default_command
 
 def role_overlays() -> dict[str, tuple[str, list[str]]]:
     """role -> (stage, ablation overlays)."""
-    roles = {"evaluate": ("evaluate", []), "wm_pretrain": ("wm_pretrain", [])}
+    roles = {"evaluate": ("evaluate", []), "wm_pretrain": ("wm_pretrain", []), "llc_chain": ("llc_chain", [])}
     for which, variants in VARIANTS.items():
         for name, overlays in variants.items():
             roles[f"{which}/{name}"] = ("evaluate", list(overlays))
@@ -73,7 +73,7 @@ def report_command(
 
 def inputs_from_artifacts(profile: str, artifacts: dict, filmstrip_frames: int = 6) -> dict:
     """The `inputs` of build_report for the report stage: only its own upstream artifacts
-    (evaluate, wm_pretrain), each also filling the ablation role its config is (so a default
+    (evaluate, wm_pretrain, llc_chain), each also filling the ablation role its config is (so a default
     run fills wm/<algo>_<reward> and latent/<kind>); the other variants are listed as missing."""
     refs: dict[str, dict] = {}
     for name, art in artifacts.items():
