@@ -105,8 +105,8 @@ def test_wm_ablation_trains_its_hlcs_on_one_llc_and_latent_reuses_the_default(tm
     inputs = collect_inputs("smoke", tmp_path / "store", stages="abl_stages", config_dir=cfg)
     arts = inputs["artifacts"]
     assert arts["latent/structured"]["key"] == arts["wm/wm_sparse"]["key"] == arts["evaluate"]["key"]
-    assert all(arts[r]["path"] for r in arts if r != "wm_pretrain")
-    assert arts["wm_pretrain"]["path"] is None
+    assert all(arts[r]["path"] for r in arts if r not in ("wm_pretrain", "llc_chain"))
+    assert arts["wm_pretrain"]["path"] is None and arts["llc_chain"]["path"] is None  # stages this test DAG lacks
 
 
 def test_unknown_ablation_is_refused_with_the_choices(tmp_path, monkeypatch):

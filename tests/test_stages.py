@@ -14,7 +14,7 @@ DAG = {
     "wm_pretrain": ["prefill"],
     "hlc_train": ["tasks", "llc_export", "wm_pretrain"],
     "evaluate": ["tasks", "llc_export", "hlc_train"],
-    "report": ["evaluate", "wm_pretrain"],
+    "report": ["evaluate", "wm_pretrain", "llc_chain"],
 }
 
 
