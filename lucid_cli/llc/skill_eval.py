@@ -96,10 +96,11 @@ def evaluate_skills(policy_path: Path, cfg: dict, stage_name: str, tasks: list[d
         st = skill_inputs(env)
         dist = _np((st["root_pos"][:, :2] - st["object_pos"][:, :2]).norm(dim=-1))
         near, up = dist < radii.reach, _np(st["object_pos"][:, 2] - st["object_rest_z"]) > radii.lift
-        resting = ~up & ~_np(st["placed"])
+        placed_now = _np(st["placed"])
+        resting = ~up & ~placed_now
         walks.observe(start=fresh & resting & (APPROACH_M[0] <= dist) & (dist <= APPROACH_M[1]), success=near)
         fetches.observe(start=near & resting & ~carries.open, success=up)  # a re-pick after a drop is the carry's
-        carries.observe(start=up & ~_np(st["placed"]), success=np.zeros(n, dtype=bool))
+        carries.observe(start=up & ~placed_now, success=np.zeros(n, dtype=bool))  # its success: `met` below
         active, placed_before = _np(env.task.active).copy(), _np(env.task.placed).sum(axis=1)
         obs, _, dones, extras = tracked.step(actor.act(obs["policy"], obs["latent"]))
         done = dones.bool().cpu()

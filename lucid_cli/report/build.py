@@ -386,7 +386,7 @@ def llc_skills(c: _Collector) -> list[str]:
         a = ev["per_attempt"].get(k)
         if a:
             share = "n/a" if a["share"] is None else f"{a['share']:.1%}"
-            lines.append(f"| {k} | {what} | {a['attempts']} | {a['succeeded']} ({share}) | {a.get('fell', 'n/a')} |")
+            lines.append(f"| {k} | {what} | {a['attempts']} | {a['succeeded']} ({share}) | {a['fell']} |")
     return lines + [""]
 
 
